@@ -1,0 +1,1 @@
+"""gad: Generative Adversarial Distillation trainer (StyleLoco) on MuJoCo."""

@@ -1,0 +1,148 @@
+"""Retarget configuration: named body correspondences and solver settings.
+
+One :class:`RetargetConfig` per source skeleton is shipped in :data:`PRESETS`
+(``lafan1``, ``bandai``, ``cmu``); variants are made with ``dataclasses.replace``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+
+KEYPOINTS = (
+    "pelvis",
+    "hip_center",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "head",
+)
+"""Source points a target can follow: canonical joints plus ``hip_center`` (mid-hips)."""
+
+ORIENTATIONS = ("none", "pelvis", "torso", "left_foot", "right_foot")
+"""Source frames a target's orientation can follow (built from keypoint geometry)."""
+
+
+@dataclass(frozen=True)
+class BodyTarget:
+    """One robot frame driven by one source keypoint.
+
+    The target position of the robot frame is ``p_source + R_target @ offset_b``:
+    the offset is expressed in the target orientation frame (robot body axes).
+    """
+
+    robot_frame: str
+    """Body or site name in the H1 model."""
+    frame_type: str
+    """``"body"`` or ``"site"``."""
+    source: str
+    """Keypoint name from :data:`KEYPOINTS`."""
+    position_weight: float
+    """Cost of the position error (1/m)."""
+    orientation_weight: float = 0.0
+    """Cost of the orientation error (1/rad); 0 = position only."""
+    orientation: str = "none"
+    """Source frame in :data:`ORIENTATIONS` that gives the target orientation."""
+    offset_b: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Position offset from the source point to the robot frame, in the target frame (m)."""
+    group: str = "other"
+    """Body group for the keypoint-error report (legs, arms, trunk)."""
+    leg: bool = False
+    """Scaled with the leg scale (pelvis-relative) instead of the body scale."""
+
+
+# Robot hip midpoint (hip-pitch joints) in the pelvis frame at the zero pose.
+_H1_HIP_CENTER_B = (0.039468, 0.0, -0.1742)
+
+H1_TARGETS: tuple[BodyTarget, ...] = (
+    BodyTarget("pelvis", "body", "hip_center", 4.0, 2.0, "pelvis", tuple(-v for v in _H1_HIP_CENTER_B), "trunk"),
+    BodyTarget("torso_link", "body", "hip_center", 0.0, 2.0, "torso", (0.0, 0.0, 0.0), "trunk"),
+    BodyTarget("left_knee_link", "body", "left_knee", 3.0, 0.0, group="legs", leg=True),
+    BodyTarget("right_knee_link", "body", "right_knee", 3.0, 0.0, group="legs", leg=True),
+    BodyTarget("left_ankle_link", "body", "left_ankle", 20.0, 0.5, "left_foot", group="legs", leg=True),
+    BodyTarget("right_ankle_link", "body", "right_ankle", 20.0, 0.5, "right_foot", group="legs", leg=True),
+    BodyTarget("left_shoulder_roll_link", "body", "left_shoulder", 1.0, 0.0, group="arms"),
+    BodyTarget("right_shoulder_roll_link", "body", "right_shoulder", 1.0, 0.0, group="arms"),
+    BodyTarget("left_elbow_link", "body", "left_elbow", 1.0, 0.0, group="arms"),
+    BodyTarget("right_elbow_link", "body", "right_elbow", 1.0, 0.0, group="arms"),
+    BodyTarget("left_hand", "site", "left_wrist", 1.0, 0.0, group="arms"),
+    BodyTarget("right_hand", "site", "right_wrist", 1.0, 0.0, group="arms"),
+)
+"""The default 12 frame tasks of the H1."""
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    """Stance detection on the source and foot locking on the robot."""
+
+    height_margin: float = 0.05
+    """A foot point is low when within this height (m, source scale) of its floor level."""
+    speed_threshold: float = 0.4
+    """A foot point is still when slower than this (m/s, source scale)."""
+    min_stance_frames: int = 3
+    """Shorter stance runs are dropped (flicker)."""
+    max_gap_frames: int = 2
+    """Shorter swing gaps inside stance are filled."""
+    blend_frames: int = 3
+    """Frames over which a locked foot target blends back into the free target."""
+    lock: bool = True
+    """Lock stance feet (flat, on the ground, fixed horizontally)."""
+
+
+@dataclass(frozen=True)
+class RetargetConfig:
+    """Everything that decides a retarget. Defaults are the LaFAN1 preset."""
+
+    name: str = "lafan1"
+    """Preset name (source skeleton)."""
+    targets: tuple[BodyTarget, ...] = H1_TARGETS
+    """Robot frame <- source keypoint correspondences."""
+    scale: float | None = None
+    """Body scale (robot / human); None = H1 height / measured human height."""
+    leg_scale: float | None = None
+    """Leg scale for root translation and legs; None = H1 leg / measured human leg length."""
+    backend: str = "mink"
+    """IK backend: ``mink`` (default) or ``placo``."""
+    iterations: int = 2
+    """IK iterations per frame (warm-started from the previous frame)."""
+    first_frame_iterations: int = 60
+    """IK iterations on the first frame (from the default pose)."""
+    posture_weight: float = 0.02
+    """Cost pulling joints towards zero (regularisation)."""
+    damping: float = 1e-3
+    """Levenberg-Marquardt damping of the IK step."""
+    velocity_limit_scale: float = 1.0
+    """Fraction of the H1 joint speed limits the IK may use per frame."""
+    smoothing_sigma: float = 1.5
+    """Gaussian smoothing of the result in frames (0 = none)."""
+    contact: ContactConfig = field(default_factory=ContactConfig)
+    """Stance detection and foot locking."""
+    skip_tpose: bool = True
+    """Drop a leading T-pose frame (and the transition out of it) when present."""
+    tpose_transition_s: float = 1.0
+    """Seconds after a T-pose frame that are dropped with it."""
+
+    def to_json(self) -> str:
+        """Canonical JSON (sorted keys), the input of the config hash."""
+        return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+
+
+PRESETS: dict[str, RetargetConfig] = {
+    "lafan1": RetargetConfig(),
+    "bandai": RetargetConfig(name="bandai", skip_tpose=False),
+    # CMU at 120 fps: smaller per-frame motion, so one IK iteration suffices; wider smoothing.
+    "cmu": RetargetConfig(name="cmu", skip_tpose=False, iterations=1, smoothing_sigma=3.0),
+}
+
+
+def preset_for(source_name: str | None) -> RetargetConfig:
+    """The shipped config for a source skeleton name (LaFAN1's for unknown ones)."""
+    return PRESETS.get(source_name or "lafan1", PRESETS["lafan1"])

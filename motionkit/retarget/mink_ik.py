@@ -1,0 +1,112 @@
+"""Differential IK with mink on the H1 MJCF (the default backend).
+
+One QP per iteration: weighted frame tasks, a posture task, joint position
+limits and joint speed limits as hard constraints. Frames are solved in order,
+each warm-started from the previous solution.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from motionkit.retarget.config import RetargetConfig
+from motionkit.robot import H1Model, default_qpos
+
+Array = NDArray[np.float64]
+
+
+class MinkSolver:
+    """Sequential IK over a clip. ``solve(targets_pos, targets_quat, fps)`` -> (T, nq) qpos."""
+
+    def __init__(self, h1: H1Model, cfg: RetargetConfig, *, velocity_limits: bool = True) -> None:
+        import mink
+
+        self._mink = mink
+        self.h1 = h1
+        self.cfg = cfg
+        self.configuration = mink.Configuration(h1.model)
+        self.tasks = [
+            mink.FrameTask(t.robot_frame, t.frame_type, position_cost=t.position_weight, orientation_cost=t.orientation_weight, lm_damping=0.0)
+            for t in cfg.targets
+        ]
+        self.posture = mink.PostureTask(h1.model, cost=cfg.posture_weight)
+        self.limits: list = [mink.ConfigurationLimit(h1.model)]
+        if velocity_limits:
+            vel = {n: float(v) * cfg.velocity_limit_scale for n, v in zip(h1.joint_names, h1.velocity_limits, strict=True)}
+            self.limits.append(mink.VelocityLimit(h1.model, vel))
+        names = [t.robot_frame for t in cfg.targets]
+        self._pelvis = names.index("pelvis") if "pelvis" in names else 0
+        q0 = default_qpos(h1)
+        self.configuration.update(q0)
+        self.posture.set_target(q0)
+
+    def _set_targets(self, pos: Array, quat: Array) -> None:
+        se3 = self._mink.SE3
+        for task, p, q in zip(self.tasks, pos, quat, strict=True):
+            task.set_target(se3(np.concatenate([q, p])))
+
+    def step(self, dt: float, iterations: int) -> None:
+        """Run ``iterations`` IK steps towards the current targets, each of duration dt/iterations."""
+        tasks = [*self.tasks, self.posture]
+        h = dt / iterations
+        for _ in range(iterations):
+            v = self._mink.solve_ik(self.configuration, tasks, h, solver="daqp", damping=self.cfg.damping, limits=self.limits)
+            self.configuration.integrate_inplace(v, h)
+
+    def reset(self, pos: Array, quat: Array) -> None:
+        """Start a clip: put the base on the first pelvis target and converge without speed limits."""
+        k = self._pelvis
+        q0 = default_qpos(self.h1)
+        q0[:3] = pos[k]
+        q0[3:7] = quat[k]
+        self.configuration.update(q0)
+        self._set_targets(pos, quat)
+        saved = self.limits
+        self.limits = saved[:1]
+        try:
+            self.step(1.0, self.cfg.first_frame_iterations)
+        finally:
+            self.limits = saved
+
+    def solve(self, pos: Array, quat: Array, fps: float) -> Array:
+        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq)."""
+        t = pos.shape[0]
+        out = np.zeros((t, self.h1.nq))
+        self.reset(pos[0], quat[0])
+        out[0] = self.configuration.q
+        dt = 1.0 / fps
+        for i in range(1, t):
+            self._set_targets(pos[i], quat[i])
+            self.step(dt, self.cfg.iterations)
+            out[i] = self.configuration.q
+        return out
+
+    def solve_naive(self, pos: Array, quat: Array, fps: float, *, tol: float = 1e-4, max_iters: int = 50) -> Array:
+        """Baseline like GMR: two-stage frame tasks iterated to convergence per frame.
+
+        Stage 1 drives pelvis and feet only, stage 2 all tasks; each stage iterates
+        until the task error stops decreasing by ``tol``. No speed limits, no contacts.
+        """
+        mink = self._mink
+        t = pos.shape[0]
+        out = np.zeros((t, self.h1.nq))
+        q0 = default_qpos(self.h1)
+        q0[:3] = pos[0, self._pelvis]
+        self.configuration.update(q0)
+        stage1 = [k for k, tg in enumerate(self.cfg.targets) if tg.robot_frame in ("pelvis", "left_ankle_link", "right_ankle_link")]
+        limits = self.limits[:1]
+        for i in range(t):
+            self._set_targets(pos[i], quat[i])
+            for stage in (stage1, list(range(len(self.tasks)))):
+                tasks = [self.tasks[k] for k in stage] + [self.posture]
+                prev = np.inf
+                for _ in range(max_iters):
+                    v = mink.solve_ik(self.configuration, tasks, 1.0, solver="daqp", damping=self.cfg.damping, limits=limits)
+                    self.configuration.integrate_inplace(v, 1.0)
+                    err = sum(float(np.linalg.norm(self.tasks[k].compute_error(self.configuration))) for k in stage)
+                    if prev - err < tol:
+                        break
+                    prev = err
+            out[i] = self.configuration.q
+        return out

@@ -1,0 +1,124 @@
+"""Scaled keypoint and orientation targets for the robot, from a source motion.
+
+Pure functions over arrays: a :class:`~motionkit.skeleton.Motion` in, a
+:class:`Targets` record out (T frames, K targets of the config).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from motionkit.errors import RetargetError
+from motionkit.retarget.config import RetargetConfig
+from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet
+from motionkit.robot import FOOT_SOLE_DEPTH, H1Model
+from motionkit.rotations import frame_from_y_z, quat_from_axis_angle, quat_mul, quat_rotate
+from motionkit.skeleton import Motion, human_height
+
+Array = NDArray[np.float64]
+
+# H1 geometry used for the leg scale: hip-pitch joint to ankle joint (thigh + shank).
+H1_LEG_LENGTH = 0.8
+
+
+@dataclass(frozen=True)
+class Targets:
+    """Per-frame targets of every :class:`BodyTarget` in the config (same order)."""
+
+    positions_w: Array  # (T, K, 3)
+    quats_w: Array  # (T, K, 4) wxyz (identity where a target has no orientation)
+    stance: NDArray[np.bool_]  # (T, 2) left, right
+    scale: float  # body scale used
+    leg_scale: float  # leg scale used
+    human_height: float  # measured, m
+    keypoints_w: dict[str, Array]  # scaled source keypoints (T, 3) by name (before locking)
+
+
+def human_leg_length(motion: Motion) -> float:
+    """Median hip-knee plus knee-ankle distance of both legs (m)."""
+    c = motion.canonical
+
+    def d(a: str, b: str) -> float:
+        return float(np.median(np.linalg.norm(c(a) - c(b), axis=-1)))
+
+    return 0.5 * (d("left_hip", "left_knee") + d("left_knee", "left_ankle") + d("right_hip", "right_knee") + d("right_knee", "right_ankle"))
+
+
+def source_frames(motion: Motion) -> dict[str, Array]:
+    """Orientation frames (T, 4) built from keypoint geometry (robot axes: x fwd, y left, z up)."""
+    c = motion.canonical
+    hip_c = 0.5 * (c("left_hip") + c("right_hip"))
+    up = np.array([0.0, 0.0, 1.0])
+    frames = {
+        "pelvis": frame_from_y_z(c("left_hip") - c("right_hip"), c("spine") - hip_c),
+        "torso": frame_from_y_z(c("left_shoulder") - c("right_shoulder"), c("neck") - c("spine")),
+    }
+    for side in ("left", "right"):
+        d = c(f"{side}_toe") - c(f"{side}_ankle")
+        frames[f"{side}_foot"] = _foot_frame(d, up)
+    return frames
+
+
+def _foot_frame(d: Array, up: Array) -> Array:
+    """Foot frame: yaw from the ankle->toe direction; pitch relative to its median (neutral) pitch."""
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    pitch = np.arctan2(-d[:, 2], np.linalg.norm(d[:, :2], axis=-1))
+    pitch = pitch - np.median(pitch)
+    qy = quat_from_axis_angle(up, yaw)
+    qp = quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), pitch)
+    return quat_mul(qy, qp)
+
+
+def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> Targets:
+    """Scaled robot targets for every frame of ``motion`` (see module doc)."""
+    if motion.mapping is None:
+        raise RetargetError(f"{motion.source}: the skeleton has no mapping to canonical joints")
+    if motion.num_frames < 2:
+        raise RetargetError(f"{motion.source}: clip has {motion.num_frames} frame(s); at least 2 are needed")
+    c = motion.canonical
+    height = human_height(motion)
+    scale = cfg.scale if cfg.scale is not None else h1.height / height
+    leg_scale = cfg.leg_scale if cfg.leg_scale is not None else H1_LEG_LENGTH / human_leg_length(motion)
+    if not (0.2 < scale < 5.0 and 0.2 < leg_scale < 5.0):
+        raise RetargetError(f"{motion.source}: implausible scales body={scale:.3f} leg={leg_scale:.3f} (check unit_scale)")
+    stance = np.stack(
+        [detect_stance(c(f"{s}_ankle"), c(f"{s}_toe"), motion.fps, cfg.contact) for s in ("left", "right")], -1
+    )
+    ankle_floor = 0.5 * (floor_level(c("left_ankle")[:, 2]) + floor_level(c("right_ankle")[:, 2]))
+    floor = np.array([0.0, 0.0, ankle_floor])
+    sole = np.array([0.0, 0.0, FOOT_SOLE_DEPTH])
+    hip_c = 0.5 * (c("left_hip") + c("right_hip"))
+    hip_t = leg_scale * (hip_c - floor) + sole
+
+    def leg_point(p: Array) -> Array:
+        return leg_scale * (p - floor) + sole
+
+    def body_point(p: Array) -> Array:
+        return hip_t + scale * (p - hip_c)
+
+    kp: dict[str, Array] = {"hip_center": hip_t, "pelvis": body_point(c("pelvis"))}
+    for n in ("left_knee", "right_knee", "left_ankle", "right_ankle"):
+        kp[n] = leg_point(c(n))
+    for n in ("left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "head"):
+        kp[n] = body_point(c(n))
+    frames = source_frames(motion)
+    t = motion.num_frames
+    ident = np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
+    pos = np.zeros((t, len(cfg.targets), 3))
+    quat = np.zeros((t, len(cfg.targets), 4))
+    for k, tgt in enumerate(cfg.targets):
+        if tgt.source not in kp:
+            raise RetargetError(f"target {tgt.robot_frame!r}: unknown source keypoint {tgt.source!r}")
+        q = frames[tgt.orientation] if tgt.orientation != "none" else ident
+        p = kp[tgt.source] + quat_rotate(q, np.broadcast_to(np.array(tgt.offset_b), (t, 3)))
+        if tgt.source.endswith("_ankle"):
+            p[:, 2] = np.maximum(p[:, 2], FOOT_SOLE_DEPTH)  # never below the floor
+            if cfg.contact.lock:
+                side = 0 if tgt.source.startswith("left") else 1
+                p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cfg.contact.blend_frames)
+        pos[:, k] = p
+        quat[:, k] = q
+    return Targets(pos, quat, stance, float(scale), float(leg_scale), float(height), kp)

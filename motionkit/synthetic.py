@@ -1,0 +1,172 @@
+"""Synthetic BVH: a LaFAN1-style skeleton walking at a chosen speed.
+
+Nothing in the repository needs licensed mocap: tests and the demo make their
+own clips here. The gait is parametric (sinusoidal hips, knees, ankles and arm
+swing); the pelvis height is set per frame so the lower foot touches the floor,
+and the hip amplitude is chosen so that the stance foot moves backwards at the
+walking speed (little sliding).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from motionkit.skeleton import _euler_quats_soa, forward_kinematics
+
+# (name, parent, offset in cm, Y-up rest pose = T-pose, forward +Z, left +X)
+LAFAN_LIKE: tuple[tuple[str, str | None, tuple[float, float, float]], ...] = (
+    ("Hips", None, (0.0, 0.0, 0.0)),
+    ("LeftUpLeg", "Hips", (9.0, -5.0, 0.0)),
+    ("LeftLeg", "LeftUpLeg", (0.0, -43.5, 0.0)),
+    ("LeftFoot", "LeftLeg", (0.0, -42.4, 0.0)),
+    ("LeftToe", "LeftFoot", (0.0, -6.0, 14.0)),
+    ("RightUpLeg", "Hips", (-9.0, -5.0, 0.0)),
+    ("RightLeg", "RightUpLeg", (0.0, -43.5, 0.0)),
+    ("RightFoot", "RightLeg", (0.0, -42.4, 0.0)),
+    ("RightToe", "RightFoot", (0.0, -6.0, 14.0)),
+    ("Spine", "Hips", (0.0, 10.0, 0.0)),
+    ("Spine1", "Spine", (0.0, 12.0, 0.0)),
+    ("Spine2", "Spine1", (0.0, 12.0, 0.0)),
+    ("Neck", "Spine2", (0.0, 16.0, 0.0)),
+    ("Head", "Neck", (0.0, 9.0, 0.0)),
+    ("LeftShoulder", "Spine2", (4.0, 12.0, 0.0)),
+    ("LeftArm", "LeftShoulder", (13.0, 0.0, 0.0)),
+    ("LeftForeArm", "LeftArm", (28.0, 0.0, 0.0)),
+    ("LeftHand", "LeftForeArm", (25.0, 0.0, 0.0)),
+    ("RightShoulder", "Spine2", (-4.0, 12.0, 0.0)),
+    ("RightArm", "RightShoulder", (-13.0, 0.0, 0.0)),
+    ("RightForeArm", "RightArm", (-28.0, 0.0, 0.0)),
+    ("RightHand", "RightForeArm", (-25.0, 0.0, 0.0)),
+)
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Parameters of the synthetic walk. Defaults make 4 s of 1 m/s forward walking."""
+
+    speed: float = 1.0
+    """Forward speed along the heading in m/s; negative walks backwards."""
+    duration: float = 4.0
+    """Length of the clip in seconds (T-pose frame excluded)."""
+    fps: float = 30.0
+    """Frame rate of the file."""
+    yaw_rate: float = 0.0
+    """Turning rate in rad/s (heading changes linearly)."""
+    tpose: bool = True
+    """Start with one T-pose frame, as full LaFAN1 takes do."""
+    seed: int = 0
+    """Seed of the small per-joint noise (0.3 degrees) that keeps the data non-trivial."""
+
+
+def _step_frequency(speed: float) -> float:
+    return 0.8 + 0.35 * min(abs(speed), 3.0)  # Hz, one stride = two steps
+
+
+def gait_channels(cfg: GaitConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Root positions (T, 3) cm and Euler ZYX degrees (T, J, 3), Y-up, for the gait."""
+    n = int(round(cfg.duration * cfg.fps))
+    t = np.arange(n) / cfg.fps
+    f = _step_frequency(cfg.speed)
+    w = 2 * np.pi * f
+    leg = 0.859  # m, hip to ankle
+    amp = np.clip(cfg.speed / (leg * w), -0.6, 0.6)  # hip pitch amplitude (rad)
+    ph = w * t
+    nj = len(LAFAN_LIKE)
+    idx = {name: k for k, (name, _, _) in enumerate(LAFAN_LIKE)}
+    eul = np.zeros((n, nj, 3))  # (Z, Y, X) in radians
+    rng = np.random.default_rng(cfg.seed)
+    for side, sgn in (("Left", 1.0), ("Right", -1.0)):
+        p = ph + (0.0 if sgn > 0 else np.pi)
+        hip = -amp * np.sin(p)  # negative X rotation swings the leg forward
+        swing = np.clip(np.cos(p), 0, None) if cfg.speed >= 0 else np.clip(-np.cos(p), 0, None)
+        knee = 0.08 + (0.9 * abs(amp) + 0.2) * swing**2
+        eul[:, idx[f"{side}UpLeg"], 2] = hip - 0.5 * knee * 0.4
+        eul[:, idx[f"{side}Leg"], 2] = knee
+        eul[:, idx[f"{side}Foot"], 2] = -hip * 0.3 - 0.5 * knee * 0.3
+        # arms hang down (about Z) and swing opposite to the leg (about X)
+        eul[:, idx[f"{side}Arm"], 0] = -sgn * np.deg2rad(80.0)
+        eul[:, idx[f"{side}Arm"], 2] = 0.6 * amp * np.sin(p)
+        eul[:, idx[f"{side}ForeArm"], 1] = sgn * np.deg2rad(20.0)
+    eul[:, idx["Spine"], 0] = 0.02 * np.sin(2 * ph)
+    eul += np.deg2rad(0.3) * rng.standard_normal(eul.shape) * (eul != 0)
+    yaw = cfg.yaw_rate * t
+    eul[:, idx["Hips"], 1] = yaw  # rotation about Y = heading in Y-up
+    # root path: integrate speed along the heading (forward +Z, left +X in Y-up)
+    vx = cfg.speed * np.sin(yaw)
+    vz = cfg.speed * np.cos(yaw)
+    root = np.zeros((n, 3))
+    root[:, 0] = np.concatenate([[0.0], np.cumsum(vx[:-1]) / cfg.fps])
+    root[:, 2] = np.concatenate([[0.0], np.cumsum(vz[:-1]) / cfg.fps])
+    root[:, 1] = 0.0
+    root_cm = root * 100.0
+    # pelvis height so that the lower of heel (ankle - 8 cm) and toe (- 3 cm) is on the floor
+    pos = _fk_cm(root_cm, eul)
+    lows = np.stack(
+        [pos[:, idx[j], 1] - d for j, d in (("LeftFoot", 8.0), ("RightFoot", 8.0), ("LeftToe", 3.0), ("RightToe", 3.0))], -1
+    ).min(-1)
+    root_cm[:, 1] -= lows
+    if cfg.tpose:
+        tpose_root = np.array([[0.0, root_cm[0, 1] + 3.0, 0.0]])
+        tpose_eul = np.zeros((1, nj, 3))
+        tpose_root[0, 1] = -_fk_cm(np.zeros((1, 3)), tpose_eul)[0, :, 1].min() + 8.0
+        root_cm = np.concatenate([tpose_root, root_cm])
+        eul = np.concatenate([tpose_eul, eul])
+    return root_cm, np.rad2deg(eul)
+
+
+def _fk_cm(root_cm: np.ndarray, eul_rad: np.ndarray) -> np.ndarray:
+    parents = np.array([-1 if p is None else [n for n, _, _ in LAFAN_LIKE].index(p) for _, p, _ in LAFAN_LIKE])
+    offsets = np.array([o for _, _, o in LAFAN_LIKE], dtype=float)
+    q = _euler_quats_soa("ZYX", eul_rad.transpose(2, 1, 0)).transpose(2, 1, 0)
+    lp = np.broadcast_to(offsets, root_cm.shape[:1] + offsets.shape).copy()
+    lp[:, 0] = root_cm
+    pos, _ = forward_kinematics(parents, q, lp)
+    return pos
+
+
+def gait_bvh_text(cfg: GaitConfig = GaitConfig()) -> str:
+    """The synthetic walk as BVH text (centimetres, Y-up, ZYX, LaFAN1 joint names)."""
+    root_cm, eul_deg = gait_channels(cfg)
+    children: dict[str | None, list[int]] = {}
+    for k, (_, parent, _) in enumerate(LAFAN_LIKE):
+        children.setdefault(parent, []).append(k)
+    lines = ["HIERARCHY"]
+
+    def emit(k: int, depth: int) -> None:
+        name, parent, off = LAFAN_LIKE[k]
+        ind = "\t" * depth
+        lines.append(f"{ind}{'ROOT' if parent is None else 'JOINT'} {name}")
+        lines.append(f"{ind}{{")
+        lines.append(f"{ind}\tOFFSET {off[0]:.6f} {off[1]:.6f} {off[2]:.6f}")
+        if parent is None:
+            lines.append(f"{ind}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation")
+        else:
+            lines.append(f"{ind}\tCHANNELS 3 Zrotation Yrotation Xrotation")
+        kids = children.get(name, [])
+        for c in kids:
+            emit(c, depth + 1)
+        if not kids:
+            lines.append(f"{ind}\tEnd Site")
+            lines.append(f"{ind}\t{{")
+            lines.append(f"{ind}\t\tOFFSET 0.000000 0.000000 0.000000")
+            lines.append(f"{ind}\t}}")
+        lines.append(f"{ind}}}")
+
+    emit(0, 0)
+    lines.append("MOTION")
+    lines.append(f"Frames: {root_cm.shape[0]}")
+    lines.append(f"Frame Time: {1.0 / cfg.fps:.6f}")
+    for r, e in zip(root_cm, eul_deg, strict=True):
+        vals = list(r) + [v for joint in e for v in joint]
+        lines.append(" ".join(f"{v:.6f}" for v in vals))
+    return "\n".join(lines) + "\n"
+
+
+def write_gait_bvh(path: str | Path, cfg: GaitConfig = GaitConfig()) -> Path:
+    """Write :func:`gait_bvh_text` to ``path`` atomically and return the path."""
+    from motionkit.io_utils import atomic_write_text
+
+    return atomic_write_text(Path(path), gait_bvh_text(cfg))
