@@ -1,0 +1,85 @@
+"""The simulated H1: Menagerie MJCF + floor, PD actuators, foot sensors, feet-only contacts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from gad.env.config import EnvConfig
+from motionkit.robot import H1_JOINTS, h1_spec, load_h1
+
+FOOT_BODIES = ("left_ankle_link", "right_ankle_link")
+
+
+@dataclass(frozen=True)
+class SensorLayout:
+    """Slices of the sensordata vector."""
+
+    touch: slice  # (2,) normal contact force per foot (N)
+    sole_pos: slice  # (6,) world position of the left and right sole sites
+    sole_vel: slice  # (6,) world linear velocity of the sole sites
+    torque: slice  # (19,) actuator forces (N m)
+
+
+def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) -> tuple[mujoco.MjModel, SensorLayout]:
+    """Compile the simulation model for one randomisation variant."""
+    spec = h1_spec(floor=True)
+    spec.option.timestep = cfg.sim_dt
+    spec.option.iterations = 4
+    spec.option.ls_iterations = 8
+    for g in spec.geoms:
+        g.contype = 0
+        g.conaffinity = 0
+    floor = spec.geom("floor")
+    floor.contype = 1
+    floor.friction[0] = friction
+    for b in FOOT_BODIES:
+        body = spec.body(b)
+        for g in body.geoms:
+            if g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                g.conaffinity = 1
+                g.friction[0] = friction
+        side = b.split("_")[0]
+        body.add_site(name=f"{side}_touch", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[0.05, 0.0, -0.06], size=[0.11, 0.05, 0.03])
+    pelvis = spec.body("pelvis")
+    pelvis.mass = pelvis.mass + added_mass
+    limits = load_h1().effort_limits
+    for a in spec.actuators:
+        k = H1_JOINTS.index(a.name)
+        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        a.gainprm[0] = cfg.kp[k]
+        a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        a.biasprm[0] = 0.0
+        a.biasprm[1] = -cfg.kp[k]
+        a.biasprm[2] = -cfg.kd[k]
+        a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        a.forcerange = [-limits[k], limits[k]]
+    for side in ("left", "right"):
+        spec.add_sensor(name=f"{side}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_touch")
+    for side in ("left", "right"):
+        spec.add_sensor(name=f"{side}_sole_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_sole")
+    for side in ("left", "right"):
+        spec.add_sensor(name=f"{side}_sole_vel", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_sole")
+    for j in H1_JOINTS:
+        spec.add_sensor(name=f"{j}_tau", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=j)
+    model = spec.compile()
+    layout = SensorLayout(slice(0, 2), slice(2, 8), slice(8, 14), slice(14, 33))
+    assert model.nsensordata == 33
+    return model, layout
+
+
+def model_variants(cfg: EnvConfig, rng: np.random.Generator) -> tuple[list[mujoco.MjModel], np.ndarray, np.ndarray, SensorLayout]:
+    """``num_model_variants`` randomised models; returns models, frictions, added masses, layout."""
+    dr = cfg.randomization
+    n = max(1, dr.num_model_variants)
+    fr = rng.uniform(*dr.friction, size=n) if dr.friction[1] > dr.friction[0] else np.full(n, dr.friction[0])
+    ms = rng.uniform(*dr.added_mass, size=n) if dr.added_mass[1] > dr.added_mass[0] else np.full(n, dr.added_mass[0])
+    models, layout = [], None
+    for f, m in zip(fr, ms, strict=True):
+        model, layout = build_model(cfg, float(f), float(m))
+        models.append(model)
+    assert layout is not None
+    return models, fr, ms, layout

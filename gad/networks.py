@@ -1,0 +1,95 @@
+"""Networks: MLPs, the actor-critic, the student's history encoder, running normalisation."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def mlp(sizes: list[int], act: type[nn.Module] = nn.ELU, out_act: bool = False) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for i in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2 or out_act:
+            layers.append(act())
+    return nn.Sequential(*layers)
+
+
+class RunningNorm(nn.Module):
+    """Running mean/variance normaliser (Chan's parallel update); its statistics are buffers (saved)."""
+
+    def __init__(self, dim: int, eps: float = 1e-5, clip: float = 10.0) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("var", torch.ones(dim))
+        self.register_buffer("count", torch.tensor(eps))
+        self.clip = clip
+        self.eps = eps
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        x = x.reshape(-1, x.shape[-1]).to(self.mean.dtype)
+        bm, bv, bc = x.mean(0), x.var(0, unbiased=False), x.shape[0]
+        delta = bm - self.mean
+        tot = self.count + bc
+        self.mean += delta * bc / tot
+        self.var = (self.var * self.count + bv * bc + delta**2 * self.count * bc / tot) / tot
+        self.count = tot
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.clamp((x - self.mean) / torch.sqrt(self.var + self.eps), -self.clip, self.clip)
+
+
+class HistoryEncoder(nn.Module):
+    """Partial-state encoder E: N-step history (N*D) -> context latent (paper, Asymmetric Actor-critic)."""
+
+    def __init__(self, frame_dim: int, history: int, latent: int = 32, hidden: tuple[int, ...] = (128, 64)) -> None:
+        super().__init__()
+        self.frame_dim, self.history = frame_dim, history
+        self.net = mlp([frame_dim * history, *hidden, latent])
+
+    def forward(self, hist: torch.Tensor) -> torch.Tensor:
+        return self.net(hist)
+
+
+class StudentActor(nn.Module):
+    """Student policy mean: [E(history), current obs, command] -> MLP -> action."""
+
+    def __init__(self, frame_dim: int, history: int, act_dim: int, hidden: tuple[int, ...] = (256, 128, 64), latent: int = 32) -> None:
+        super().__init__()
+        self.frame_dim, self.history = frame_dim, history
+        self.encoder = HistoryEncoder(frame_dim, history, latent)
+        self.head = mlp([latent + frame_dim + 3, *hidden, act_dim])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """x = concat(history (N*D), current (D), command (3))."""
+        h = x[:, : self.frame_dim * self.history]
+        cur = x[:, self.frame_dim * self.history :]
+        return self.head(torch.cat([self.encoder(h), cur], dim=-1))
+
+
+class ActorCritic(nn.Module):
+    """Gaussian policy with state-independent log std, and a value function (possibly asymmetric)."""
+
+    def __init__(self, actor: nn.Module, actor_dim: int, critic_dim: int, act_dim: int,
+                 critic_hidden: tuple[int, ...] = (256, 128, 64), init_std: float = 1.0) -> None:
+        super().__init__()
+        self.actor = actor
+        self.critic = mlp([critic_dim, *critic_hidden, 1])
+        self.log_std = nn.Parameter(torch.full((act_dim,), float(torch.log(torch.tensor(init_std)))))
+        self.actor_norm = RunningNorm(actor_dim)
+        self.critic_norm = RunningNorm(critic_dim)
+
+    def distribution(self, actor_obs: torch.Tensor) -> torch.distributions.Normal:
+        mu = self.actor(self.actor_norm(actor_obs))
+        return torch.distributions.Normal(mu, self.log_std.exp().expand_as(mu))
+
+    def act_mean(self, actor_obs: torch.Tensor) -> torch.Tensor:
+        return self.actor(self.actor_norm(actor_obs))
+
+    def value(self, critic_obs: torch.Tensor) -> torch.Tensor:
+        return self.critic(self.critic_norm(critic_obs)).squeeze(-1)
+
+
+def mlp_actor_critic(actor_dim: int, critic_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 128, 64)) -> ActorCritic:
+    return ActorCritic(mlp([actor_dim, *hidden, act_dim]), actor_dim, critic_dim, act_dim, hidden)
