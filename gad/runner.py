@@ -126,8 +126,6 @@ class OnPolicyRunner:
         for _ in range(t_len):
             a_obs, c_obs = m.actor_obs(obs), m.critic_obs(obs)
             with torch.no_grad():
-                ac.actor_norm.update(a_obs)
-                ac.critic_norm.update(c_obs)
                 dist = ac.distribution(a_obs)
                 act = dist.sample()
                 logp = dist.log_prob(act).sum(-1)
@@ -163,6 +161,9 @@ class OnPolicyRunner:
                 t1 = time.perf_counter()
                 torch.set_num_threads(self.run.torch_threads)
                 logs = self.ppo.update(st, last_v, self.method.extra_loss())
+                with torch.no_grad():  # after the update, so stored and recomputed means share one normaliser
+                    self.ac.actor_norm.update(st.actor_obs)
+                    self.ac.critic_norm.update(st.critic_obs)
                 logs.update(self.method.after_update(self.it))
                 t2 = time.perf_counter()
                 self.it += 1

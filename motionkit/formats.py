@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import pickle
 from pathlib import Path
@@ -18,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from motionkit.errors import MotionFormatError
-from motionkit.io_utils import atomic_write, atomic_write_bytes, atomic_write_text
+from motionkit.io_utils import atomic_write, atomic_write_bytes, atomic_write_text, npz_bytes
 from motionkit.robot import H1_JOINTS
 from motionkit.robot_motion import RobotMotion
 
@@ -50,9 +49,7 @@ def write_motion(motion: RobotMotion, path: str | Path, fmt: str = "npz") -> Pat
 
 
 def _npz_bytes(arrays: dict) -> bytes:
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return buf.getvalue()
+    return npz_bytes(arrays)
 
 
 def motion_npz_bytes(motion: RobotMotion) -> bytes:
@@ -93,8 +90,7 @@ def read_unitree_csv(path: str | Path, fps: float = 30.0) -> RobotMotion:
         except ValueError:
             raise MotionFormatError(f"{path}:{i}: non-numeric value") from None
     a = np.array(rows)
-    q = _xyzw_to_wxyz(a[:, 3:7])
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q = _xyzw_to_wxyz(a[:, 3:7])  # kept as written (Unitree's are unit to 1e-6), so read -> write is identical
     return RobotMotion(fps, a[:, :3], q, a[:, 7:], meta={"source": str(path), "format": "unitree-csv"})
 
 

@@ -121,8 +121,10 @@ class RetargetConfig:
     """Levenberg-Marquardt damping of the IK step."""
     velocity_limit_scale: float = 1.0
     """Fraction of the H1 joint speed limits the IK may use per frame."""
-    smoothing_sigma: float = 1.5
-    """Gaussian smoothing of the result in frames (0 = none)."""
+    target_smoothing_sigma: float = 1.0
+    """Gaussian smoothing of the source keypoints before IK, in frames (0 = none)."""
+    smoothing_sigma: float = 1.0
+    """Gaussian smoothing of the IK result in frames (0 = none); kept small so locked feet stay locked."""
     contact: ContactConfig = field(default_factory=ContactConfig)
     """Stance detection and foot locking."""
     skip_tpose: bool = True
@@ -139,7 +141,7 @@ PRESETS: dict[str, RetargetConfig] = {
     "lafan1": RetargetConfig(),
     "bandai": RetargetConfig(name="bandai", skip_tpose=False),
     # CMU at 120 fps: smaller per-frame motion, so one IK iteration suffices; wider smoothing.
-    "cmu": RetargetConfig(name="cmu", skip_tpose=False, iterations=1, smoothing_sigma=3.0),
+    "cmu": RetargetConfig(name="cmu", skip_tpose=False, iterations=1, target_smoothing_sigma=4.0, smoothing_sigma=4.0),
 }
 
 

@@ -78,6 +78,11 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> Targets:
         raise RetargetError(f"{motion.source}: the skeleton has no mapping to canonical joints")
     if motion.num_frames < 2:
         raise RetargetError(f"{motion.source}: clip has {motion.num_frames} frame(s); at least 2 are needed")
+    if cfg.target_smoothing_sigma > 0:
+        from scipy.ndimage import gaussian_filter1d
+
+        motion = motion.slice(0)
+        motion = Motion(**{**motion.__dict__, "positions_w": gaussian_filter1d(motion.positions_w, cfg.target_smoothing_sigma, axis=0, mode="nearest")})
     c = motion.canonical
     height = human_height(motion)
     scale = cfg.scale if cfg.scale is not None else h1.height / height

@@ -1,0 +1,202 @@
+"""Segment retargeted motion by velocity profile into style clips (paper Table vel_motion).
+
+Pure functions: a :class:`~motionkit.robot_motion.RobotMotion` and a
+:class:`SegmentConfig` in, a list of :class:`Segment` records out.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import uniform_filter1d
+
+from motionkit.errors import DatasetError
+from motionkit.retarget.contacts import runs
+from motionkit.robot_motion import RobotMotion
+from motionkit.rotations import quat_rotate_inv, yaw_of, yaw_quat
+
+Array = NDArray[np.float64]
+CHANNELS = ("vx", "vy", "wz")
+"""Velocity-profile channels: forward, lateral (heading frame, m/s), yaw rate (rad/s)."""
+
+
+@dataclass(frozen=True)
+class StyleBin:
+    """One style: a box in (vx, vy, wz) space. Ranges are [lo, hi]."""
+
+    name: str
+    vx: tuple[float, float]
+    vy: tuple[float, float] = (-0.5, 0.5)
+    wz: tuple[float, float] = (-1.0, 1.0)
+    description: str = ""
+
+    def contains(self, prof: Array) -> NDArray[np.bool_]:
+        """(T, 3) profile -> (T,) membership."""
+        ok = np.ones(prof.shape[0], bool)
+        for k, (lo, hi) in enumerate((self.vx, self.vy, self.wz)):
+            ok &= (prof[:, k] >= lo) & (prof[:, k] <= hi)
+        return ok
+
+
+DEFAULT_BINS: tuple[StyleBin, ...] = (
+    StyleBin("slow", (0.25, 1.0), (-0.4, 0.4), (-1.0, 1.0), "slow forward walk"),
+    StyleBin("medium", (1.15, 2.1), (-0.5, 0.5), (-1.0, 1.0), "medium forward walk"),
+    StyleBin("fast", (2.3, 4.5), (-1.0, 1.0), (-1.5, 1.5), "fast forward (running)"),
+    StyleBin("back", (-1.5, -0.3), (-0.45, 0.45), (-1.0, 1.0), "backward walk"),
+)
+"""Paper Table vel_motion classes with gaps between the forward ranges (no overlap)."""
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """How clips are cut."""
+
+    bins: tuple[StyleBin, ...] = DEFAULT_BINS
+    """The styles, in priority order (first match wins)."""
+    by: str = "vx"
+    """Primary channel whose kept ranges must not overlap between styles (``vx``; ``wz`` for turning)."""
+    window_s: float = 0.5
+    """Centred moving-average window of the velocity profile (s)."""
+    min_duration_s: float = 2.0
+    """Shortest clip kept, after trimming (s)."""
+    trim_s: float = 0.2
+    """Trimmed at each end of a window that borders a transition (s)."""
+    contact_min_run: int = 2
+    """Contact-label runs shorter than this (frames) are glitches that cut windows."""
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
+
+
+def load_segment_config(path: str | Path) -> SegmentConfig:
+    """A SegmentConfig from TOML: ``by``, ``window_s``, ... and ``[[bins]]`` tables."""
+    raw = tomllib.loads(Path(path).read_text())
+    bins = tuple(
+        StyleBin(b["name"], tuple(b["vx"]), tuple(b.get("vy", (-0.5, 0.5))), tuple(b.get("wz", (-1.0, 1.0))), b.get("description", ""))
+        for b in raw.pop("bins", [])
+    ) or DEFAULT_BINS
+    known = {f for f in SegmentConfig.__dataclass_fields__ if f != "bins"}
+    unknown = set(raw) - known
+    if unknown:
+        raise DatasetError(f"{path}: unknown segment config keys {sorted(unknown)}")
+    return SegmentConfig(bins=bins, **raw)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A style clip: frames [start, end) of a source motion."""
+
+    style: str
+    source: str
+    start: int
+    end: int
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)  # measured (min, max) per channel
+
+    @property
+    def frames(self) -> int:
+        return self.end - self.start
+
+
+def velocity_profile(motion: RobotMotion, window_s: float) -> Array:
+    """(T, 3) smoothed forward and lateral velocity in the heading frame, and yaw rate."""
+    dt = 1.0 / motion.fps
+    v_w = np.gradient(motion.root_pos_w, dt, axis=0)
+    yaw = np.unwrap(yaw_of(motion.root_quat_w))
+    v_h = quat_rotate_inv(yaw_quat(yaw), v_w)
+    wz = np.gradient(yaw, dt)
+    prof = np.stack([v_h[:, 0], v_h[:, 1], wz], -1)
+    w = max(1, int(round(window_s * motion.fps)))
+    return uniform_filter1d(prof, w, axis=0, mode="nearest") if w > 1 else prof
+
+
+def contact_glitches(contacts: NDArray[np.bool_] | None, min_run: int) -> NDArray[np.bool_] | None:
+    """(T,) frames inside contact-label runs (stance or swing) shorter than ``min_run``."""
+    if contacts is None:
+        return None
+    bad = np.zeros(contacts.shape[0], bool)
+    for k in range(contacts.shape[1]):
+        for val in (True, False):
+            for s, e in runs(contacts[:, k] == val):
+                if e - s < min_run and s > 0 and e < contacts.shape[0]:
+                    bad[s:e] = True
+    return bad
+
+
+def segment_motion(motion: RobotMotion, cfg: SegmentConfig, source: str = "") -> list[Segment]:
+    """Cut ``motion`` into style windows (see module doc)."""
+    if motion.num_frames < 2:
+        return []
+    prof = velocity_profile(motion, cfg.window_s)
+    label = np.full(motion.num_frames, -1)
+    for k in reversed(range(len(cfg.bins))):  # first bin has priority
+        label[cfg.bins[k].contains(prof)] = k
+    blocked = np.zeros(motion.num_frames, bool)
+    if motion.valid is not None:
+        blocked |= ~motion.valid
+    g = contact_glitches(motion.contacts, cfg.contact_min_run)
+    if g is not None:
+        blocked |= g
+    label[blocked] = -1
+    trim = int(round(cfg.trim_s * motion.fps))
+    min_len = int(np.ceil(cfg.min_duration_s * motion.fps))
+    out = []
+    for k, b in enumerate(cfg.bins):
+        for s, e in runs(label == k):
+            s2 = s + (trim if s > 0 else 0)
+            e2 = e - (trim if e < motion.num_frames else 0)
+            if e2 - s2 < max(min_len, 2):
+                continue
+            rng = {c: (float(prof[s2:e2, i].min()), float(prof[s2:e2, i].max())) for i, c in enumerate(CHANNELS)}
+            out.append(Segment(b.name, source, int(s2), int(e2), rng))
+    return sorted(out, key=lambda x: (x.start, x.style))
+
+
+@dataclass(frozen=True)
+class StyleSummary:
+    style: str
+    clips: int
+    seconds: float
+    ranges: dict[str, tuple[float, float]]
+
+
+def summarize(segments: list[Segment], fps_of: dict[str, float], cfg: SegmentConfig) -> list[StyleSummary]:
+    """Per-style totals and measured ranges (the paper's Table vel_motion layout)."""
+    out = []
+    for b in cfg.bins:
+        segs = [s for s in segments if s.style == b.name]
+        if not segs:
+            out.append(StyleSummary(b.name, 0, 0.0, {}))
+            continue
+        rng = {c: (min(s.ranges[c][0] for s in segs), max(s.ranges[c][1] for s in segs)) for c in CHANNELS}
+        out.append(StyleSummary(b.name, len(segs), sum(s.frames / fps_of[s.source] for s in segs), rng))
+    return out
+
+
+def overlaps(summary: list[StyleSummary], channel: str) -> list[tuple[str, str]]:
+    """Pairs of styles whose kept ``channel`` ranges overlap."""
+    have = [s for s in summary if s.clips]
+    bad = []
+    for i, a in enumerate(have):
+        for b in have[i + 1 :]:
+            (alo, ahi), (blo, bhi) = a.ranges[channel], b.ranges[channel]
+            if alo <= bhi and blo <= ahi:
+                bad.append((a.style, b.style))
+    return bad
+
+
+def format_summary(summary: list[StyleSummary]) -> str:
+    """A text table like the paper's velocity-profile table."""
+    lines = [f"{'style':8s} {'clips':>5s} {'seconds':>8s}  {'forward (m/s)':>18s}  {'lateral (m/s)':>18s}  {'yaw rate (rad/s)':>18s}"]
+    for s in summary:
+        if not s.clips:
+            lines.append(f"{s.style:8s} {0:5d} {0.0:8.1f}  {'-':>18s}  {'-':>18s}  {'-':>18s}")
+            continue
+        r = s.ranges
+        f = lambda c: f"[{r[c][0]:+.3f}, {r[c][1]:+.3f}]"
+        lines.append(f"{s.style:8s} {s.clips:5d} {s.seconds:8.1f}  {f('vx'):>18s}  {f('vy'):>18s}  {f('wz'):>18s}")
+    return "\n".join(lines)

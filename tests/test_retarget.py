@@ -1,0 +1,188 @@
+"""Retargeting: analytic (robot-shaped source), limits, contacts, formats, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from motionkit.errors import MotionFormatError, RetargetError
+from motionkit.formats import read_motion, read_unitree_csv, write_motion
+from motionkit.retarget import preset_for, retarget
+from motionkit.retarget.contacts import clean_mask, lock_weights, runs
+from motionkit.retarget.quality import evaluate
+from motionkit.robot import load_h1
+from motionkit.skeleton import CANONICAL_JOINTS, Motion, SkeletonMapping, load_bvh
+from motionkit.synthetic import GaitConfig, write_gait_bvh
+
+# canonical joint <- (H1 body or site, offset in its frame)
+ROBOT_POINTS = {
+    "pelvis": ("pelvis", (0.0, 0.0, 0.0)),
+    "left_hip": ("left_hip_pitch_link", (0.0, 0.0, 0.0)),
+    "right_hip": ("right_hip_pitch_link", (0.0, 0.0, 0.0)),
+    "left_knee": ("left_knee_link", (0.0, 0.0, 0.0)),
+    "right_knee": ("right_knee_link", (0.0, 0.0, 0.0)),
+    "left_ankle": ("left_ankle_link", (0.0, 0.0, 0.0)),
+    "right_ankle": ("right_ankle_link", (0.0, 0.0, 0.0)),
+    "left_toe": ("left_ankle_link", (0.15, 0.0, -0.05)),
+    "right_toe": ("right_ankle_link", (0.15, 0.0, -0.05)),
+    "spine": ("pelvis", (0.039468, 0.0, 0.2)),
+    "chest": ("torso_link", (0.039468, 0.0, 0.35)),
+    "neck": ("torso_link", (0.039468, 0.0, 0.5)),
+    "head": ("head", (0.0, 0.0, 0.0)),
+    "left_shoulder": ("left_shoulder_roll_link", (0.0, 0.0, 0.0)),
+    "right_shoulder": ("right_shoulder_roll_link", (0.0, 0.0, 0.0)),
+    "left_elbow": ("left_elbow_link", (0.0, 0.0, 0.0)),
+    "right_elbow": ("right_elbow_link", (0.0, 0.0, 0.0)),
+    "left_wrist": ("left_hand", (0.0, 0.0, 0.0)),
+    "right_wrist": ("right_hand", (0.0, 0.0, 0.0)),
+}
+
+
+def robot_shaped_motion(n: int = 60, fps: float = 30.0) -> tuple[Motion, np.ndarray]:
+    """A source made from the H1's own FK: standing, feet fixed, arms and knees moving."""
+    h1 = load_h1()
+    m, d = h1.model, mujoco.MjData(h1.model)
+    t = np.arange(n) / fps
+    qs = np.zeros((n, m.nq))
+    qs[:, 3] = 1.0
+    idx = {j: 7 + k for k, j in enumerate(h1.joint_names)}
+    bend = 0.25 + 0.15 * np.sin(2 * np.pi * 0.5 * t)
+    for side in ("left", "right"):
+        qs[:, idx[f"{side}_hip_pitch"]] = -bend
+        qs[:, idx[f"{side}_knee"]] = 2 * bend
+        qs[:, idx[f"{side}_ankle"]] = -bend
+        qs[:, idx[f"{side}_shoulder_pitch"]] = 0.4 * np.sin(2 * np.pi * 0.7 * t)
+        qs[:, idx[f"{side}_elbow"]] = 0.8 + 0.3 * np.sin(2 * np.pi * 0.5 * t)
+    qs[:, idx["left_shoulder_roll"]] = 0.2
+    qs[:, idx["right_shoulder_roll"]] = -0.2
+    pos = np.zeros((n, len(CANONICAL_JOINTS), 3))
+    for i in range(n):
+        d.qpos[:] = qs[i]
+        mujoco.mj_kinematics(m, d)
+        sole = min(d.site("left_sole").xpos[2], d.site("right_sole").xpos[2])
+        d.qpos[2] -= sole
+        qs[i, 2] = d.qpos[2]
+        mujoco.mj_kinematics(m, d)
+        for k, c in enumerate(CANONICAL_JOINTS):
+            name, off = ROBOT_POINTS[c]
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)
+            if sid >= 0:
+                xp, xm = d.site_xpos[sid], d.site_xmat[sid].reshape(3, 3)
+            else:
+                b = m.body(name).id
+                xp, xm = d.xpos[b], d.xmat[b].reshape(3, 3)
+            pos[i, k] = xp + xm @ np.array(off)
+    mapping = SkeletonMapping("h1_points", 1.0, "z", {c: c for c in CANONICAL_JOINTS})
+    quats = np.tile([1.0, 0, 0, 0], (n, len(CANONICAL_JOINTS), 1))
+    motion = Motion(CANONICAL_JOINTS, np.full(len(CANONICAL_JOINTS), -1), fps, np.zeros((19, 3)), pos, quats, "robot_shaped", mapping)
+    return motion, qs
+
+
+def test_robot_shaped_source_retargets_with_near_zero_error():
+    motion, _ = robot_shaped_motion()
+    cfg = dataclasses.replace(preset_for(None), scale=1.0, leg_scale=1.0, skip_tpose=False, smoothing_sigma=0.0)
+    r = retarget(motion, cfg)
+    q = evaluate(r, motion, cfg)
+    assert q["keypoint_err_legs_m"] < 0.01
+    assert q["keypoint_err_arms_m"] < 0.02
+    assert q["limit_violations"] == 0
+    assert q["penetration_max_m"] < 1e-6
+
+
+def test_limits_hold_on_a_clip_built_to_push_them(tmp_path):
+    # deep squat-walk at high speed and a sharp turn: IK would want knees and hips past their range
+    p = write_gait_bvh(tmp_path / "fast.bvh", GaitConfig(speed=3.5, duration=2.0, yaw_rate=2.5))
+    motion = load_bvh(p)
+    cfg = dataclasses.replace(preset_for("lafan1"), scale=0.6, leg_scale=1.4)  # proportions far off
+    r = retarget(motion, cfg)
+    h1 = load_h1()
+    assert (r.joint_pos >= h1.joint_limits[:, 0] - 1e-9).all() and (r.joint_pos <= h1.joint_limits[:, 1] + 1e-9).all()
+    dq = np.abs(np.diff(r.joint_pos, axis=0)) * r.fps
+    assert (dq <= h1.velocity_limits * 1.05 + 1e-6).all()
+
+
+def test_stance_feet_stay_put(tmp_path):
+    p = write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(speed=1.0, duration=4.0))
+    motion = load_bvh(p)
+    r = retarget(motion)
+    q = evaluate(r, motion)
+    assert q["stance_frac"] > 0.2
+    assert q["foot_slide_mps"] < 0.1
+    assert q["penetration_max_m"] < 0.01 and q["penetration_frac_gt_1cm"] == 0.0
+    assert q["limit_violations"] == 0
+
+
+def test_contact_helpers():
+    m = np.array([0, 1, 1, 0, 1, 1, 1, 0, 0, 0, 1, 0], bool)
+    assert runs(m) == [(1, 3), (4, 7), (10, 11)]
+    c = clean_mask(m, min_run=2, max_gap=1)
+    assert runs(c) == [(1, 7)]
+    w, owner = lock_weights(np.array([0, 0, 1, 1, 0, 0, 0], bool), blend_frames=2)
+    np.testing.assert_allclose(w, [1 / 3, 2 / 3, 1, 1, 2 / 3, 1 / 3, 0])
+    assert owner.tolist() == [0, 0, 0, 0, 0, 0, -1]
+
+
+def test_formats_round_trip(tmp_path):
+    motion, _ = robot_shaped_motion(20)
+    cfg = dataclasses.replace(preset_for(None), scale=1.0, leg_scale=1.0, skip_tpose=False)
+    r = retarget(motion, cfg)
+    for fmt, suffix in (("npz", ".npz"), ("unitree-csv", ".csv"), ("gmr-pkl", ".pkl"), ("mjlab-npz", ".mjlab.npz")):
+        path = write_motion(r, tmp_path / f"m{suffix}", fmt)
+        back = read_motion(path)
+        if fmt == "mjlab-npz":
+            assert back.fps == 50.0
+            continue
+        np.testing.assert_allclose(back.joint_pos, r.joint_pos, atol=1e-5)
+        np.testing.assert_allclose(back.root_pos_w, r.root_pos_w, atol=1e-5)
+        assert np.abs(np.abs(np.sum(back.root_quat_w * r.root_quat_w, -1)) - 1).max() < 1e-5
+    full = read_motion(tmp_path / "m.npz")
+    assert full.meta["config_sha256"] == r.meta["config_sha256"] and full.contacts is not None
+
+
+def test_unitree_csv_read_write_identical(tmp_path):
+    rows = np.random.default_rng(0).uniform(-1, 1, (5, 26))
+    rows[:, 3:7] /= np.linalg.norm(rows[:, 3:7], axis=1, keepdims=True)
+    text = "\n".join(",".join(f"{v:.6f}" for v in r) for r in rows) + "\n"
+    src = tmp_path / "u.csv"
+    src.write_text(text)
+    write_motion(read_unitree_csv(src), tmp_path / "back.csv", "unitree-csv")
+    assert (tmp_path / "back.csv").read_text() == text
+
+
+def test_bad_inputs(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("1,2,3\n")
+    with pytest.raises(MotionFormatError, match="columns"):
+        read_unitree_csv(bad)
+    motion, _ = robot_shaped_motion(2)
+    with pytest.raises(RetargetError, match="at least 2"):
+        retarget(motion.slice(0, 1), dataclasses.replace(preset_for(None), skip_tpose=False))
+    nomap = dataclasses.replace(motion, mapping=None)
+    with pytest.raises(RetargetError, match="mapping"):
+        retarget(nomap, preset_for(None))
+
+
+def test_cli_batch_reports_failures_and_skips_up_to_date(tmp_path, capsys):
+    from motionkit.cli import main
+
+    good = write_gait_bvh(tmp_path / "in" / "good.bvh", GaitConfig(duration=2.0))
+    (tmp_path / "in" / "broken.bvh").write_text("HIERARCHY\n")
+    out = tmp_path / "out"
+    assert main(["retarget", str(tmp_path / "in"), "--out", str(out)]) == 1
+    assert (out / "good.npz").is_file() and not (out / "broken.npz").exists()
+    assert "broken.bvh" in capsys.readouterr().err
+    assert main(["retarget", str(good), "--out", str(out)]) == 0
+    assert "1 up to date" in capsys.readouterr().out
+    assert not list(out.glob(".*tmp"))
+
+
+def test_cli_unwritable_output(tmp_path):
+    from motionkit.cli import main
+
+    good = write_gait_bvh(tmp_path / "g.bvh", GaitConfig(duration=1.0))
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["retarget", str(good), "--out", str(blocker / "sub")]) == 2
