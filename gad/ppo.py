@@ -41,6 +41,8 @@ class PPOConfig:
     """Gradient clipping."""
     clip_value: bool = True
     """Clip the value update around the old values."""
+    policy_coef: float = 1.0
+    """Weight of the surrogate loss (0 for pure supervised distillation such as DAgger)."""
 
 
 def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor, last_values: torch.Tensor,
@@ -129,7 +131,7 @@ class PPO:
                 values = self.ac.value(c_obs[idx])
                 losses = ppo_losses(new_logp, logp0[idx], adv_f[idx], values, v0[idx], ret_f[idx], c.clip, c.clip_value)
                 entropy = dist.entropy().sum(-1).mean()
-                loss = losses["surrogate"] + c.value_coef * losses["value"] - c.entropy_coef * entropy
+                loss = c.policy_coef * losses["surrogate"] + c.value_coef * losses["value"] - c.entropy_coef * entropy
                 if extra_loss is not None:
                     e = extra_loss(dist, aux[idx])
                     loss = loss + e

@@ -30,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--stage2-iter", type=int, default=None, help="curriculum switch iteration")
     p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds")
+    p.add_argument("--torch-threads", type=int, default=2, help="torch threads during updates")
     if kind == "student":
         p.add_argument("--method", default="gad", choices=METHODS)
         p.add_argument("--teacher", required=True, help="teacher checkpoint")
@@ -42,10 +43,12 @@ def main(argv: list[str] | None = None) -> int:
     from gad.runner import RunConfig
 
     env = EnvConfig(num_envs=a.envs, nthread=a.threads, seed=a.seed)
-    run = RunConfig(iterations=a.iterations, steps_per_env=a.steps, device=a.device, seed=a.seed, time_limit_s=a.time_limit,
+    run = RunConfig(iterations=a.iterations, steps_per_env=a.steps, device=a.device, seed=a.seed, time_limit_s=a.time_limit, torch_threads=a.torch_threads,
                     log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"))
     if a.stage2_iter is not None:
         run = dataclasses.replace(run, stage2_iter=a.stage2_iter)
+    elif kind == "student":
+        run = dataclasses.replace(run, stage2_iter=-1)  # env reward stages only matter to the teacher
     if kind == "teacher":
         from gad.teacher import TeacherConfig, train_teacher
 

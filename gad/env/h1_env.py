@@ -90,9 +90,15 @@ class H1Env:
     def qvel(self) -> np.ndarray:
         return self.state[:, 1 + self.nq : 1 + self.nq + self.nv]
 
+    command_sampler = None
+    """Optional ``f(rng, k) -> (k, 3)`` replacing uniform command sampling (style-aware students)."""
+
     def _sample_commands(self, ids: np.ndarray) -> None:
         c = self.cfg.commands
         k = len(ids)
+        if k and self.command_sampler is not None:
+            self.commands[ids] = self.command_sampler(self.rng, k)
+            return
         cmd = np.stack([self.rng.uniform(*c.vx, k), self.rng.uniform(*c.vy, k), self.rng.uniform(*c.wz, k)], -1)
         stand = self.rng.random(k) < self.cfg.standing_fraction
         cmd[stand] = 0.0

@@ -1,0 +1,134 @@
+"""AMP-style least-squares discriminators on transitions (s, s') of the 47-value feature.
+
+Paper (GAD):  min_D  E_real[(D - 1)^2] + E_student[(D + 1)^2] + lambda E_real[||grad D||^2]
+reward:       r_D = max(0, 1 - 0.25 (D - 1)^2)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from gad.networks import RunningNorm, mlp
+from motionkit.features import AMP_DIM
+
+
+@dataclass(frozen=True)
+class DiscConfig:
+    """Discriminator size and training."""
+
+    hidden: tuple[int, ...] = (256, 128)
+    """Hidden layer sizes."""
+    lr: float = 3e-4
+    """Adam learning rate."""
+    grad_penalty: float = 5.0
+    """lambda of the gradient penalty (on real samples only)."""
+    batch_size: int = 512
+    """Real and fake samples per discriminator step."""
+    steps_per_iter: int = 4
+    """Discriminator steps after each policy update."""
+    replay_size: int = 100_000
+    """Capacity of the student-transition replay buffer."""
+    logit_reg: float = 0.01
+    """L2 penalty on the output layer weights (AMP practice)."""
+
+
+def lsq_loss(d_real: torch.Tensor, d_fake: torch.Tensor) -> torch.Tensor:
+    """Least-squares GAN loss with targets +1 (real) and -1 (student)."""
+    return ((d_real - 1.0) ** 2).mean() + ((d_fake + 1.0) ** 2).mean()
+
+
+def style_reward(d: torch.Tensor) -> torch.Tensor:
+    """r = max(0, 1 - 0.25 (D - 1)^2)."""
+    return torch.clamp(1.0 - 0.25 * (d - 1.0) ** 2, min=0.0)
+
+
+class Discriminator(nn.Module):
+    """D(s, s' [, condition]) -> scalar. Inputs are normalised by running statistics of raw features."""
+
+    def __init__(self, cfg: DiscConfig = DiscConfig(), cond_dim: int = 0) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.cond_dim = cond_dim
+        self.norm = RunningNorm(AMP_DIM)
+        self.trunk = mlp([2 * AMP_DIM + cond_dim, *cfg.hidden], out_act=True)
+        self.out = nn.Linear(cfg.hidden[-1], 1)
+        self.opt = torch.optim.Adam(self.parameters(), lr=cfg.lr)
+
+    def forward(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
+        x = torch.cat([self.norm(s), self.norm(s_next)] + ([cond] if self.cond_dim else []), dim=-1)
+        return self.out(self.trunk(x)).squeeze(-1)
+
+    def gradient_penalty(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
+        """E ||d D / d(s, s')||^2 on the given (real) samples, w.r.t. the normalised inputs."""
+        a = self.norm(s).detach().requires_grad_(True)
+        b = self.norm(s_next).detach().requires_grad_(True)
+        x = torch.cat([a, b] + ([cond] if self.cond_dim else []), dim=-1)
+        d = self.out(self.trunk(x)).squeeze(-1)
+        (ga, gb) = torch.autograd.grad(d.sum(), (a, b), create_graph=True)
+        return (ga.pow(2).sum(-1) + gb.pow(2).sum(-1)).mean()
+
+    def loss(self, real: tuple, fake: tuple) -> dict[str, torch.Tensor]:
+        d_real = self(*real)
+        d_fake = self(*fake)
+        gp = self.gradient_penalty(*real)
+        l = lsq_loss(d_real, d_fake)
+        reg = self.out.weight.pow(2).sum()
+        total = l + self.cfg.grad_penalty * gp + self.cfg.logit_reg * reg
+        return {"total": total, "lsq": l, "gp": gp, "d_real": d_real.mean(), "d_fake": d_fake.mean()}
+
+    def update(self, real: tuple, fake: tuple) -> dict[str, float]:
+        """One optimiser step; the normaliser is fed the raw features of both batches first."""
+        with torch.no_grad():
+            self.norm.update(torch.cat([real[0], fake[0]]))
+        losses = self.loss(real, fake)
+        self.opt.zero_grad()
+        losses["total"].backward()
+        self.opt.step()
+        return {k: float(v.detach()) for k, v in losses.items()}
+
+    @torch.no_grad()
+    def reward(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
+        return style_reward(self(s, s_next, cond))
+
+
+class ReplayBuffer:
+    """FIFO of transitions (s, s', cond) as float32 tensors."""
+
+    def __init__(self, capacity: int, cond_dim: int = 0) -> None:
+        self.s = torch.zeros(capacity, AMP_DIM)
+        self.s2 = torch.zeros(capacity, AMP_DIM)
+        self.c = torch.zeros(capacity, cond_dim)
+        self.capacity, self.n, self.i = capacity, 0, 0
+
+    def add(self, s: torch.Tensor, s2: torch.Tensor, c: torch.Tensor | None = None) -> None:
+        k = s.shape[0]
+        idx = (torch.arange(k) + self.i) % self.capacity
+        self.s[idx], self.s2[idx] = s, s2
+        if c is not None and self.c.shape[1]:
+            self.c[idx] = c
+        self.i = (self.i + k) % self.capacity
+        self.n = min(self.n + k, self.capacity)
+
+    def sample(self, k: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, ...]:
+        idx = torch.randint(0, self.n, (k,), generator=gen)
+        return self.s[idx], self.s2[idx], self.c[idx]
+
+
+class ExpertSet:
+    """Fixed real transitions (teacher rollouts or mocap) with optional condition vectors."""
+
+    def __init__(self, s: np.ndarray, s2: np.ndarray, cond: np.ndarray | None = None) -> None:
+        self.s = torch.as_tensor(s, dtype=torch.float32)
+        self.s2 = torch.as_tensor(s2, dtype=torch.float32)
+        self.c = torch.as_tensor(cond, dtype=torch.float32) if cond is not None else torch.zeros(len(self.s), 0)
+
+    def __len__(self) -> int:
+        return self.s.shape[0]
+
+    def sample(self, k: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, ...]:
+        idx = torch.randint(0, len(self), (k,), generator=gen)
+        return self.s[idx], self.s2[idx], self.c[idx]

@@ -1,0 +1,74 @@
+"""PNG filmstrips of H1 motion with MuJoCo's offscreen renderer (``MUJOCO_GL=egl`` works on CPU)."""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from motionkit.io_utils import atomic_write_bytes
+from motionkit.robot_motion import RobotMotion
+
+
+def png_bytes(img: np.ndarray) -> bytes:
+    """Encode an (H, W, 3) uint8 image as PNG (no dependency beyond zlib)."""
+    h, w, _ = img.shape
+    raw = b"".join(b"\x00" + img[r].tobytes() for r in range(h))
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)) + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+
+
+def render_frames(motion: RobotMotion, frames: list[int], width: int = 320, height: int = 400) -> list[np.ndarray]:
+    """Images of the given frames, camera tracking the pelvis from the side-front."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    from motionkit.robot import h1_spec
+
+    spec = h1_spec(floor=True)
+    spec.visual.headlight.ambient = [0.5, 0.5, 0.5]
+    spec.visual.headlight.diffuse = [0.6, 0.6, 0.6]
+    for m in spec.materials:
+        if m.name == "black":
+            m.rgba = [0.22, 0.22, 0.25, 1.0]  # lift the black a little so it reads against the floor
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance, cam.azimuth, cam.elevation = 3.0, 135.0, -12.0
+    qpos = motion.qpos()
+    out = []
+    with mujoco.Renderer(model, height, width) as r:
+        for f in frames:
+            data.qpos[:] = qpos[f]
+            mujoco.mj_forward(model, data)
+            cam.lookat[:] = [qpos[f, 0], qpos[f, 1], 0.9]
+            r.update_scene(data, camera=cam)
+            out.append(r.render().copy())
+    return out
+
+
+def filmstrip(motion: RobotMotion, n: int = 6, **kw) -> np.ndarray:
+    """n evenly spaced frames side by side: (H, n*W, 3) uint8."""
+    idx = np.linspace(0, motion.num_frames - 1, n).round().astype(int).tolist()
+    return np.concatenate(render_frames(motion, idx, **kw), axis=1)
+
+
+def render_files(inputs: list[str], out: str | Path, frames: int = 6) -> list[Path]:
+    """CLI helper: one filmstrip PNG per motion file (``out`` is a .png path or a folder)."""
+    from motionkit.formats import read_motion
+
+    out = Path(out)
+    paths = []
+    for p in inputs:
+        m = read_motion(p)
+        dest = out if (out.suffix == ".png" and len(inputs) == 1) else out / (Path(p).name.split(".")[0] + ".png")
+        atomic_write_bytes(dest, png_bytes(filmstrip(m, frames)))
+        paths.append(dest)
+    return paths

@@ -1,0 +1,61 @@
+"""PPO pieces against hand-computed values; normaliser; checkpoint round trip."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from gad.networks import RunningNorm, mlp_actor_critic
+from gad.ppo import compute_gae, ppo_losses
+
+
+def test_gae_by_hand():
+    # two steps, one env, episode ends after step 0
+    r = torch.tensor([[1.0], [2.0]])
+    v = torch.tensor([[0.5], [1.0]])
+    d = torch.tensor([[True], [False]])
+    last = torch.tensor([3.0])
+    g, lam = 0.9, 0.8
+    adv, ret = compute_gae(r, v, d, last, g, lam)
+    # step 1: delta = 2 + 0.9*3 - 1 = 3.7 ; step 0 is terminal: delta = 1 - 0.5 = 0.5 (no bootstrap, no carry)
+    assert torch.allclose(adv[:, 0], torch.tensor([0.5, 3.7]))
+    # without the terminal: adv0 = 0.5 + 0.9*1.0 ... = (1 + 0.9*1 - 0.5) + 0.9*0.8*3.7
+    adv2, _ = compute_gae(r, v, torch.zeros_like(d), last, g, lam)
+    assert math.isclose(float(adv2[0, 0]), (1 + 0.9 * 1.0 - 0.5) + 0.9 * 0.8 * 3.7, rel_tol=1e-6)
+    assert torch.allclose(ret, adv + v)
+
+
+def test_ppo_losses_by_hand():
+    old = torch.tensor([0.0, 0.0])
+    new = torch.log(torch.tensor([1.5, 0.5]))  # ratios 1.5 and 0.5
+    adv = torch.tensor([1.0, -1.0])
+    v = torch.tensor([1.0, 0.0])
+    v_old = torch.tensor([0.0, 0.0])
+    ret = torch.tensor([2.0, 1.0])
+    out = ppo_losses(new, old, adv, v, v_old, ret, clip=0.2, clip_value=True)
+    # sample 0: min(1.5*1, 1.2*1) = 1.2 ; sample 1: min(0.5*-1, 0.8*-1) = -0.8 -> loss = -(1.2 - 0.8)/2
+    assert math.isclose(float(out["surrogate"]), -0.2, rel_tol=1e-6)
+    # value: clipped v0 = 0.2 -> max((1-2)^2, (0.2-2)^2) = 3.24 ; v1: max(1, 1) = 1 -> mean 2.12
+    assert math.isclose(float(out["value"]), 2.12, rel_tol=1e-6)
+
+
+def test_running_norm_converges_to_gaussian():
+    torch.manual_seed(0)
+    n = RunningNorm(3)
+    for _ in range(50):
+        n.update(torch.randn(1000, 3) * torch.tensor([1.0, 2.0, 0.5]) + torch.tensor([3.0, -1.0, 0.0]))
+    assert torch.allclose(n.mean, torch.tensor([3.0, -1.0, 0.0]), atol=0.05)
+    assert torch.allclose(n.var.sqrt(), torch.tensor([1.0, 2.0, 0.5]), atol=0.05)
+
+
+def test_checkpoint_round_trip_restores_normalisation(tmp_path):
+    ac = mlp_actor_critic(5, 7, 2, (16,))
+    ac.actor_norm.update(torch.randn(100, 5) * 4 + 2)
+    ac.critic_norm.update(torch.randn(100, 7) - 3)
+    torch.save(ac.state_dict(), tmp_path / "ck.pt")
+    ac2 = mlp_actor_critic(5, 7, 2, (16,))
+    ac2.load_state_dict(torch.load(tmp_path / "ck.pt"))
+    x = torch.randn(4, 5)
+    assert torch.allclose(ac.act_mean(x), ac2.act_mean(x))
+    assert torch.equal(ac.actor_norm.mean, ac2.actor_norm.mean) and torch.equal(ac.critic_norm.var, ac2.critic_norm.var)

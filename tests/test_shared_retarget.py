@@ -1,0 +1,68 @@
+"""Retarget every shared BVH; compare with Unitree's own retarget; segment into the four styles."""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from motionkit.formats import read_motion, read_unitree_csv, write_motion
+
+
+def _retarget_to(args: tuple[str, str]) -> str:
+    from motionkit.retarget import retarget
+    from motionkit.skeleton import load_bvh
+
+    src, out = args
+    write_motion(retarget(load_bvh(src)), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def retargeted(shared, tmp_path_factory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("retargeted")
+    files = sorted(shared.rglob("*.bvh"))
+    jobs = [(str(f), str(out / f"{f.parent.name}__{f.stem}.npz")) for f in files]
+    with ProcessPoolExecutor(2) as ex:
+        done = list(ex.map(_retarget_to, jobs))
+    return {Path(j[0]).stem: Path(d) for j, d in zip(jobs, done, strict=True)}
+
+
+def test_every_shared_file_meets_limit_and_penetration_targets(shared, retargeted):
+    from motionkit.retarget.quality import evaluate
+    from motionkit.skeleton import load_bvh
+
+    assert len(retargeted) >= 19
+    for f in sorted(shared.rglob("*.bvh")):
+        m = read_motion(retargeted[f.stem])
+        q = evaluate(m, load_bvh(f))
+        assert q["limit_violations"] == 0, f
+        assert q["penetration_max_m"] < 0.01 and q["penetration_frac_gt_1cm"] == 0.0, f
+
+
+def test_quality_against_unitree_on_dance1(shared, retargeted):
+    from motionkit.retarget.quality import evaluate
+    from motionkit.skeleton import load_bvh
+
+    src = load_bvh(shared / "lafan1" / "dance1_subject1.bvh")
+    ours = read_motion(retargeted["dance1_subject1"])
+    start = ours.meta["source_start_frame"]
+    theirs = read_unitree_csv(shared / "unitree_h1_csv" / "dance1_subject1.csv").slice(start, start + ours.num_frames)
+    a = evaluate(ours, src)
+    b = evaluate(theirs, src, source_start=start)
+    assert a["limit_violations"] == 0 and b["limit_violations"] > 0
+    assert a["foot_slide_mps"] <= 0.5 * b["foot_slide_mps"]
+    assert a["jerk_p95"] <= b["jerk_p95"]
+    assert a["keypoint_err_all_m"] <= 1.2 * b["keypoint_err_all_m"]
+
+
+def test_walks_segment_into_all_four_styles(retargeted, tmp_path):
+    from motionkit.dataset import build_dataset, input_entry
+    from motionkit.segment import SegmentConfig
+
+    inputs = [input_entry(retargeted[n]) for n in ("walk3_subject4_walk", "walk1_subject1_walk", "run2_subject4_run")]
+    res = build_dataset(inputs, SegmentConfig(), root=tmp_path)
+    styles = {k for k, v in res.manifest["styles"].items() if v["clips"]}
+    assert styles == {"slow", "medium", "fast", "back"}
+    assert res.manifest["overlaps"] == []

@@ -1,0 +1,106 @@
+"""Discriminators by hand, gradient penalty on real samples only, and a smoke iteration of every method."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from gad.discriminator import DiscConfig, Discriminator, lsq_loss, style_reward
+from motionkit.features import AMP_DIM
+
+
+def test_lsq_loss_and_reward_by_hand():
+    d_real = torch.tensor([1.0, 0.0])
+    d_fake = torch.tensor([-1.0, 1.0])
+    # real: (0^2 + 1^2)/2 = 0.5 ; fake: (0^2 + 2^2)/2 = 2
+    assert float(lsq_loss(d_real, d_fake)) == pytest.approx(2.5)
+    r = style_reward(torch.tensor([1.0, -1.0, 0.0, 5.0]))
+    assert r.tolist() == pytest.approx([1.0, 0.0, 0.75, 0.0])
+
+
+def test_gradient_penalty_uses_real_samples_only():
+    torch.manual_seed(0)
+    d = Discriminator(DiscConfig(hidden=(16,)))
+    real = (torch.randn(8, AMP_DIM), torch.randn(8, AMP_DIM), None)
+    fake = (torch.randn(8, AMP_DIM) * 10, torch.randn(8, AMP_DIM) * 10, None)
+    out = d.loss(real, fake)
+    assert float(out["gp"]) == pytest.approx(float(d.gradient_penalty(real[0], real[1])), rel=1e-6)
+    assert float(out["gp"]) != pytest.approx(float(d.gradient_penalty(fake[0], fake[1])), rel=1e-3)
+    # hand check on a linear discriminator: D = w . x  ->  ||grad||^2 = ||w||^2 for every sample
+    lin = Discriminator(DiscConfig(hidden=(4,)))
+    with torch.no_grad():
+        for p in lin.trunk.parameters():
+            p.zero_()
+        lin.out.weight.fill_(0.0)
+    assert float(lin.gradient_penalty(*real[:2])) == pytest.approx(0.0)
+
+
+def test_discriminator_separates_two_distributions():
+    torch.manual_seed(1)
+    d = Discriminator(DiscConfig(hidden=(64, 32), lr=1e-3, grad_penalty=0.1))
+    mu = torch.zeros(AMP_DIM)
+    mu[0] = 2.0
+    for _ in range(300):
+        real = (torch.randn(128, AMP_DIM) + mu, torch.randn(128, AMP_DIM) + mu, None)
+        fake = (torch.randn(128, AMP_DIM) - mu, torch.randn(128, AMP_DIM) - mu, None)
+        d.update(real, fake)
+    with torch.no_grad():
+        real = d(torch.randn(256, AMP_DIM) + mu, torch.randn(256, AMP_DIM) + mu).mean()
+        fake = d(torch.randn(256, AMP_DIM) - mu, torch.randn(256, AMP_DIM) - mu).mean()
+    assert real > 0.5 and fake < -0.5
+
+
+@pytest.fixture(scope="module")
+def tiny_assets(tmp_path_factory):
+    """A 2-iteration teacher and a tiny synthetic dataset."""
+    from gad.teacher import smoke_config, train_teacher
+    from motionkit.dataset import build_dataset, input_entry
+    from motionkit.formats import write_motion
+    from motionkit.robot_motion import RobotMotion
+    from motionkit.rotations import yaw_quat
+    from motionkit.segment import SegmentConfig
+
+    root = tmp_path_factory.mktemp("assets")
+    train_teacher(smoke_config(str(root / "teacher"), envs=4, iterations=1))
+    inputs = []
+    for name, v in (("slow", 0.6), ("fast", 3.0)):
+        n = 120
+        t = np.arange(n) / 30.0
+        pos = np.stack([v * t, np.zeros(n), np.full(n, 1.0)], -1)
+        m = RobotMotion(30.0, pos, yaw_quat(np.zeros(n)), 0.2 * np.sin(t)[:, None] * np.ones(19))
+        inputs.append(input_entry(write_motion(m, root / f"{name}.npz")))
+    ds = build_dataset(inputs, SegmentConfig(), root=root / "ds")
+    return root / "teacher" / "last.pt", ds.path
+
+
+@pytest.mark.parametrize("method", ["gad", "gad-sd", "dagger", "sd-motion", "sd-full", "dagger-style"])
+def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
+    import dataclasses
+
+    from gad.env import EnvConfig
+    from gad.runner import RunConfig
+    from gad.student import StudentConfig, load_student, train_student
+
+    teacher, ds = tiny_assets
+    cfg = StudentConfig(method=method, env=EnvConfig(num_envs=4), run=RunConfig(iterations=2, steps_per_env=8, log_dir=str(tmp_path), stage2_iter=-1),
+                        teacher_buffer_steps=20, clips=("slow", "fast"))
+    cfg = dataclasses.replace(cfg, disc=dataclasses.replace(cfg.disc, batch_size=16, hidden=(32,)))
+    train_student(cfg, teacher=str(teacher), dataset=str(ds))
+    ac, meta = load_student(str(tmp_path / "last.pt"))
+    assert meta["method"] == method
+    log = (tmp_path / "log.csv").read_text()
+    if method in ("gad", "sd-full", "gad-sd"):
+        assert "r_teacher" in log or "r_full" in log
+    if method in ("gad", "sd-motion", "dagger-style"):
+        assert "r_dataset" in log
+
+
+def test_evaluation_metrics_shape(tiny_assets):
+    from gad.evaluate import evaluate_policy, load_policy
+
+    teacher, _ = tiny_assets
+    ac, kind, _ = load_policy(str(teacher))
+    r, rec = evaluate_policy(ac, kind, episodes=2, max_steps=20, record_env=0)
+    assert 0 <= r.lin_track <= 10 and 0 <= r.ang_track <= 10 and 1 <= r.survival <= 20
+    assert rec is not None and rec["qpos"].shape[1] == 26
