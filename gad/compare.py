@@ -17,12 +17,21 @@ from gad.evaluate import HEADER, evaluate_policy, load_policy
 
 DISTILL_ROWS = ("teacher", "dagger", "gad-sd")
 COMPARE_ROWS = ("sd-motion", "sd-full", "dagger-style", "gad")
-NAMES = {"teacher": "Teacher", "dagger": "DAgger", "gad-sd": "GAD-SD", "sd-motion": "SD-Motion", "sd-full": "SD-Full",
-         "dagger-style": "DAgger+Style", "gad": "GAD (ours)"}
+NAMES = {
+    "teacher": "Teacher",
+    "dagger": "DAgger",
+    "gad-sd": "GAD-SD",
+    "sd-motion": "SD-Motion",
+    "sd-full": "SD-Full",
+    "dagger-style": "DAgger+Style",
+    "gad": "GAD (ours)",
+}
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m gad.compare", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m gad.compare", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("checkpoints", nargs="+")
     p.add_argument("--episodes", type=int, default=32)
     p.add_argument("--seed", type=int, default=12345)
@@ -34,7 +43,10 @@ def main(argv: list[str] | None = None) -> int:
         key = meta.get("method", "teacher") if kind == "student" else "teacher"
         r, _ = evaluate_policy(ac, kind, a.episodes, a.seed, DISTILL_COMMANDS)
         results[key] = r
-    for title, rows in (("Distillation (paper Table distill)", DISTILL_ROWS), ("Comparison (paper Table comparison)", COMPARE_ROWS)):
+    for title, rows in (
+        ("Distillation (paper Table distill)", DISTILL_ROWS),
+        ("Comparison (paper Table comparison)", COMPARE_ROWS),
+    ):
         have = [k for k in rows if k in results]
         if not have:
             continue

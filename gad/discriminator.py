@@ -75,10 +75,10 @@ class Discriminator(nn.Module):
         d_real = self(*real)
         d_fake = self(*fake)
         gp = self.gradient_penalty(*real)
-        l = lsq_loss(d_real, d_fake)
+        lsq = lsq_loss(d_real, d_fake)
         reg = self.out.weight.pow(2).sum()
-        total = l + self.cfg.grad_penalty * gp + self.cfg.logit_reg * reg
-        return {"total": total, "lsq": l, "gp": gp, "d_real": d_real.mean(), "d_fake": d_fake.mean()}
+        total = lsq + self.cfg.grad_penalty * gp + self.cfg.logit_reg * reg
+        return {"total": total, "lsq": lsq, "gp": gp, "d_real": d_real.mean(), "d_fake": d_fake.mean()}
 
     def update(self, real: tuple, fake: tuple) -> dict[str, float]:
         """One optimiser step; the normaliser is fed the raw features of both batches first."""

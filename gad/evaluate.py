@@ -55,8 +55,15 @@ def load_policy(path: str) -> tuple[ActorCritic, str, dict]:
     return load_teacher(path), "privileged", meta
 
 
-def evaluate_policy(ac: ActorCritic, kind: str, episodes: int = 32, seed: int = 12345, commands: CommandRanges = DISTILL_COMMANDS,
-                    max_steps: int = 1000, record_env: int | None = None) -> tuple[EvalResult, dict | None]:
+def evaluate_policy(
+    ac: ActorCritic,
+    kind: str,
+    episodes: int = 32,
+    seed: int = 12345,
+    commands: CommandRanges = DISTILL_COMMANDS,
+    max_steps: int = 1000,
+    record_env: int | None = None,
+) -> tuple[EvalResult, dict | None]:
     """Run the fixed evaluation; optionally record env ``record_env``'s trajectory for viewing."""
     from gad.student import actor_input
 
@@ -94,7 +101,13 @@ def evaluate_policy(ac: ActorCritic, kind: str, episodes: int = 32, seed: int = 
         if not alive.any():
             break
     horizon = max_steps * dt
-    result = EvalResult(float(np.mean(lin / horizon)), float(np.mean(ang / horizon)), float(length.mean()), float(np.mean(energy / horizon)), episodes)
+    result = EvalResult(
+        float(np.mean(lin / horizon)),
+        float(np.mean(ang / horizon)),
+        float(length.mean()),
+        float(np.mean(energy / horizon)),
+        episodes,
+    )
     return result, ({k: np.array(v) for k, v in rec.items()} if rec else None)
 
 
@@ -125,7 +138,6 @@ def main(argv: list[str] | None = None) -> int:
 
         Path(a.json).write_text(json.dumps(out, indent=1))
     return 0
-
 
 
 if __name__ == "__main__":

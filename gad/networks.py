@@ -18,6 +18,10 @@ def mlp(sizes: list[int], act: type[nn.Module] = nn.ELU, out_act: bool = False) 
 class RunningNorm(nn.Module):
     """Running mean/variance normaliser (Chan's parallel update); its statistics are buffers (saved)."""
 
+    mean: torch.Tensor
+    var: torch.Tensor
+    count: torch.Tensor
+
     def __init__(self, dim: int, eps: float = 1e-5, clip: float = 10.0) -> None:
         super().__init__()
         self.register_buffer("mean", torch.zeros(dim))
@@ -55,7 +59,9 @@ class HistoryEncoder(nn.Module):
 class StudentActor(nn.Module):
     """Student policy mean: [E(history), current obs, command] -> MLP -> action."""
 
-    def __init__(self, frame_dim: int, history: int, act_dim: int, hidden: tuple[int, ...] = (256, 128, 64), latent: int = 32) -> None:
+    def __init__(
+        self, frame_dim: int, history: int, act_dim: int, hidden: tuple[int, ...] = (256, 128, 64), latent: int = 32
+    ) -> None:
         super().__init__()
         self.frame_dim, self.history = frame_dim, history
         self.encoder = HistoryEncoder(frame_dim, history, latent)
@@ -71,8 +77,15 @@ class StudentActor(nn.Module):
 class ActorCritic(nn.Module):
     """Gaussian policy with state-independent log std, and a value function (possibly asymmetric)."""
 
-    def __init__(self, actor: nn.Module, actor_dim: int, critic_dim: int, act_dim: int,
-                 critic_hidden: tuple[int, ...] = (256, 128, 64), init_std: float = 1.0) -> None:
+    def __init__(
+        self,
+        actor: nn.Module,
+        actor_dim: int,
+        critic_dim: int,
+        act_dim: int,
+        critic_hidden: tuple[int, ...] = (256, 128, 64),
+        init_std: float = 1.0,
+    ) -> None:
         super().__init__()
         self.actor = actor
         self.critic = mlp([critic_dim, *critic_hidden, 1])

@@ -45,8 +45,9 @@ class PPOConfig:
     """Weight of the surrogate loss (0 for pure supervised distillation such as DAgger)."""
 
 
-def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor, last_values: torch.Tensor,
-                gamma: float, lam: float) -> tuple[torch.Tensor, torch.Tensor]:
+def compute_gae(
+    rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor, last_values: torch.Tensor, gamma: float, lam: float
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Advantages and returns. rewards, values, dones (T, N); last_values (N,).
 
     ``dones[t]`` means the episode ended at step t, so step t+1's value is not used.
@@ -64,8 +65,16 @@ def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor
     return adv, adv + values
 
 
-def ppo_losses(new_logp: torch.Tensor, old_logp: torch.Tensor, adv: torch.Tensor, values: torch.Tensor,
-               old_values: torch.Tensor, returns: torch.Tensor, clip: float, clip_value: bool) -> dict[str, torch.Tensor]:
+def ppo_losses(
+    new_logp: torch.Tensor,
+    old_logp: torch.Tensor,
+    adv: torch.Tensor,
+    values: torch.Tensor,
+    old_values: torch.Tensor,
+    returns: torch.Tensor,
+    clip: float,
+    clip_value: bool,
+) -> dict[str, torch.Tensor]:
     """Clipped surrogate loss and (clipped) value loss, as means over the batch."""
     ratio = torch.exp(new_logp - old_logp)
     surr = -torch.min(ratio * adv, torch.clamp(ratio, 1 - clip, 1 + clip) * adv).mean()

@@ -74,7 +74,10 @@ class Method:
 
 
 class OnPolicyRunner:
-    def __init__(self, env: H1Env, ac: ActorCritic, method: Method, run: RunConfig, ppo: PPOConfig = PPOConfig(), meta: dict | None = None) -> None:
+    def __init__(
+        self, env: H1Env, ac: ActorCritic, method: Method, run: RunConfig, ppo: PPOConfig | None = None, meta: dict | None = None
+    ) -> None:
+        ppo = ppo or PPOConfig()
         self.env, self.ac, self.method, self.run, self.ppo_cfg = env, ac, method, run, ppo
         self.ppo = PPO(ac, ppo)
         self.it = 0
@@ -136,8 +139,17 @@ class OnPolicyRunner:
             for k, val in sh.items():
                 shaping[k] = shaping.get(k, 0.0) + val / t_len
             r = r + self.ppo_cfg.gamma * v * res.timeout.float()
-            st.add(actor_obs=a_obs, critic_obs=c_obs, actions=act, mu=dist.mean, logp=logp, values=v, rewards=r, dones=res.done,
-                   aux=aux if aux is not None else torch.zeros_like(act))
+            st.add(
+                actor_obs=a_obs,
+                critic_obs=c_obs,
+                actions=act,
+                mu=dist.mean,
+                logp=logp,
+                values=v,
+                rewards=r,
+                dones=res.done,
+                aux=aux if aux is not None else torch.zeros_like(act),
+            )
             if "episode" in res.info:
                 for k, val in res.info["episode"].items():
                     ep.setdefault(k, []).extend(np.asarray(val).tolist())
@@ -151,7 +163,9 @@ class OnPolicyRunner:
         writer = None
         f = open(log_path, "a", newline="")
         t_start = time.perf_counter()
-        (self.dir / "config.json").write_text(json.dumps({"run": asdict(self.run), "ppo": asdict(self.ppo_cfg), **self.meta}, indent=1, default=str))
+        (self.dir / "config.json").write_text(
+            json.dumps({"run": asdict(self.run), "ppo": asdict(self.ppo_cfg), **self.meta}, indent=1, default=str)
+        )
         try:
             while self.it < self.run.iterations:
                 if self.run.stage2_iter >= 0 and self.it >= self.run.stage2_iter:
@@ -168,25 +182,41 @@ class OnPolicyRunner:
                 t2 = time.perf_counter()
                 self.it += 1
                 steps = st.rewards.numel()
-                row = {"iteration": self.it, "steps": self.it * steps, "stage": self.env.stage,
-                       "collect_s": round(t1 - t0, 3), "update_s": round(t2 - t1, 3), "steps_per_s": round(steps / (t2 - t0), 1),
-                       "mean_reward": float(st.rewards.mean()), **{k: round(v, 5) for k, v in logs.items()},
-                       **{f"shape_{k}": round(v, 5) for k, v in info["shaping"].items()}}
+                row = {
+                    "iteration": self.it,
+                    "steps": self.it * steps,
+                    "stage": self.env.stage,
+                    "collect_s": round(t1 - t0, 3),
+                    "update_s": round(t2 - t1, 3),
+                    "steps_per_s": round(steps / (t2 - t0), 1),
+                    "mean_reward": float(st.rewards.mean()),
+                    **{k: round(v, 5) for k, v in logs.items()},
+                    **{f"shape_{k}": round(v, 5) for k, v in info["shaping"].items()},
+                }
                 eps = info["episodes"]
                 if eps:
                     row["episodes"] = len(eps["length"])
                     for k, vals in eps.items():
                         row[f"ep_{k}"] = round(float(np.mean(vals)), 4)
                 if writer is None:
-                    writer = csv.DictWriter(f, fieldnames=sorted(set(row) | {f"ep_rew_{k}" for k in _all_terms()} | {"episodes", "ep_length", "ep_return"}), extrasaction="ignore")
+                    writer = csv.DictWriter(
+                        f,
+                        fieldnames=sorted(
+                            set(row) | {f"ep_rew_{k}" for k in _all_terms()} | {"episodes", "ep_length", "ep_return"}
+                        ),
+                        extrasaction="ignore",
+                    )
                     if f.tell() == 0:
                         writer.writeheader()
                 writer.writerow(row)
                 f.flush()
                 if self.it % 10 == 0 or self.it == 1:
-                    print(f"it {self.it:5d}  steps/s {row['steps_per_s']:7.0f}  reward {row['mean_reward']:+.4f}  "
-                          f"ep_len {row.get('ep_length', float('nan')):6.1f}  lin {row.get('ep_rew_tracking_lin_vel', float('nan')):.3f}  "
-                          f"ang {row.get('ep_rew_tracking_ang_vel', float('nan')):.3f}  lr {self.ppo.lr:.1e}", flush=True)
+                    print(
+                        f"it {self.it:5d}  steps/s {row['steps_per_s']:7.0f}  reward {row['mean_reward']:+.4f}  "
+                        f"ep_len {row.get('ep_length', float('nan')):6.1f}  lin {row.get('ep_rew_tracking_lin_vel', float('nan')):.3f}  "
+                        f"ang {row.get('ep_rew_tracking_ang_vel', float('nan')):.3f}  lr {self.ppo.lr:.1e}",
+                        flush=True,
+                    )
                 if self.it % self.run.save_every == 0:
                     self.save()
                 if self.run.time_limit_s and time.perf_counter() - t_start > self.run.time_limit_s:

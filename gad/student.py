@@ -111,7 +111,9 @@ class StyleTable:
         return sample
 
 
-def teacher_transitions(teacher: ActorCritic, env_cfg: EnvConfig, steps: int, cache: Path | None, sampler=None) -> tuple[np.ndarray, np.ndarray]:
+def teacher_transitions(
+    teacher: ActorCritic, env_cfg: EnvConfig, steps: int, cache: Path | None, sampler=None
+) -> tuple[np.ndarray, np.ndarray]:
     """(s, s') AMP pairs of the teacher acting deterministically; cached to ``cache`` if given."""
     if cache is not None and cache.is_file():
         with np.load(cache) as z:
@@ -138,8 +140,15 @@ def teacher_transitions(teacher: ActorCritic, env_cfg: EnvConfig, steps: int, ca
 class StudentMethod(Method):
     """Reward shaping, discriminators and imitation losses of every student method."""
 
-    def __init__(self, cfg: StudentConfig, env: H1Env, teacher: ActorCritic, teacher_set: ExpertSet | None,
-                 mocap: ExpertSet | None, styles: StyleTable | None) -> None:
+    def __init__(
+        self,
+        cfg: StudentConfig,
+        env: H1Env,
+        teacher: ActorCritic,
+        teacher_set: ExpertSet | None,
+        mocap: ExpertSet | None,
+        styles: StyleTable | None,
+    ) -> None:
         self.cfg, self.env, self.teacher, self.styles = cfg, env, teacher, styles
         self.gen = torch.Generator().manual_seed(cfg.run.seed)
         ncond = len(styles.names) if styles else 0
@@ -151,7 +160,12 @@ class StudentMethod(Method):
         if m in USES_DATASET_D:
             if mocap is None:
                 raise ValueError(f"method {m} needs a motionkit dataset (--dataset)")
-            self.discs["dataset"] = (Discriminator(cfg.disc, ncond), mocap, ReplayBuffer(cfg.disc.replay_size, ncond), cfg.w_dataset)
+            self.discs["dataset"] = (
+                Discriminator(cfg.disc, ncond),
+                mocap,
+                ReplayBuffer(cfg.disc.replay_size, ncond),
+                cfg.w_dataset,
+            )
         if m == "sd-full":
             if mocap is None or teacher_set is None:
                 raise ValueError("sd-full needs teacher rollouts and a dataset")
@@ -256,8 +270,13 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
     if cfg.method in USES_TEACHER_D or cfg.method == "sd-full":
         key = hashlib.sha256(Path(teacher).read_bytes()).hexdigest()[:12]
         cache = Path(teacher).parent / f"teacher_amp_{key}_{cfg.teacher_buffer_steps}_{ds_id or 'uniform'}.npz"
-        s, s2 = teacher_transitions(teacher_ac, replace(cfg.env, seed=cfg.env.seed + 1000), cfg.teacher_buffer_steps,
-                                    cache if cfg.teacher_source == "cache" else None, sampler)
+        s, s2 = teacher_transitions(
+            teacher_ac,
+            replace(cfg.env, seed=cfg.env.seed + 1000),
+            cfg.teacher_buffer_steps,
+            cache if cfg.teacher_source == "cache" else None,
+            sampler,
+        )
         teacher_set = ExpertSet(s, s2)
     env = H1Env(cfg.env)
     env.command_sampler = sampler
@@ -269,8 +288,16 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
         ac.log_std.requires_grad_(False)
         ppo = replace(ppo, policy_coef=0.0, entropy_coef=0.0, value_coef=0.0, adaptive_lr=False, lr=1e-3)
     method = StudentMethod(cfg, env, teacher_ac, teacher_set, mocap, styles)
-    meta = {"kind": "student", "method": cfg.method, "teacher": str(teacher), "dataset": ds_id, "clips": list(styles.names) if styles else [],
-            "history": cfg.env.history, "w_teacher": cfg.w_teacher, "w_dataset": cfg.w_dataset}
+    meta = {
+        "kind": "student",
+        "method": cfg.method,
+        "teacher": str(teacher),
+        "dataset": ds_id,
+        "clips": list(styles.names) if styles else [],
+        "history": cfg.env.history,
+        "w_teacher": cfg.w_teacher,
+        "w_dataset": cfg.w_dataset,
+    }
     runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=meta)
     if resume:
         runner.load(resume)

@@ -33,7 +33,9 @@ def build_teacher(cfg: TeacherConfig) -> tuple[H1Env, ActorCritic]:
 def train_teacher(cfg: TeacherConfig, resume: str | None = None) -> OnPolicyRunner:
     torch.manual_seed(cfg.run.seed)
     env, ac = build_teacher(cfg)
-    runner = OnPolicyRunner(env, ac, Method(), cfg.run, cfg.ppo, meta={"kind": "teacher", "hidden": cfg.hidden, "env": repr(cfg.env)})
+    runner = OnPolicyRunner(
+        env, ac, Method(), cfg.run, cfg.ppo, meta={"kind": "teacher", "hidden": cfg.hidden, "env": repr(cfg.env)}
+    )
     if resume:
         runner.load(resume)
     runner.learn()
@@ -52,4 +54,7 @@ def load_teacher(path: str, hidden: tuple[int, ...] = (256, 128, 64)) -> ActorCr
 
 def smoke_config(log_dir: str, envs: int = 8, iterations: int = 2) -> TeacherConfig:
     """A tiny configuration for tests and demos."""
-    return TeacherConfig(env=EnvConfig(num_envs=envs), run=replace(RunConfig(), iterations=iterations, steps_per_env=8, log_dir=log_dir, save_every=1))
+    return TeacherConfig(
+        env=EnvConfig(num_envs=envs),
+        run=replace(RunConfig(), iterations=iterations, steps_per_env=8, log_dir=log_dir, save_every=1),
+    )

@@ -1,8 +1,8 @@
 """``python -m gad.train``: train the teacher or a student.
 
-    python -m gad.train teacher --envs 64 --iterations 1000
-    python -m gad.train --clips slow,medium,fast,back --dataset processed/datasets/ID --teacher runs/teacher/last.pt
-    python -m gad.train --method dagger --teacher runs/teacher/last.pt
+python -m gad.train teacher --envs 64 --iterations 1000
+python -m gad.train --clips slow,medium,fast,back --dataset processed/datasets/ID --teacher runs/teacher/last.pt
+python -m gad.train --method dagger --teacher runs/teacher/last.pt
 """
 
 from __future__ import annotations
@@ -19,7 +19,9 @@ def main(argv: list[str] | None = None) -> int:
     kind = "teacher" if argv[:1] == ["teacher"] else "student"
     if kind == "teacher":
         argv = argv[1:]
-    p = argparse.ArgumentParser(prog="python -m gad.train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m gad.train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--envs", type=int, default=64, help="parallel environments")
     p.add_argument("--iterations", type=int, default=1000, help="PPO iterations")
     p.add_argument("--steps", type=int, default=24, help="steps per env per iteration")
@@ -43,8 +45,15 @@ def main(argv: list[str] | None = None) -> int:
     from gad.runner import RunConfig
 
     env = EnvConfig(num_envs=a.envs, nthread=a.threads, seed=a.seed)
-    run = RunConfig(iterations=a.iterations, steps_per_env=a.steps, device=a.device, seed=a.seed, time_limit_s=a.time_limit, torch_threads=a.torch_threads,
-                    log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"))
+    run = RunConfig(
+        iterations=a.iterations,
+        steps_per_env=a.steps,
+        device=a.device,
+        seed=a.seed,
+        time_limit_s=a.time_limit,
+        torch_threads=a.torch_threads,
+        log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"),
+    )
     if a.stage2_iter is not None:
         run = dataclasses.replace(run, stage2_iter=a.stage2_iter)
     elif kind == "student":

@@ -103,7 +103,7 @@ def _parse_hierarchy(header: str, path: str) -> list[BvhJoint]:
     while i < len(toks):
         tok, line = toks[i]
         if tok in ("ROOT", "JOINT"):
-            (name, nline), = need(2)[1:]
+            ((name, nline),) = need(2)[1:]
             if tok == "ROOT" and (joints or stack):
                 raise BvhError(path, line, "only one ROOT is supported")
             if tok == "JOINT" and not stack:

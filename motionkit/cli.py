@@ -65,8 +65,12 @@ def cmd_info(a: argparse.Namespace) -> int:
         v = np.gradient(pel, 1.0 / m.fps, axis=0)
         v_h = quat_rotate_inv(yaw_quat(yaw), v)
         speed = np.linalg.norm(v[:, :2], axis=1)
-        info["root_speed_mps"] = {"mean": round(float(speed.mean()), 4), "median": round(float(np.median(speed)), 4),
-                                  "p95": round(float(np.percentile(speed, 95)), 4), "max": round(float(speed.max()), 4)}
+        info["root_speed_mps"] = {
+            "mean": round(float(speed.mean()), 4),
+            "median": round(float(np.median(speed)), 4),
+            "p95": round(float(np.percentile(speed, 95)), 4),
+            "max": round(float(speed.max()), 4),
+        }
         info["forward_speed_median_mps"] = round(float(np.median(v_h[:, 0])), 4)
     if a.json:
         print(json.dumps(info, indent=1))
@@ -145,8 +149,10 @@ def cmd_retarget(a: argparse.Namespace) -> int:
                 failures.append((j[0], str(exc)))
             _progress(k, len(jobs), Path(j[0]).name, t0)
     el = time.perf_counter() - t0
-    print(f"retargeted {len(jobs) - len(failures)} file(s), {frames} frames in {el:.1f} s ({frames / max(el, 1e-9):.0f} frames/s); "
-          f"{skipped} up to date; {len(failures)} failed -> {out_dir}")
+    print(
+        f"retargeted {len(jobs) - len(failures)} file(s), {frames} frames in {el:.1f} s ({frames / max(el, 1e-9):.0f} frames/s); "
+        f"{skipped} up to date; {len(failures)} failed -> {out_dir}"
+    )
     for src, msg in failures:
         print(f"FAILED {src}: {msg}", file=sys.stderr)
     return 1 if failures else 0
@@ -194,8 +200,10 @@ def cmd_segment(a: argparse.Namespace) -> int:
     print(res.summary_text)
     if res.manifest["overlaps"]:
         print(f"WARNING: styles with overlapping {by} ranges: {res.manifest['overlaps']}")
-    print(f"dataset {res.dataset_id} {'written' if res.created else 'already up to date'} at {res.path} "
-          f"({len(res.manifest['clips'])} clips from {len(inputs)} motions, {frames} frames, {frames / max(el, 1e-9):.0f} frames/s)")
+    print(
+        f"dataset {res.dataset_id} {'written' if res.created else 'already up to date'} at {res.path} "
+        f"({len(res.manifest['clips'])} clips from {len(inputs)} motions, {frames} frames, {frames / max(el, 1e-9):.0f} frames/s)"
+    )
     return 0
 
 
@@ -266,7 +274,9 @@ def cmd_urdf(a: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="motionkit", description="Human mocap to clean, versioned humanoid (Unitree H1) training data.")
+    p = argparse.ArgumentParser(
+        prog="motionkit", description="Human mocap to clean, versioned humanoid (Unitree H1) training data."
+    )
     sub = p.add_subparsers(dest="cmd", required=True)
 
     s = sub.add_parser("info", help="summary of a BVH file")

@@ -27,12 +27,18 @@ from motionkit.formats import motion_npz_bytes, read_motion
 from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file
 from motionkit.robot import H1_JOINTS
 from motionkit.robot_motion import RobotMotion
-from motionkit.segment import SegmentConfig, Segment, format_summary, overlaps, segment_motion, summarize
+from motionkit.segment import Segment, SegmentConfig, format_summary, overlaps, segment_motion, summarize
 
 SCHEMA_VERSION = 1
 SUPPORTED_SCHEMAS = (1,)
 DEFAULT_ROOT = Path("processed/datasets")
-STYLE_ALIASES = {"slow_forward": "slow", "medium_forward": "medium", "fast_forward": "fast", "move_backward": "back", "backward": "back"}
+STYLE_ALIASES = {
+    "slow_forward": "slow",
+    "medium_forward": "medium",
+    "fast_forward": "fast",
+    "move_backward": "back",
+    "backward": "back",
+}
 
 
 @dataclass(frozen=True)
@@ -68,7 +74,9 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
         for s in segment_motion(m, cfg, name):
             segs.append((s, m, sha))
     if not segs:
-        raise DatasetError(f"no clip of at least {cfg.min_duration_s} s falls in any style bin ({', '.join(b.name for b in cfg.bins)})")
+        raise DatasetError(
+            f"no clip of at least {cfg.min_duration_s} s falls in any style bin ({', '.join(b.name for b in cfg.bins)})"
+        )
     fps_of = {name: m.fps for name, m, _ in inputs}
     summary = summarize([s for s, _, _ in segs], fps_of, cfg)
     files: dict[str, bytes] = {}
@@ -77,19 +85,38 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
     counters: dict[str, int] = {}
     for s, m, sha in segs:
         clip = m.slice(s.start, s.end)
-        clip = RobotMotion(clip.fps, clip.root_pos_w, clip.root_quat_w, clip.joint_pos, clip.joint_names, clip.contacts, clip.valid,
-                           {"style": s.style, "source": s.source, "start": s.start, "end": s.end})
+        clip = RobotMotion(
+            clip.fps,
+            clip.root_pos_w,
+            clip.root_quat_w,
+            clip.joint_pos,
+            clip.joint_names,
+            clip.contacts,
+            clip.valid,
+            {"style": s.style, "source": s.source, "start": s.start, "end": s.end},
+        )
         k = counters.get(s.style, 0)
         counters[s.style] = k + 1
         fname = f"clips/{s.style}_{k:03d}.npz"
         data = motion_npz_bytes(clip)
         files[fname] = data
         per_style[s.style].append(clip)
-        clips_meta.append({
-            "file": fname, "sha256": sha256_bytes(data), "style": s.style, "source": s.source, "source_sha256": sha,
-            "start": s.start, "end": s.end, "frames": s.frames, "fps": m.fps,
-            "vx_range": list(s.ranges["vx"]), "vy_range": list(s.ranges["vy"]), "wz_range": list(s.ranges["wz"]),
-        })
+        clips_meta.append(
+            {
+                "file": fname,
+                "sha256": sha256_bytes(data),
+                "style": s.style,
+                "source": s.source,
+                "source_sha256": sha,
+                "start": s.start,
+                "end": s.end,
+                "frames": s.frames,
+                "fps": m.fps,
+                "vx_range": list(s.ranges["vx"]),
+                "vy_range": list(s.ranges["vy"]),
+                "wz_range": list(s.ranges["wz"]),
+            }
+        )
     amp_arrays: dict[str, np.ndarray] = {}
     amp_counts = {}
     all_s = []
@@ -104,7 +131,9 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
         all_s.append(buf)
     from motionkit.features import TransitionBuffer
 
-    merged = TransitionBuffer(np.concatenate([b.s for b in all_s]), np.concatenate([b.s_next for b in all_s]), np.concatenate([b.clip for b in all_s]))
+    merged = TransitionBuffer(
+        np.concatenate([b.s for b in all_s]), np.concatenate([b.s_next for b in all_s]), np.concatenate([b.clip for b in all_s])
+    )
     mean, std = normalisation(merged)
     amp_arrays["mean"] = mean.astype(np.float32)
     amp_arrays["std"] = std.astype(np.float32)
@@ -125,7 +154,9 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
         "styles": {
             s.style: {
                 "bin": {"vx": list(b.vx), "vy": list(b.vy), "wz": list(b.wz)},
-                "clips": s.clips, "seconds": round(s.seconds, 6), "transitions": amp_counts.get(s.style, 0),
+                "clips": s.clips,
+                "seconds": round(s.seconds, 6),
+                "transitions": amp_counts.get(s.style, 0),
                 "ranges": {c: list(r) for c, r in s.ranges.items()},
             }
             for s, b in zip(summary, cfg.bins, strict=True)
@@ -138,8 +169,13 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
     return manifest, files, format_summary(summary), overlap
 
 
-def build_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig, root: str | Path = DEFAULT_ROOT,
-                  feature_fps: float = 50.0, out: str | Path | None = None) -> BuildResult:
+def build_dataset(
+    inputs: list[tuple[str, RobotMotion, str]],
+    cfg: SegmentConfig,
+    root: str | Path = DEFAULT_ROOT,
+    feature_fps: float = 50.0,
+    out: str | Path | None = None,
+) -> BuildResult:
     """Plan and write a dataset atomically. ``out`` overrides ``root/<id>``."""
     manifest, files, text, _ = plan_dataset(inputs, cfg, feature_fps)
     did = manifest["dataset_id"]
@@ -228,7 +264,9 @@ def load_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT, verify: bool 
     man = _read_manifest(path)
     ver = man.get("schema_version")
     if ver not in SUPPORTED_SCHEMAS:
-        raise DatasetError(f"{path}: dataset schema version {ver!r} is not supported by this motionkit (supports {SUPPORTED_SCHEMAS})")
+        raise DatasetError(
+            f"{path}: dataset schema version {ver!r} is not supported by this motionkit (supports {SUPPORTED_SCHEMAS})"
+        )
     if verify:
         if dataset_id_of(man) != man.get("dataset_id"):
             raise DatasetError(f"{path}: manifest.json was modified (its content no longer hashes to id {man.get('dataset_id')})")
@@ -251,8 +289,14 @@ def list_datasets(root: str | Path = DEFAULT_ROOT) -> list[dict]:
     for d in sorted(r.iterdir()) if r.is_dir() else []:
         if (d / "manifest.json").is_file() and not d.name.startswith("."):
             m = _read_manifest(d)
-            out.append({"id": m.get("dataset_id"), "path": str(d), "styles": {k: v["clips"] for k, v in m["styles"].items()},
-                        "inputs": len(m["inputs"])})
+            out.append(
+                {
+                    "id": m.get("dataset_id"),
+                    "path": str(d),
+                    "styles": {k: v["clips"] for k, v in m["styles"].items()},
+                    "inputs": len(m["inputs"]),
+                }
+            )
     return out
 
 

@@ -93,7 +93,9 @@ def resample(motion: RobotMotion, fps: float) -> RobotMotion:
     nearest = np.clip(np.rint(u).astype(int), 0, motion.num_frames - 1)
     contacts = None if motion.contacts is None else motion.contacts[nearest]
     valid = None if motion.valid is None else (motion.valid[i0] & motion.valid[i1])
-    return RobotMotion(fps, lerp(motion.root_pos_w), rq, lerp(motion.joint_pos), motion.joint_names, contacts, valid, dict(motion.meta))
+    return RobotMotion(
+        fps, lerp(motion.root_pos_w), rq, lerp(motion.joint_pos), motion.joint_names, contacts, valid, dict(motion.meta)
+    )
 
 
 def motion_features(motion: RobotMotion) -> Array:

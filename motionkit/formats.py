@@ -158,13 +158,15 @@ def read_motion(path: str | Path, fps: float | None = None) -> RobotMotion:
         with open(path, "rb") as f:
             g = pickle.load(f)
         try:
-            return RobotMotion(float(g["fps"]), np.asarray(g["root_pos"]), _xyzw_to_wxyz(np.asarray(g["root_rot"])), np.asarray(g["dof_pos"]))
+            return RobotMotion(
+                float(g["fps"]), np.asarray(g["root_pos"]), _xyzw_to_wxyz(np.asarray(g["root_rot"])), np.asarray(g["dof_pos"])
+            )
         except KeyError as exc:
             raise MotionFormatError(f"{path}: GMR pickle without {exc}") from None
     if name.endswith(".mjlab.npz"):
         with np.load(path) as z:
-            f = float(np.asarray(z["fps"]).ravel()[0])
-            return RobotMotion(f, z["body_pos_w"][:, 1], z["body_quat_w"][:, 1], z["joint_pos"])
+            rate = float(np.asarray(z["fps"]).ravel()[0])
+            return RobotMotion(rate, z["body_pos_w"][:, 1], z["body_quat_w"][:, 1], z["joint_pos"])
     if name.endswith(".npz"):
         with np.load(path, allow_pickle=False) as z:
             if "root_pos_w" not in z:

@@ -110,9 +110,7 @@ def h1_spec(path: str | Path | None = None, *, floor: bool = False) -> mujoco.Mj
             raise RobotModelError(f"H1 MJCF has no body {body!r}")
         b.add_site(name=name, pos=list(pos), size=[0.01, 0.01, 0.01])
     if floor:
-        spec.worldbody.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.3, 0.3, 0.35, 1]
-        )
+        spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.3, 0.3, 0.35, 1])
     return spec
 
 
@@ -244,7 +242,7 @@ def export_urdf(path: str | Path | None = None) -> str:
         out.append(f'      <mass value="{m.body_mass[b]:.9g}"/>')
         i = inertia
         out.append(
-            f'      <inertia ixx="{i[0,0]:.9g}" ixy="{i[0,1]:.9g}" ixz="{i[0,2]:.9g}" iyy="{i[1,1]:.9g}" iyz="{i[1,2]:.9g}" izz="{i[2,2]:.9g}"/>'
+            f'      <inertia ixx="{i[0, 0]:.9g}" ixy="{i[0, 1]:.9g}" ixz="{i[0, 2]:.9g}" iyy="{i[1, 1]:.9g}" iyz="{i[1, 2]:.9g}" izz="{i[2, 2]:.9g}"/>'
         )
         out.append("    </inertial>")
         for g in range(m.ngeom):
@@ -274,7 +272,9 @@ def export_urdf(path: str | Path | None = None) -> str:
             )
             out.append("  </joint>")
         else:
-            out.append(f'  <joint name="{name}_fixed" type="fixed">{origin}<parent link="{parent}"/><child link="{name}"/></joint>')
+            out.append(
+                f'  <joint name="{name}_fixed" type="fixed">{origin}<parent link="{parent}"/><child link="{name}"/></joint>'
+            )
     for s in range(m.nsite):
         sname = m.site(s).name
         if sname not in H1_SITES:

@@ -34,7 +34,9 @@ class RobotMotion:
     def __post_init__(self) -> None:
         t = self.root_pos_w.shape[0]
         if self.root_pos_w.shape != (t, 3) or self.root_quat_w.shape != (t, 4):
-            raise MotionFormatError(f"root arrays must be (T, 3) and (T, 4), got {self.root_pos_w.shape}, {self.root_quat_w.shape}")
+            raise MotionFormatError(
+                f"root arrays must be (T, 3) and (T, 4), got {self.root_pos_w.shape}, {self.root_quat_w.shape}"
+            )
         if self.joint_pos.shape != (t, len(self.joint_names)):
             raise MotionFormatError(f"joint_pos must be (T, {len(self.joint_names)}), got {self.joint_pos.shape}")
         for name, a in (("root_pos_w", self.root_pos_w), ("root_quat_w", self.root_quat_w), ("joint_pos", self.joint_pos)):
@@ -60,8 +62,14 @@ class RobotMotion:
         c = None if self.contacts is None else self.contacts[start:end]
         v = None if self.valid is None else self.valid[start:end]
         return RobotMotion(
-            self.fps, self.root_pos_w[start:end], self.root_quat_w[start:end], self.joint_pos[start:end],
-            self.joint_names, c, v, dict(self.meta),
+            self.fps,
+            self.root_pos_w[start:end],
+            self.root_quat_w[start:end],
+            self.joint_pos[start:end],
+            self.joint_names,
+            c,
+            v,
+            dict(self.meta),
         )
 
     @staticmethod

@@ -76,10 +76,19 @@ class SegmentConfig:
 def load_segment_config(path: str | Path) -> SegmentConfig:
     """A SegmentConfig from TOML: ``by``, ``window_s``, ... and ``[[bins]]`` tables."""
     raw = tomllib.loads(Path(path).read_text())
-    bins = tuple(
-        StyleBin(b["name"], tuple(b["vx"]), tuple(b.get("vy", (-0.5, 0.5))), tuple(b.get("wz", (-1.0, 1.0))), b.get("description", ""))
-        for b in raw.pop("bins", [])
-    ) or DEFAULT_BINS
+    bins = (
+        tuple(
+            StyleBin(
+                b["name"],
+                tuple(b["vx"]),
+                tuple(b.get("vy", (-0.5, 0.5))),
+                tuple(b.get("wz", (-1.0, 1.0))),
+                b.get("description", ""),
+            )
+            for b in raw.pop("bins", [])
+        )
+        or DEFAULT_BINS
+    )
     known = {f for f in SegmentConfig.__dataclass_fields__ if f != "bins"}
     unknown = set(raw) - known
     if unknown:
@@ -106,7 +115,7 @@ def velocity_profile(motion: RobotMotion, window_s: float) -> Array:
     """(T, 3) smoothed forward and lateral velocity in the heading frame, and yaw rate."""
     dt = 1.0 / motion.fps
     v_w = np.gradient(motion.root_pos_w, dt, axis=0)
-    yaw = np.unwrap(yaw_of(motion.root_quat_w))
+    yaw = np.asarray(np.unwrap(yaw_of(motion.root_quat_w)), dtype=np.float64)
     v_h = quat_rotate_inv(yaw_quat(yaw), v_w)
     wz = np.gradient(yaw, dt)
     prof = np.stack([v_h[:, 0], v_h[:, 1], wz], -1)
@@ -191,12 +200,13 @@ def overlaps(summary: list[StyleSummary], channel: str) -> list[tuple[str, str]]
 
 def format_summary(summary: list[StyleSummary]) -> str:
     """A text table like the paper's velocity-profile table."""
-    lines = [f"{'style':8s} {'clips':>5s} {'seconds':>8s}  {'forward (m/s)':>18s}  {'lateral (m/s)':>18s}  {'yaw rate (rad/s)':>18s}"]
+    lines = [
+        f"{'style':8s} {'clips':>5s} {'seconds':>8s}  {'forward (m/s)':>18s}  {'lateral (m/s)':>18s}  {'yaw rate (rad/s)':>18s}"
+    ]
     for s in summary:
         if not s.clips:
             lines.append(f"{s.style:8s} {0:5d} {0.0:8.1f}  {'-':>18s}  {'-':>18s}  {'-':>18s}")
             continue
-        r = s.ranges
-        f = lambda c: f"[{r[c][0]:+.3f}, {r[c][1]:+.3f}]"
-        lines.append(f"{s.style:8s} {s.clips:5d} {s.seconds:8.1f}  {f('vx'):>18s}  {f('vy'):>18s}  {f('wz'):>18s}")
+        cells = [f"[{s.ranges[c][0]:+.3f}, {s.ranges[c][1]:+.3f}]" for c in CHANNELS]
+        lines.append(f"{s.style:8s} {s.clips:5d} {s.seconds:8.1f}  " + "  ".join(f"{x:>18s}" for x in cells))
     return "\n".join(lines)

@@ -78,8 +78,7 @@ def load_mapping(path: str | Path) -> SkeletonMapping:
     missing = [c for c in CANONICAL_JOINTS if c not in joints]
     if unknown or missing:
         raise SkeletonMappingError(
-            f"{p}: mapping must name exactly the canonical joints {list(CANONICAL_JOINTS)}; "
-            f"missing {missing}, unknown {unknown}"
+            f"{p}: mapping must name exactly the canonical joints {list(CANONICAL_JOINTS)}; missing {missing}, unknown {unknown}"
         )
     up = str(raw.get("up_axis", "y")).lower()
     if up not in UP_AXES:
@@ -132,8 +131,7 @@ def resolve_mapping(mapping: str | Path | SkeletonMapping | None, joint_names, p
     miss = m.missing_in(joint_names)
     if miss:
         raise SkeletonMappingError(
-            f"{path}: mapping {m.name!r} names joints the file does not have: {miss}; "
-            f"the file has {list(joint_names)}"
+            f"{path}: mapping {m.name!r} names joints the file does not have: {miss}; the file has {list(joint_names)}"
         )
     return m
 
@@ -369,10 +367,17 @@ def chain_height(motion: Motion) -> float:
     def seg(a: str, b: str) -> float:
         return float(np.median(np.linalg.norm(c[a] - c[b], axis=-1)))
 
-    leg = 0.5 * (seg("left_hip", "left_knee") + seg("left_knee", "left_ankle") + seg("right_hip", "right_knee") + seg("right_knee", "right_ankle"))
+    leg = 0.5 * (
+        seg("left_hip", "left_knee")
+        + seg("left_knee", "left_ankle")
+        + seg("right_hip", "right_knee")
+        + seg("right_knee", "right_ankle")
+    )
     # ankle height above the floor: median over frames of the lower ankle
     ankle = float(np.median(np.minimum(c["left_ankle"][:, 2], c["right_ankle"][:, 2])))
-    hip_to_pelvis = 0.5 * float(np.median(np.abs(c["left_hip"][:, 2] - c["pelvis"][:, 2]) + np.abs(c["right_hip"][:, 2] - c["pelvis"][:, 2])))
+    hip_to_pelvis = 0.5 * float(
+        np.median(np.abs(c["left_hip"][:, 2] - c["pelvis"][:, 2]) + np.abs(c["right_hip"][:, 2] - c["pelvis"][:, 2]))
+    )
     trunk = seg("pelvis", "spine") + seg("spine", "chest") + seg("chest", "neck") + seg("neck", "head")
     return leg + ankle + hip_to_pelvis + trunk
 

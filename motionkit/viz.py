@@ -70,12 +70,18 @@ def log_source(rr, motion: Motion, root: str = "source") -> None:
     """Joints as points and bones as line segments, per frame."""
     t, j = motion.positions_w.shape[:2]
     idx = _time_columns(rr, t, motion.fps)
-    rr.send_columns(f"{root}/skeleton/joints", indexes=idx,
-                    columns=rr.Points3D.columns(positions=motion.positions_w.reshape(-1, 3)).partition(lengths=[j] * t))
+    rr.send_columns(
+        f"{root}/skeleton/joints",
+        indexes=idx,
+        columns=rr.Points3D.columns(positions=motion.positions_w.reshape(-1, 3)).partition(lengths=[j] * t),
+    )
     kids = np.flatnonzero(motion.parents >= 0)
     seg = np.stack([motion.positions_w[:, motion.parents[kids]], motion.positions_w[:, kids]], axis=2)  # (T, B, 2, 3)
-    rr.send_columns(f"{root}/skeleton/bones", indexes=idx,
-                    columns=rr.LineStrips3D.columns(strips=list(seg.reshape(-1, 2, 3))).partition(lengths=[len(kids)] * t))
+    rr.send_columns(
+        f"{root}/skeleton/bones",
+        indexes=idx,
+        columns=rr.LineStrips3D.columns(strips=list(seg.reshape(-1, 2, 3))).partition(lengths=[len(kids)] * t),
+    )
     rr.log(f"{root}/skeleton/joints", rr.Points3D.from_fields(radii=0.02, colors=[SKELETON_COLOR]), static=True)
     rr.log(f"{root}/skeleton/bones", rr.LineStrips3D.from_fields(radii=0.01, colors=[SKELETON_COLOR]), static=True)
     pel = motion.positions_w[:, 0]
@@ -129,7 +135,11 @@ def log_robot(rr, motion: RobotMotion, root: str) -> np.ndarray:
     idx = _time_columns(rr, t, motion.fps)
     for k, (g, verts, faces, normals, rgba) in enumerate(geoms):
         path = f"{root}/robot/geom_{g:02d}"
-        rr.log(path, rr.Mesh3D(vertex_positions=verts, triangle_indices=faces, vertex_normals=normals, albedo_factor=rgba), static=True)
+        rr.log(
+            path,
+            rr.Mesh3D(vertex_positions=verts, triangle_indices=faces, vertex_normals=normals, albedo_factor=rgba),
+            static=True,
+        )
         rr.send_columns(path, indexes=idx, columns=rr.Transform3D.columns(translation=pos[:, k], quaternion=_xyzw(quat[:, k])))
     rr.send_columns(f"{root}/pelvis", indexes=idx, columns=rr.Transform3D.columns(translation=motion.root_pos_w))
     return pos
@@ -147,12 +157,22 @@ def log_plots(rr, motion: RobotMotion, name: str, command: np.ndarray | None = N
             rr.send_columns(f"plots/velocity/{name}/{ch}_cmd", indexes=idx, columns=rr.Scalars.columns(scalars=command[:, k]))
     if motion.contacts is not None:
         for k, side in enumerate(("left", "right")):
-            rr.send_columns(f"plots/contacts/{name}/{side}", indexes=idx,
-                            columns=rr.Scalars.columns(scalars=motion.contacts[:, k].astype(float) + (0.0 if k == 0 else 1.1)))
+            rr.send_columns(
+                f"plots/contacts/{name}/{side}",
+                indexes=idx,
+                columns=rr.Scalars.columns(scalars=motion.contacts[:, k].astype(float) + (0.0 if k == 0 else 1.1)),
+            )
 
 
-def record(path: str | Path, *, source: Motion | None = None, retargeted: RobotMotion | None = None,
-           rollout: RobotMotion | None = None, rollout_command: np.ndarray | None = None, app_id: str = "motionkit") -> dict:
+def record(
+    path: str | Path,
+    *,
+    source: Motion | None = None,
+    retargeted: RobotMotion | None = None,
+    rollout: RobotMotion | None = None,
+    rollout_command: np.ndarray | None = None,
+    app_id: str = "motionkit",
+) -> dict:
     """Write an .rrd with any subset of the three views. Returns frame count and seconds taken."""
     rr, _ = _rr()
     t0 = time.perf_counter()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: offscreen rendering on CPU
+
 import pytest
 
 SHARED_ENV = "MOTIONKIT_SHARED_DATA"

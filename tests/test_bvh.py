@@ -45,7 +45,9 @@ def test_two_joint_fk_is_analytic():
     # frame 0: root at (0.1, 0.2, 0.3) rotated 90 deg about Z: child offset (1, 0, 0) -> (0, 1, 0)
     np.testing.assert_allclose(m.positions_w[0, 0], [0.1, 0.2, 0.3], atol=1e-12)
     np.testing.assert_allclose(m.positions_w[0, 1], [0.1, 1.2, 0.3], atol=1e-12)
-    np.testing.assert_allclose(matrix_from_quat(m.quats_w[0, 1]), Rotation.from_euler("z", 90, degrees=True).as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(
+        matrix_from_quat(m.quats_w[0, 1]), Rotation.from_euler("z", 90, degrees=True).as_matrix(), atol=1e-12
+    )
     # frame 1: only the elbow rolls about X: position unchanged, orientation is that roll
     np.testing.assert_allclose(m.positions_w[1, 1], [1.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(m.quats_w[1, 1], [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0], atol=1e-12)

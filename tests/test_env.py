@@ -7,21 +7,44 @@ import pytest
 import torch
 
 from gad.env import EnvConfig, H1Env
+from gad.env.config import RewardConfig
 from gad.env.observations import PRIVILEGED_DIM, PRIVILEGED_LAYOUT, STUDENT_DIM, STUDENT_LAYOUT
 from gad.env.rewards import TERMS, StepData, active_weights, compute_rewards
-from gad.env.config import RewardConfig
 from motionkit.features import AMP_DIM
 
 
 def _data(n=3, **kw) -> StepData:
     z = lambda *s: np.zeros((n, *s))
     base = dict(
-        command=z(3), lin_vel_b=z(3), ang_vel_b=z(3), lin_vel_h=z(3), ang_vel_w=z(3), projected_gravity=np.tile([0, 0, -1.0], (n, 1)),
-        roll_pitch=z(2), base_height=np.full(n, 1.0), feet_z=z(2), feet_vel_xy=z(2, 2), feet_y_h=np.tile([0.2, -0.2], (n, 1)),
-        contact=np.ones((n, 2), bool), contact_force=np.full((n, 2), 250.0), first_contact=np.zeros((n, 2), bool), air_time=z(2),
-        stance_mask=np.ones((n, 2)), q=z(19), qd=z(19), qdd=z(19), q_default=np.zeros(19), q_ref=z(19),
-        q_limits=np.tile([-1.0, 1.0], (19, 1)), tau=z(19), tau_last=z(19), tau_last2=z(19), action=z(19), action_last=z(19),
-        action_last2=z(19), fell=np.zeros(n, bool),
+        command=z(3),
+        lin_vel_b=z(3),
+        ang_vel_b=z(3),
+        lin_vel_h=z(3),
+        ang_vel_w=z(3),
+        projected_gravity=np.tile([0, 0, -1.0], (n, 1)),
+        roll_pitch=z(2),
+        base_height=np.full(n, 1.0),
+        feet_z=z(2),
+        feet_vel_xy=z(2, 2),
+        feet_y_h=np.tile([0.2, -0.2], (n, 1)),
+        contact=np.ones((n, 2), bool),
+        contact_force=np.full((n, 2), 250.0),
+        first_contact=np.zeros((n, 2), bool),
+        air_time=z(2),
+        stance_mask=np.ones((n, 2)),
+        q=z(19),
+        qd=z(19),
+        qdd=z(19),
+        q_default=np.zeros(19),
+        q_ref=z(19),
+        q_limits=np.tile([-1.0, 1.0], (19, 1)),
+        tau=z(19),
+        tau_last=z(19),
+        tau_last2=z(19),
+        action=z(19),
+        action_last=z(19),
+        action_last2=z(19),
+        fell=np.zeros(n, bool),
     )
     base.update(kw)
     return StepData(**base)
@@ -29,7 +52,9 @@ def _data(n=3, **kw) -> StepData:
 
 def test_reward_terms_by_hand():
     c = RewardConfig()
-    d = _data(command=np.array([[1.0, 0.0, 0.5]] * 3), lin_vel_h=np.array([[0.8, 0.1, 0.0]] * 3), ang_vel_w=np.array([[0, 0, 0.2]] * 3))
+    d = _data(
+        command=np.array([[1.0, 0.0, 0.5]] * 3), lin_vel_h=np.array([[0.8, 0.1, 0.0]] * 3), ang_vel_w=np.array([[0, 0, 0.2]] * 3)
+    )
     e2 = 0.2**2 + 0.1**2
     np.testing.assert_allclose(TERMS["tracking_lin_vel"](d, c), np.exp(-e2 / 0.1))
     np.testing.assert_allclose(TERMS["tracking_ang_vel"](d, c), np.exp(-(0.3**2) / 0.1))
@@ -53,7 +78,11 @@ def test_observation_layouts_and_history():
     o = env.obs
     assert STUDENT_DIM == sum(n for _, n in STUDENT_LAYOUT) == 65
     assert PRIVILEGED_DIM == sum(n for _, n in PRIVILEGED_LAYOUT)
-    assert o["student"].shape == (4, 65) and o["student_history"].shape == (4, 3 * 65) and o["privileged"].shape == (4, PRIVILEGED_DIM)
+    assert (
+        o["student"].shape == (4, 65)
+        and o["student_history"].shape == (4, 3 * 65)
+        and o["privileged"].shape == (4, PRIVILEGED_DIM)
+    )
     r = env.step(np.zeros((4, 19)))
     h = r.obs["student_history"].reshape(4, 3, 65)
     assert torch.allclose(h[:, -1], r.obs["student"])
@@ -82,7 +111,7 @@ def test_amp_pairs_never_straddle_a_reset():
 
 def test_timeouts_are_flagged_separately():
     env = H1Env(EnvConfig(num_envs=2, episode_steps=5, seed=0))
-    for i in range(5):
+    for _ in range(5):
         r = env.step(np.zeros((2, 19)))
     assert r.done.all() and r.timeout.all()
 
@@ -95,7 +124,7 @@ def test_same_seed_same_first_iterations(tmp_path):
         cfg = smoke_config(str(tmp_path / f"r{k}"), envs=4, iterations=2)
         train_teacher(cfg)
         logs.append((tmp_path / f"r{k}" / "log.csv").read_text().splitlines())
-    strip = lambda lines: [",".join(c for j, c in enumerate(l.split(",")) if j not in _timing_cols(lines[0])) for l in lines]
+    strip = lambda lines: [",".join(c for j, c in enumerate(row.split(",")) if j not in _timing_cols(lines[0])) for row in lines]
     assert strip(logs[0]) == strip(logs[1])
 
 

@@ -77,7 +77,9 @@ def robot_shaped_motion(n: int = 60, fps: float = 30.0) -> tuple[Motion, np.ndar
             pos[i, k] = xp + xm @ np.array(off)
     mapping = SkeletonMapping("h1_points", 1.0, "z", {c: c for c in CANONICAL_JOINTS})
     quats = np.tile([1.0, 0, 0, 0], (n, len(CANONICAL_JOINTS), 1))
-    motion = Motion(CANONICAL_JOINTS, np.full(len(CANONICAL_JOINTS), -1), fps, np.zeros((19, 3)), pos, quats, "robot_shaped", mapping)
+    motion = Motion(
+        CANONICAL_JOINTS, np.full(len(CANONICAL_JOINTS), -1), fps, np.zeros((19, 3)), pos, quats, "robot_shaped", mapping
+    )
     return motion, qs
 
 

@@ -83,8 +83,13 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     from gad.student import StudentConfig, load_student, train_student
 
     teacher, ds = tiny_assets
-    cfg = StudentConfig(method=method, env=EnvConfig(num_envs=4), run=RunConfig(iterations=2, steps_per_env=8, log_dir=str(tmp_path), stage2_iter=-1),
-                        teacher_buffer_steps=20, clips=("slow", "fast"))
+    cfg = StudentConfig(
+        method=method,
+        env=EnvConfig(num_envs=4),
+        run=RunConfig(iterations=2, steps_per_env=8, log_dir=str(tmp_path), stage2_iter=-1),
+        teacher_buffer_steps=20,
+        clips=("slow", "fast"),
+    )
     cfg = dataclasses.replace(cfg, disc=dataclasses.replace(cfg.disc, batch_size=16, hidden=(32,)))
     train_student(cfg, teacher=str(teacher), dataset=str(ds))
     ac, meta = load_student(str(tmp_path / "last.pt"))

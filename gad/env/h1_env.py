@@ -41,7 +41,8 @@ class StepResult:
 class H1Env:
     """N H1 robots tracking (vx, vy, wz) commands. See the module doc."""
 
-    def __init__(self, cfg: EnvConfig = EnvConfig()) -> None:
+    def __init__(self, cfg: EnvConfig | None = None) -> None:
+        cfg = cfg or EnvConfig()
         self.cfg = cfg
         self.n = cfg.num_envs
         self.rng = np.random.default_rng(cfg.seed)
@@ -234,8 +235,14 @@ class H1Env:
         ctrl = np.repeat((self.q_default + cfg.action_scale * a)[:, None, :], cfg.decimation, axis=1)
         self._push_some()
         self.pool.rollout(
-            self.models, self.datas, self.state, ctrl, nstep=cfg.decimation,
-            state=self._state_out, sensordata=self._sens_out, skip_checks=True,
+            self.models,
+            self.datas,
+            self.state,
+            ctrl,
+            nstep=cfg.decimation,
+            state=self._state_out,
+            sensordata=self._sens_out,
+            skip_checks=True,
         )
         self.state = self._state_out[:, -1].copy()
         self.sens = self._sens_out[:, -1].copy()
@@ -253,13 +260,35 @@ class H1Env:
         fell = (self.qpos[:, 2] < cfg.fall_height) | (np.abs(rp) > cfg.fall_tilt).any(axis=1)
         timeout = (self.step_count >= cfg.episode_steps) & ~fell
         d = StepData(
-            command=self.commands, lin_vel_b=k["lin_vel_b"], ang_vel_b=k["ang_vel_b"], lin_vel_h=k["lin_vel_h"],
-            ang_vel_w=k["ang_vel_w"], projected_gravity=k["gravity_b"], roll_pitch=rp, base_height=self.qpos[:, 2],
-            feet_z=k["feet_z"], feet_vel_xy=k["feet_vel_xy"], feet_y_h=k["feet_y_h"], contact=contact,
-            contact_force=k["contact_force"], first_contact=first, air_time=air_at_contact, stance_mask=stance,
-            q=self.qpos[:, 7:], qd=qd, qdd=(qd - self.qd_last) / self.dt, q_default=self.q_default, q_ref=ref,
-            q_limits=self.q_limits, tau=k["tau"], tau_last=self.tau_last, tau_last2=self.tau_last2,
-            action=self.actions, action_last=self.actions_last, action_last2=self.actions_last2, fell=fell,
+            command=self.commands,
+            lin_vel_b=k["lin_vel_b"],
+            ang_vel_b=k["ang_vel_b"],
+            lin_vel_h=k["lin_vel_h"],
+            ang_vel_w=k["ang_vel_w"],
+            projected_gravity=k["gravity_b"],
+            roll_pitch=rp,
+            base_height=self.qpos[:, 2],
+            feet_z=k["feet_z"],
+            feet_vel_xy=k["feet_vel_xy"],
+            feet_y_h=k["feet_y_h"],
+            contact=contact,
+            contact_force=k["contact_force"],
+            first_contact=first,
+            air_time=air_at_contact,
+            stance_mask=stance,
+            q=self.qpos[:, 7:],
+            qd=qd,
+            qdd=(qd - self.qd_last) / self.dt,
+            q_default=self.q_default,
+            q_ref=ref,
+            q_limits=self.q_limits,
+            tau=k["tau"],
+            tau_last=self.tau_last,
+            tau_last2=self.tau_last2,
+            action=self.actions,
+            action_last=self.actions_last,
+            action_last2=self.actions_last2,
+            fell=fell,
         )
         reward, terms = compute_rewards(d, cfg.rewards, self.stage, self.dt)
         self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k["tau"], qd.copy()
@@ -270,8 +299,14 @@ class H1Env:
         amp_next = self.amp_features()  # before resets: no pair straddles a reset
         done = fell | timeout
         ids = np.flatnonzero(done)
-        info: dict = {"terms": {n: float(v.mean()) for n, v in terms.items()}, "lin_vel_h": k["lin_vel_h"], "ang_vel_w": k["ang_vel_w"],
-                      "commands": self.commands.copy(), "tau": k["tau"], "qd": qd}
+        info: dict = {
+            "terms": {n: float(v.mean()) for n, v in terms.items()},
+            "lin_vel_h": k["lin_vel_h"],
+            "ang_vel_w": k["ang_vel_w"],
+            "commands": self.commands.copy(),
+            "tau": k["tau"],
+            "qd": qd,
+        }
         if len(ids):
             info["episode"] = {
                 "length": self.step_count[ids].astype(float),

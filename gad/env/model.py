@@ -58,13 +58,27 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
         a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         a.forcerange = [-limits[k], limits[k]]
     for side in ("left", "right"):
-        spec.add_sensor(name=f"{side}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_touch")
+        spec.add_sensor(
+            name=f"{side}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_touch"
+        )
     for side in ("left", "right"):
-        spec.add_sensor(name=f"{side}_sole_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_sole")
+        spec.add_sensor(
+            name=f"{side}_sole_pos",
+            type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{side}_sole",
+        )
     for side in ("left", "right"):
-        spec.add_sensor(name=f"{side}_sole_vel", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_sole")
+        spec.add_sensor(
+            name=f"{side}_sole_vel",
+            type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{side}_sole",
+        )
     for j in H1_JOINTS:
-        spec.add_sensor(name=f"{j}_tau", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=j)
+        spec.add_sensor(
+            name=f"{j}_tau", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=j
+        )
     model = spec.compile()
     layout = SensorLayout(slice(0, 2), slice(2, 8), slice(8, 14), slice(14, 33))
     assert model.nsensordata == 33

@@ -47,7 +47,14 @@ PRIVILEGED_DIM = sum(n for _, n in PRIVILEGED_LAYOUT)
 
 SCALE = {"lin_vel": 2.0, "ang_vel": 0.25, "joint_vel": 0.05, "contact_force": 1.0 / 500.0}
 NOISE = np.concatenate(
-    [np.zeros(3), np.full(19, 0.01), np.full(19, 1.5 * SCALE["joint_vel"]), np.zeros(19), np.full(3, 0.2 * SCALE["ang_vel"]), np.full(2, 0.05)]
+    [
+        np.zeros(3),
+        np.full(19, 0.01),
+        np.full(19, 1.5 * SCALE["joint_vel"]),
+        np.zeros(19),
+        np.full(3, 0.2 * SCALE["ang_vel"]),
+        np.full(2, 0.05),
+    ]
 )
 
 

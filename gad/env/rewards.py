@@ -203,10 +203,33 @@ def ankle_limits(d: StepData, c: RewardConfig) -> Array:
 TERMS: dict[str, Callable[[StepData, RewardConfig], Array]] = {
     f.__name__: f
     for f in (
-        termination, tracking_lin_vel, tracking_ang_vel, lin_vel_z, ang_vel_xy, orientation, base_height, action_rate,
-        energy_square, stand_still, feet_clearance, feet_contact_number, default_joint_pos, action_smoothness, feet_slip,
-        ref_joint_pos, pelvis_ankle_y, upper_joint_constraints, joint_torque, joint_acc, feet_contact_forces,
-        torque_stand_still, body_pitch, body_roll, track_vel_hard, ankle_air_time, ankle_limits,
+        termination,
+        tracking_lin_vel,
+        tracking_ang_vel,
+        lin_vel_z,
+        ang_vel_xy,
+        orientation,
+        base_height,
+        action_rate,
+        energy_square,
+        stand_still,
+        feet_clearance,
+        feet_contact_number,
+        default_joint_pos,
+        action_smoothness,
+        feet_slip,
+        ref_joint_pos,
+        pelvis_ankle_y,
+        upper_joint_constraints,
+        joint_torque,
+        joint_acc,
+        feet_contact_forces,
+        torque_stand_still,
+        body_pitch,
+        body_roll,
+        track_vel_hard,
+        ankle_air_time,
+        ankle_limits,
     )
 }
 

@@ -61,9 +61,10 @@ class BodyTarget:
 
 # Robot hip midpoint (hip-pitch joints) in the pelvis frame at the zero pose.
 _H1_HIP_CENTER_B = (0.039468, 0.0, -0.1742)
+_H1_PELVIS_FROM_HIP_CENTER = (-0.039468, 0.0, 0.1742)
 
 H1_TARGETS: tuple[BodyTarget, ...] = (
-    BodyTarget("pelvis", "body", "hip_center", 4.0, 2.0, "pelvis", tuple(-v for v in _H1_HIP_CENTER_B), "trunk"),
+    BodyTarget("pelvis", "body", "hip_center", 4.0, 2.0, "pelvis", _H1_PELVIS_FROM_HIP_CENTER, "trunk"),
     BodyTarget("torso_link", "body", "hip_center", 0.0, 2.0, "torso", (0.0, 0.0, 0.0), "trunk"),
     BodyTarget("left_knee_link", "body", "left_knee", 3.0, 0.0, group="legs", leg=True),
     BodyTarget("right_knee_link", "body", "right_knee", 3.0, 0.0, group="legs", leg=True),

@@ -27,7 +27,13 @@ class MinkSolver:
         self.cfg = cfg
         self.configuration = mink.Configuration(h1.model)
         self.tasks = [
-            mink.FrameTask(t.robot_frame, t.frame_type, position_cost=t.position_weight, orientation_cost=t.orientation_weight, lm_damping=0.0)
+            mink.FrameTask(
+                t.robot_frame,
+                t.frame_type,
+                position_cost=t.position_weight,
+                orientation_cost=t.orientation_weight,
+                lm_damping=0.0,
+            )
             for t in cfg.targets
         ]
         self.posture = mink.PostureTask(h1.model, cost=cfg.posture_weight)
@@ -94,7 +100,9 @@ class MinkSolver:
         q0 = default_qpos(self.h1)
         q0[:3] = pos[0, self._pelvis]
         self.configuration.update(q0)
-        stage1 = [k for k, tg in enumerate(self.cfg.targets) if tg.robot_frame in ("pelvis", "left_ankle_link", "right_ankle_link")]
+        stage1 = [
+            k for k, tg in enumerate(self.cfg.targets) if tg.robot_frame in ("pelvis", "left_ankle_link", "right_ankle_link")
+        ]
         limits = self.limits[:1]
         for i in range(t):
             self._set_targets(pos[i], quat[i])

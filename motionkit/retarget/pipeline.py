@@ -38,8 +38,10 @@ def sole_heights(h1: H1Model, qpos: Array) -> Array:
 
     m = h1.model
     d = mujoco.MjData(m)
-    geoms = [[g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body(b).id and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
-             for b in ("left_ankle_link", "right_ankle_link")]
+    geoms = [
+        [g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body(b).id and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
+        for b in ("left_ankle_link", "right_ankle_link")
+    ]
     out = np.zeros((qpos.shape[0], 2))
     for i, q in enumerate(qpos):
         d.qpos[:] = q

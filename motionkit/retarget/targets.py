@@ -44,7 +44,9 @@ def human_leg_length(motion: Motion) -> float:
     def d(a: str, b: str) -> float:
         return float(np.median(np.linalg.norm(c(a) - c(b), axis=-1)))
 
-    return 0.5 * (d("left_hip", "left_knee") + d("left_knee", "left_ankle") + d("right_hip", "right_knee") + d("right_knee", "right_ankle"))
+    return 0.5 * (
+        d("left_hip", "left_knee") + d("left_knee", "left_ankle") + d("right_hip", "right_knee") + d("right_knee", "right_ankle")
+    )
 
 
 def source_frames(motion: Motion) -> dict[str, Array]:
@@ -82,16 +84,19 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> Targets:
         from scipy.ndimage import gaussian_filter1d
 
         motion = motion.slice(0)
-        motion = Motion(**{**motion.__dict__, "positions_w": gaussian_filter1d(motion.positions_w, cfg.target_smoothing_sigma, axis=0, mode="nearest")})
+        motion = Motion(
+            **{
+                **motion.__dict__,
+                "positions_w": gaussian_filter1d(motion.positions_w, cfg.target_smoothing_sigma, axis=0, mode="nearest"),
+            }
+        )
     c = motion.canonical
     height = human_height(motion)
     scale = cfg.scale if cfg.scale is not None else h1.height / height
     leg_scale = cfg.leg_scale if cfg.leg_scale is not None else H1_LEG_LENGTH / human_leg_length(motion)
     if not (0.2 < scale < 5.0 and 0.2 < leg_scale < 5.0):
         raise RetargetError(f"{motion.source}: implausible scales body={scale:.3f} leg={leg_scale:.3f} (check unit_scale)")
-    stance = np.stack(
-        [detect_stance(c(f"{s}_ankle"), c(f"{s}_toe"), motion.fps, cfg.contact) for s in ("left", "right")], -1
-    )
+    stance = np.stack([detect_stance(c(f"{s}_ankle"), c(f"{s}_toe"), motion.fps, cfg.contact) for s in ("left", "right")], -1)
     ankle_floor = 0.5 * (floor_level(c("left_ankle")[:, 2]) + floor_level(c("right_ankle")[:, 2]))
     floor = np.array([0.0, 0.0, ankle_floor])
     sole = np.array([0.0, 0.0, FOOT_SOLE_DEPTH])

@@ -1,0 +1,65 @@
+"""Retarget speed: the default pipeline (BVH -> CSV, end to end) vs a naive per-frame mink loop.
+
+The naive loop is GMR-like: two-stage frame tasks iterated to convergence on every frame,
+no contact handling, same targets, same process, same clip.
+
+    python bench/retarget.py [--frames 1500] [--clip walk1_subject1_walk]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import tempfile
+import time
+from pathlib import Path
+
+from _common import shared_data
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--clip", default="walk1_subject1_walk")
+    p.add_argument("--frames", type=int, default=1500)
+    p.add_argument("--profile", action="store_true")
+    a = p.parse_args()
+    from motionkit.formats import write_motion
+    from motionkit.retarget import preset_for, retarget
+    from motionkit.retarget.mink_ik import MinkSolver
+    from motionkit.retarget.pipeline import trim_tpose
+    from motionkit.retarget.targets import build_targets
+    from motionkit.robot import load_h1
+    from motionkit.skeleton import load_bvh
+
+    src = shared_data() / "lafan1" / f"{a.clip}.bvh"
+    h1 = load_h1()
+    cfg = preset_for("lafan1")
+    load_bvh(src)  # warm caches (imports, model)
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        m = load_bvh(src).slice(0, a.frames)
+        r = retarget(m, cfg, h1)
+        write_motion(r, Path(d) / "out.csv", "unitree-csv")
+        t_ours = time.perf_counter() - t0
+    n = r.num_frames
+    motion, _ = trim_tpose(load_bvh(src).slice(0, a.frames), cfg)
+    tg = build_targets(motion, cfg, h1)
+    solver = MinkSolver(h1, cfg)
+    t0 = time.perf_counter()
+    solver.solve_naive(tg.positions_w, tg.quats_w, motion.fps)
+    t_naive = time.perf_counter() - t0
+    print(f"clip {a.clip}, {n} frames, one process, one core")
+    print(f"  default pipeline (BVH -> CSV): {n / t_ours:8.0f} frames/s  ({t_ours:.2f} s)")
+    print(f"  naive per-frame mink loop    : {n / t_naive:8.0f} frames/s  ({t_naive:.2f} s)")
+    print(f"  ratio: {t_naive / t_ours:.1f}x")
+    if a.profile:
+        pr = cProfile.Profile()
+        pr.enable()
+        retarget(load_bvh(src).slice(0, a.frames), cfg, h1)
+        pr.disable()
+        pstats.Stats(pr).sort_stats("cumtime").print_stats(15)
+
+
+if __name__ == "__main__":
+    main()

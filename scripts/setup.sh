@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Create .venv and install motionkit + gad with everything the demo and the tests need.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+. .venv/bin/activate
+python -m pip install -q --upgrade pip
+# CPU torch first: a bare torch requirement would pull a multi-GB CUDA build.
+python -m pip install -q torch==2.13.0
+python -m pip install -q -e ".[viz,dev]"

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Lint, type-check and run the tests (README command 2). Real-data tests use $MOTIONKIT_SHARED_DATA.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+. .venv/bin/activate
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
+ruff check motionkit gad tests bench
+ruff format --check motionkit gad tests bench
+mypy
+python -m pytest "$@"

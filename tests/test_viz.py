@@ -1,0 +1,103 @@
+"""Rerun recordings read back with Rerun's own reader; PNG rendering."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import mujoco
+import numpy as np
+import pytest
+
+rr = pytest.importorskip("rerun")
+
+
+def _motions(tmp_path):
+    from motionkit.retarget import preset_for, retarget
+    from motionkit.skeleton import load_bvh
+    from motionkit.synthetic import GaitConfig, write_gait_bvh
+
+    src = load_bvh(write_gait_bvh(tmp_path / "g.bvh", GaitConfig(duration=2.0)))
+    r = retarget(src, dataclasses.replace(preset_for("lafan1"), skip_tpose=False))
+    return src, r
+
+
+def _chunks(path):
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        reader = RrdReader(str(path))
+        rec = reader.stream(store=reader.recordings()[0]).to_chunks()
+        bp = reader.stream(store=reader.blueprints()[0]).to_chunks()
+    return rec, bp
+
+
+def test_recording_round_trip(tmp_path):
+    from motionkit.viz import _robot_geoms, record
+
+    src, r = _motions(tmp_path)
+    res = record(tmp_path / "clip.rrd", source=src, retargeted=r, rollout=r)
+    assert res["views"] == ["source", "retargeted", "policy"]
+    rec, bp = _chunks(tmp_path / "clip.rrd")
+    paths = {str(c.entity_path) for c in rec}
+    for p in (
+        "/source/skeleton/joints",
+        "/source/skeleton/bones",
+        "/retargeted/pelvis",
+        "/policy/pelvis",
+        "/plots/velocity/retargeted/vx",
+    ):
+        assert p in paths
+    rows = {}
+    for c in rec:
+        b = c.to_record_batch()
+        if "frame" in b.schema.names:  # temporal chunks only (static styling has no timeline)
+            rows[str(c.entity_path)] = rows.get(str(c.entity_path), 0) + b.num_rows
+    assert rows["/source/skeleton/joints"] == src.num_frames
+    assert rows["/retargeted/pelvis"] == r.num_frames
+    # a sample transform equals the clip's FK
+    from motionkit.robot import load_h1
+
+    h1 = load_h1()
+    g, *_ = _robot_geoms(h1)[3]
+    name = f"/retargeted/robot/geom_{g:02d}"
+    batch = [c for c in rec if str(c.entity_path) == name and "Transform3D:translation" in c.to_record_batch().schema.names][
+        0
+    ].to_record_batch()
+    tr = np.array(batch.column("Transform3D:translation").to_pylist()[7][0])
+    frame = batch.column("frame").to_pylist()[7]
+    d = mujoco.MjData(h1.model)
+    d.qpos[:] = r.qpos()[frame]
+    mujoco.mj_kinematics(h1.model, d)
+    np.testing.assert_allclose(tr, d.geom_xpos[g], atol=1e-5)
+    blueprint_text = " ".join(str(c.to_record_batch()) for c in bp)
+    assert blueprint_text.count("3D") >= 3 or blueprint_text.count("Spatial3D") >= 1
+    assert "source" in blueprint_text and "retargeted" in blueprint_text and "policy" in blueprint_text
+
+
+def test_subset_and_missing_input(tmp_path):
+    from motionkit.errors import MotionkitError
+    from motionkit.viz import record
+
+    src, r = _motions(tmp_path)
+    assert record(tmp_path / "s.rrd", source=src)["views"] == ["source"]
+    with pytest.raises(MotionkitError):
+        record(tmp_path / "none.rrd")
+
+
+@pytest.mark.skipif(os.environ.get("MOTIONKIT_SKIP_RENDER") == "1", reason="rendering disabled")
+def test_png_render_differs_between_frames(tmp_path):
+    from motionkit.render import png_bytes, render_frames
+
+    _, r = _motions(tmp_path)
+    try:
+        a, b = render_frames(r, [0, r.num_frames - 1], width=96, height=120)
+    except Exception as exc:  # no GL on this machine
+        pytest.skip(f"offscreen GL unavailable: {exc}")
+    assert a.shape == (120, 96, 3) and a.std() > 1.0
+    assert np.abs(a.astype(int) - b.astype(int)).mean() > 0.5
+    data = png_bytes(a)
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 500
