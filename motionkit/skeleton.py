@@ -241,17 +241,33 @@ _AXIS_ROW = {"X": 1, "Y": 2, "Z": 3}
 
 
 def _euler_quats_soa(order: str, ang: Array) -> Array:
-    """Intrinsic Euler (BVH order) to quaternions: ang (3, n, T) radians -> (4, n, T)."""
+    """Intrinsic Euler (BVH order) to quaternions: ang (3, n, T) radians -> (4, n, T).
+
+    q = q_a q_b q_c for the three axis rotations; the first product has only four
+    non-zero terms, so it is written out (a third of the work of two general products).
+    """
     half = 0.5 * ang
     c, s = np.cos(half), np.sin(half)
-    out = None
-    for n, axis in enumerate(order):
-        q = np.zeros((4,) + ang.shape[1:])
-        q[0] = c[n]
-        q[_AXIS_ROW[axis]] = s[n]
-        out = q if out is None else _qmul(out, q)
-    assert out is not None
-    return out
+    i, j, k = (_AXIS_ROW[a] for a in order)
+    if len({i, j, k}) != 3:  # repeated axes (e.g. ZXZ): general products
+        out = None
+        for n, row in enumerate((i, j, k)):
+            q = np.zeros((4,) + ang.shape[1:])
+            q[0], q[row] = c[n], s[n]
+            out = q if out is None else _qmul(out, q)
+        assert out is not None
+        return out
+    # (c0 + s0 e_i)(c1 + s1 e_j) = c0c1 + s0c1 e_i + c0s1 e_j + s0s1 e_i e_j, with e_i e_j = sign * e_m
+    m = 6 - i - j
+    sign = 1.0 if (i, j) in ((1, 2), (2, 3), (3, 1)) else -1.0
+    ab = np.empty((4,) + ang.shape[1:])
+    ab[0] = c[0] * c[1]
+    ab[i] = s[0] * c[1]
+    ab[j] = c[0] * s[1]
+    ab[m] = sign * s[0] * s[1]
+    third = np.zeros((4,) + ang.shape[1:])
+    third[0], third[k] = c[2], s[2]
+    return _qmul(ab, third)
 
 
 def bvh_to_motion(data: BvhData, unit_scale: float, up_axis: str = "y") -> Motion:

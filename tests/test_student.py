@@ -25,8 +25,8 @@ def test_gradient_penalty_uses_real_samples_only():
     real = (torch.randn(8, AMP_DIM), torch.randn(8, AMP_DIM), None)
     fake = (torch.randn(8, AMP_DIM) * 10, torch.randn(8, AMP_DIM) * 10, None)
     out = d.loss(real, fake)
-    assert float(out["gp"]) == pytest.approx(float(d.gradient_penalty(real[0], real[1])), rel=1e-6)
-    assert float(out["gp"]) != pytest.approx(float(d.gradient_penalty(fake[0], fake[1])), rel=1e-3)
+    assert float(out["gp"].detach()) == pytest.approx(float(d.gradient_penalty(real[0], real[1]).detach()), rel=1e-6)
+    assert float(out["gp"].detach()) != pytest.approx(float(d.gradient_penalty(fake[0], fake[1]).detach()), rel=1e-3)
     # hand check on a linear discriminator: D = w . x  ->  ||grad||^2 = ||w||^2 for every sample
     lin = Discriminator(DiscConfig(hidden=(4,)))
     with torch.no_grad():
