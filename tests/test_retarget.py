@@ -122,9 +122,12 @@ def test_contact_helpers():
     assert runs(m) == [(1, 3), (4, 7), (10, 11)]
     c = clean_mask(m, min_run=2, max_gap=1)
     assert runs(c) == [(1, 7)]
-    w, owner = lock_weights(np.array([0, 0, 1, 1, 0, 0, 0], bool), blend_frames=2)
-    np.testing.assert_allclose(w, [1 / 3, 2 / 3, 1, 1, 2 / 3, 1 / 3, 0])
-    assert owner.tolist() == [0, 0, 0, 0, 0, 0, -1]
+    w = lock_weights(np.array([0, 0, 1, 1, 0, 0, 0], bool), blend_frames=2)
+    np.testing.assert_allclose(w[0], [1 / 3, 2 / 3, 1, 1, 2 / 3, 1 / 3, 0])
+    # a short swing between two stances: overlapping ramps are normalised, no jump
+    w2 = lock_weights(np.array([1, 1, 0, 0, 1, 1], bool), blend_frames=2)
+    np.testing.assert_allclose(w2.sum(axis=0), 1.0)
+    np.testing.assert_allclose(w2[0], [1, 1, 2 / 3, 1 / 3, 0, 0])
 
 
 def test_formats_round_trip(tmp_path):
@@ -188,3 +191,15 @@ def test_cli_unwritable_output(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
     assert main(["retarget", str(good), "--out", str(blocker / "sub")]) == 2
+
+
+def test_mink_and_placo_agree(tmp_path):
+    p = write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(speed=1.2, duration=3.0, yaw_rate=0.6))
+    motion = load_bvh(p)
+    cfg = preset_for("lafan1")
+    a = retarget(motion, cfg)
+    b = retarget(motion, dataclasses.replace(cfg, backend="placo"))
+    d = np.abs(a.joint_pos - b.joint_pos)
+    assert d.mean() < 0.05 and np.percentile(d, 95) < 0.2
+    assert np.abs(a.root_pos_w - b.root_pos_w).max() < 0.05
+    assert (b.joint_pos >= load_h1().joint_limits[:, 0] - 1e-9).all()

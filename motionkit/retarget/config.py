@@ -118,6 +118,17 @@ class RetargetConfig:
     """IK iterations on the first frame (from the default pose)."""
     posture_weight: float = 0.02
     """Cost pulling joints towards zero (regularisation)."""
+    neutral_pose: tuple[tuple[str, float], ...] = (
+        ("left_hip_pitch", -0.1),
+        ("left_knee", 0.3),
+        ("left_ankle", -0.2),
+        ("right_hip_pitch", -0.1),
+        ("right_knee", 0.3),
+        ("right_ankle", -0.2),
+    )
+    """Posture target (other joints 0): slightly bent knees keep the IK away from the straight-knee limit."""
+    posture_overrides: tuple[tuple[str, float], ...] = (("left_shoulder_yaw", 0.3), ("right_shoulder_yaw", 0.3))
+    """Per-joint posture costs: the arm twist is not fixed by elbow/hand positions, so it is held near zero."""
     damping: float = 1e-3
     """Levenberg-Marquardt damping of the IK step."""
     velocity_limit_scale: float = 1.0

@@ -60,28 +60,24 @@ def detect_stance(ankle_w: Array, toe_w: Array, fps: float, cfg: ContactConfig) 
     return clean_mask(stance, cfg.min_stance_frames, cfg.max_gap_frames)
 
 
-def lock_weights(stance: Mask, blend_frames: int) -> tuple[Array, NDArray[np.int64]]:
-    """Blend weight (T,) of the locked target and the stance run (index) each frame follows.
+def lock_weights(stance: Mask, blend_frames: int) -> Array:
+    """Blend weights (K, T) of each stance run's locked target.
 
-    Weight 1 in stance, ramping linearly to 0 over ``blend_frames`` outside;
-    run index -1 where no stance run is within reach.
+    Run k weighs 1 on its own frames and ramps linearly to 0 over ``blend_frames``
+    before and after; where two ramps overlap (a short swing) the weights are
+    scaled to sum to 1, so the blended target stays continuous.
     """
     t = stance.shape[0]
-    w = np.zeros(t)
-    owner = np.full(t, -1, dtype=np.int64)
-    dist = np.full(t, np.inf)
-    for k, (s, e) in enumerate(runs(stance)):
-        idx = np.arange(t)
+    idx = np.arange(t)
+    rs = runs(stance)
+    w = np.zeros((len(rs), t))
+    for k, (s, e) in enumerate(rs):
         d = np.where(idx < s, s - idx, np.where(idx >= e, idx - e + 1, 0)).astype(float)
-        better = d < dist
-        dist[better] = d[better]
-        owner[better] = k
-    if blend_frames > 0:
-        w = np.clip(1.0 - dist / (blend_frames + 1), 0.0, 1.0)
-    else:
-        w = (dist == 0).astype(float)
-    owner[w == 0] = -1
-    return w, owner
+        w[k] = np.clip(1.0 - d / (blend_frames + 1), 0.0, 1.0) if blend_frames > 0 else (d == 0)
+    total = w.sum(axis=0)
+    over = total > 1.0
+    w[:, over] /= total[over]
+    return w
 
 
 def lock_feet(pos: Array, quat: Array, stance: Mask, ground_z: float, blend_frames: int) -> tuple[Array, Array]:
@@ -91,23 +87,21 @@ def lock_feet(pos: Array, quat: Array, stance: Mask, ground_z: float, blend_fram
     ``ground_z`` and fixed at the run's median horizontal position; targets blend
     back to the free ones over ``blend_frames`` before and after the run.
     """
-    out_p = pos.copy()
-    out_q = quat.copy()
-    w, owner = lock_weights(stance, blend_frames)
-    r = runs(stance)
+    w = lock_weights(stance, blend_frames)  # (K, T)
+    if w.shape[0] == 0:
+        return pos.copy(), quat.copy()
     yaw = yaw_of(quat)
-    for k, (s, e) in enumerate(r):
-        sel = owner == k
-        if not sel.any():
-            continue
+    locked_p, locked_q = [], []
+    for s, e in runs(stance):
         xy = np.median(pos[s:e, :2], axis=0)
         mean_yaw = float(np.arctan2(np.sin(yaw[s:e]).mean(), np.cos(yaw[s:e]).mean()))
-        locked_p = np.array([xy[0], xy[1], ground_z])
-        locked_q = quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(mean_yaw))
-        ww = w[sel][:, None]
-        out_p[sel] = ww * locked_p + (1 - ww) * pos[sel]
-        # normalised linear blend of quaternions (short arc), adequate for small angles
-        q = quat[sel] * np.where(np.sum(quat[sel] * locked_q, -1, keepdims=True) < 0, -1.0, 1.0)
-        b = ww * locked_q + (1 - ww) * q
-        out_q[sel] = b / np.linalg.norm(b, axis=-1, keepdims=True)
+        locked_p.append([xy[0], xy[1], ground_z])
+        locked_q.append(quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(mean_yaw)))
+    lp, lq = np.array(locked_p), np.array(locked_q)  # (K, 3), (K, 4)
+    free = 1.0 - w.sum(axis=0)  # (T,)
+    out_p = w.T @ lp + free[:, None] * pos
+    # weighted quaternion average (signs aligned to the free orientation), renormalised
+    sign = np.where(np.einsum("tc,kc->kt", quat, lq) < 0, -1.0, 1.0)  # (K, T)
+    out_q = np.einsum("kt,kc->tc", w * sign, lq) + free[:, None] * quat
+    out_q /= np.linalg.norm(out_q, axis=-1, keepdims=True)
     return out_p, out_q

@@ -36,7 +36,11 @@ class MinkSolver:
             )
             for t in cfg.targets
         ]
-        self.posture = mink.PostureTask(h1.model, cost=cfg.posture_weight)
+        cost = np.full(h1.model.nv, cfg.posture_weight)
+        for name, c in cfg.posture_overrides:
+            cost[h1.model.jnt_dofadr[h1.model.joint(name).id]] = c
+        cost[:6] = 0.0  # no posture on the floating base
+        self.posture = mink.PostureTask(h1.model, cost=cost)
         self.limits: list = [mink.ConfigurationLimit(h1.model)]
         if velocity_limits:
             vel = {n: float(v) * cfg.velocity_limit_scale for n, v in zip(h1.joint_names, h1.velocity_limits, strict=True)}
@@ -45,7 +49,10 @@ class MinkSolver:
         self._pelvis = names.index("pelvis") if "pelvis" in names else 0
         q0 = default_qpos(h1)
         self.configuration.update(q0)
-        self.posture.set_target(q0)
+        target = q0.copy()
+        for name, v in cfg.neutral_pose:
+            target[h1.model.jnt_qposadr[h1.model.joint(name).id]] = v
+        self.posture.set_target(target)
 
     def _set_targets(self, pos: Array, quat: Array) -> None:
         se3 = self._mink.SE3

@@ -40,8 +40,12 @@ class PlacoSolver:
             self.pos_tasks.append(pt)
             self.ori_tasks.append(ot)
         self.posture = self.solver.add_joints_task()
-        self.posture.set_joints({n: 0.0 for n in h1.joint_names})
+        self.posture.set_joints({**{n: 0.0 for n in h1.joint_names}, **dict(cfg.neutral_pose)})
         self.posture.configure("posture", "soft", cfg.posture_weight**2)
+        for name, c in cfg.posture_overrides:
+            extra = self.solver.add_joints_task()
+            extra.set_joints({name: 0.0})
+            extra.configure(f"posture_{name}", "soft", c**2 - cfg.posture_weight**2)
         self.solver.add_regularization_task(cfg.damping)
         names = [t.robot_frame for t in cfg.targets]
         self._pelvis = names.index("pelvis") if "pelvis" in names else 0
@@ -52,7 +56,7 @@ class PlacoSolver:
             if pt is not None:
                 pt.target_world = p
             if ot is not None:
-                ot.R_world = r
+                ot.R_world_frame = r
 
     def _set_qpos(self, q: Array) -> None:
         t = np.eye(4)

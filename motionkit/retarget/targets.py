@@ -66,7 +66,12 @@ def source_frames(motion: Motion) -> dict[str, Array]:
 
 def _foot_frame(d: Array, up: Array) -> Array:
     """Foot frame: yaw from the ankle->toe direction; pitch relative to its median (neutral) pitch."""
-    yaw = np.arctan2(d[:, 1], d[:, 0])
+    horiz = np.linalg.norm(d[:, :2], axis=-1)
+    yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    ok = horiz > 0.5 * np.linalg.norm(d, axis=-1)  # toe pointing steeply down: heading ill-defined
+    if ok.any() and not ok.all():
+        idx = np.arange(d.shape[0])
+        yaw = np.interp(idx, idx[ok], yaw[ok])
     pitch = np.arctan2(-d[:, 2], np.linalg.norm(d[:, :2], axis=-1))
     pitch = pitch - np.median(pitch)
     qy = quat_from_axis_angle(up, yaw)
