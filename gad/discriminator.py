@@ -98,15 +98,15 @@ class Discriminator(nn.Module):
 class ReplayBuffer:
     """FIFO of transitions (s, s', cond) as float32 tensors."""
 
-    def __init__(self, capacity: int, cond_dim: int = 0) -> None:
-        self.s = torch.zeros(capacity, AMP_DIM)
-        self.s2 = torch.zeros(capacity, AMP_DIM)
-        self.c = torch.zeros(capacity, cond_dim)
+    def __init__(self, capacity: int, cond_dim: int = 0, device: torch.device | str = "cpu") -> None:
+        self.s = torch.zeros(capacity, AMP_DIM, device=device)
+        self.s2 = torch.zeros(capacity, AMP_DIM, device=device)
+        self.c = torch.zeros(capacity, cond_dim, device=device)
         self.capacity, self.n, self.i = capacity, 0, 0
 
     def add(self, s: torch.Tensor, s2: torch.Tensor, c: torch.Tensor | None = None) -> None:
         k = s.shape[0]
-        idx = (torch.arange(k) + self.i) % self.capacity
+        idx = (torch.arange(k, device=self.s.device) + self.i) % self.capacity
         self.s[idx], self.s2[idx] = s, s2
         if c is not None and self.c.shape[1]:
             self.c[idx] = c
@@ -114,7 +114,7 @@ class ReplayBuffer:
         self.n = min(self.n + k, self.capacity)
 
     def sample(self, k: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, ...]:
-        idx = torch.randint(0, self.n, (k,), generator=gen)
+        idx = torch.randint(0, self.n, (k,), generator=gen).to(self.s.device)
         return self.s[idx], self.s2[idx], self.c[idx]
 
 
@@ -129,6 +129,10 @@ class ExpertSet:
     def __len__(self) -> int:
         return self.s.shape[0]
 
+    def to(self, device: torch.device | str) -> ExpertSet:
+        self.s, self.s2, self.c = self.s.to(device), self.s2.to(device), self.c.to(device)
+        return self
+
     def sample(self, k: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, ...]:
-        idx = torch.randint(0, len(self), (k,), generator=gen)
+        idx = torch.randint(0, len(self), (k,), generator=gen).to(self.s.device)
         return self.s[idx], self.s2[idx], self.c[idx]

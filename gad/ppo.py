@@ -89,16 +89,19 @@ def ppo_losses(
 class Storage:
     """One rollout of T steps for N envs."""
 
-    def __init__(self, t: int, n: int, actor_dim: int, critic_dim: int, act_dim: int) -> None:
-        self.actor_obs = torch.zeros(t, n, actor_dim)
-        self.critic_obs = torch.zeros(t, n, critic_dim)
-        self.actions = torch.zeros(t, n, act_dim)
-        self.mu = torch.zeros(t, n, act_dim)
-        self.logp = torch.zeros(t, n)
-        self.values = torch.zeros(t, n)
-        self.rewards = torch.zeros(t, n)
-        self.dones = torch.zeros(t, n, dtype=torch.bool)
-        self.aux = torch.zeros(t, n, act_dim)  # e.g. teacher actions for DAgger losses
+    def __init__(self, t: int, n: int, actor_dim: int, critic_dim: int, act_dim: int, device: torch.device | str = "cpu") -> None:
+        def z(*shape: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+            return torch.zeros(*shape, device=device, dtype=dtype)
+
+        self.actor_obs = z(t, n, actor_dim)
+        self.critic_obs = z(t, n, critic_dim)
+        self.actions = z(t, n, act_dim)
+        self.mu = z(t, n, act_dim)
+        self.logp = z(t, n)
+        self.values = z(t, n)
+        self.rewards = z(t, n)
+        self.dones = z(t, n, dtype=torch.bool)
+        self.aux = z(t, n, act_dim)  # e.g. teacher actions for DAgger losses
         self.t = 0
 
     def add(self, **kw: torch.Tensor) -> None:
@@ -132,7 +135,7 @@ class PPO:
         count = 0
         std0 = self.ac.log_std.exp().detach().clone()  # the collecting policy's std
         for _ in range(c.epochs):
-            perm = torch.randperm(total)
+            perm = torch.randperm(total, device=st.rewards.device)
             for k in range(c.minibatches):
                 idx = perm[k * mb : (k + 1) * mb]
                 dist = self.ac.distribution(a_obs[idx])

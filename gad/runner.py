@@ -85,6 +85,8 @@ class OnPolicyRunner:
         self.dir = Path(run.log_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(run.seed)
+        self.device = torch.device(run.device)
+        self.ac.to(self.device)
 
     # -------------------------------------------------------------- checkpoints
     def save(self, name: str = "last.pt") -> Path:
@@ -120,9 +122,12 @@ class OnPolicyRunner:
     def collect(self) -> tuple[Storage, torch.Tensor, dict]:
         env, ac, m = self.env, self.ac, self.method
         t_len, n = self.run.steps_per_env, env.n
-        obs = env.obs
+        dev = self.device
+        to = lambda o: {k: v.to(dev) for k, v in o.items()}
+        obs = to(env.obs)
         a0, c0 = m.actor_obs(obs), m.critic_obs(obs)
-        st = Storage(t_len, n, a0.shape[1], c0.shape[1], 19)
+        st = Storage(t_len, n, a0.shape[1], c0.shape[1], 19, device=dev)
+        err_v = err_w = 0.0
         ep: dict[str, list[float]] = {}
         shaping: dict[str, float] = {}
         torch.set_num_threads(1)
@@ -134,7 +139,12 @@ class OnPolicyRunner:
                 logp = dist.log_prob(act).sum(-1)
                 v = ac.value(c_obs)
                 aux = m.aux_target(obs)
-            res = env.step(act.numpy())
+            res = env.step(act.cpu().numpy())
+            cmd = res.info["commands"]
+            err_v += float(np.linalg.norm(cmd[:, :2] - res.info["lin_vel_h"][:, :2], axis=1).mean()) / t_len
+            err_w += float(np.abs(cmd[:, 2] - res.info["ang_vel_w"][:, 2]).mean()) / t_len
+            res.reward, res.done, res.timeout = res.reward.to(dev), res.done.to(dev), res.timeout.to(dev)
+            res.amp_s, res.amp_s_next = res.amp_s.to(dev), res.amp_s_next.to(dev)
             r, sh = m.reward(res, obs)
             for k, val in sh.items():
                 shaping[k] = shaping.get(k, 0.0) + val / t_len
@@ -153,10 +163,10 @@ class OnPolicyRunner:
             if "episode" in res.info:
                 for k, val in res.info["episode"].items():
                     ep.setdefault(k, []).extend(np.asarray(val).tolist())
-            obs = res.obs
+            obs = to(res.obs)
         with torch.no_grad():
             last_v = ac.value(m.critic_obs(obs))
-        return st, last_v, {"episodes": ep, "shaping": shaping}
+        return st, last_v, {"episodes": ep, "shaping": shaping, "lin_vel_err": err_v, "ang_vel_err": err_w}
 
     def learn(self) -> None:
         log_path = self.dir / "log.csv"
@@ -190,6 +200,8 @@ class OnPolicyRunner:
                     "update_s": round(t2 - t1, 3),
                     "steps_per_s": round(steps / (t2 - t0), 1),
                     "mean_reward": float(st.rewards.mean()),
+                    "lin_vel_err": round(info["lin_vel_err"], 4),
+                    "ang_vel_err": round(info["ang_vel_err"], 4),
                     **{k: round(v, 5) for k, v in logs.items()},
                     **{f"shape_{k}": round(v, 5) for k, v in info["shaping"].items()},
                 }

@@ -149,28 +149,39 @@ class StudentMethod(Method):
         mocap: ExpertSet | None,
         styles: StyleTable | None,
     ) -> None:
-        self.cfg, self.env, self.teacher, self.styles = cfg, env, teacher, styles
+        self.cfg, self.env, self.teacher, self.styles = cfg, env, teacher.to(cfg.run.device), styles
         self.gen = torch.Generator().manual_seed(cfg.run.seed)
         ncond = len(styles.names) if styles else 0
+        dev = torch.device(cfg.run.device)
         self.discs: dict[str, tuple[Discriminator, ExpertSet, ReplayBuffer, float]] = {}
         m = cfg.method
         if m in USES_TEACHER_D:
             assert teacher_set is not None
-            self.discs["teacher"] = (Discriminator(cfg.disc), teacher_set, ReplayBuffer(cfg.disc.replay_size), cfg.w_teacher)
+            self.discs["teacher"] = (
+                Discriminator(cfg.disc).to(dev),
+                teacher_set.to(dev),
+                ReplayBuffer(cfg.disc.replay_size, 0, dev),
+                cfg.w_teacher,
+            )
         if m in USES_DATASET_D:
             if mocap is None:
                 raise ValueError(f"method {m} needs a motionkit dataset (--dataset)")
             self.discs["dataset"] = (
-                Discriminator(cfg.disc, ncond),
-                mocap,
-                ReplayBuffer(cfg.disc.replay_size, ncond),
+                Discriminator(cfg.disc, ncond).to(dev),
+                mocap.to(dev),
+                ReplayBuffer(cfg.disc.replay_size, ncond, dev),
                 cfg.w_dataset,
             )
         if m == "sd-full":
             if mocap is None or teacher_set is None:
                 raise ValueError("sd-full needs teacher rollouts and a dataset")
             full = ExpertSet(torch.cat([teacher_set.s, mocap.s]).numpy(), torch.cat([teacher_set.s2, mocap.s2]).numpy())
-            self.discs["full"] = (Discriminator(cfg.disc), full, ReplayBuffer(cfg.disc.replay_size), cfg.w_teacher)
+            self.discs["full"] = (
+                Discriminator(cfg.disc).to(dev),
+                full.to(dev),
+                ReplayBuffer(cfg.disc.replay_size, 0, dev),
+                cfg.w_teacher,
+            )
 
     def actor_obs(self, obs):
         return actor_input(obs)
@@ -184,11 +195,14 @@ class StudentMethod(Method):
         sig = self.env.cfg.rewards.tracking_sigma
         ev = cmd[:, :2] - info["lin_vel_h"][:, :2]
         ew = cmd[:, 2] - info["ang_vel_w"][:, 2]
-        r_task = torch.as_tensor(0.5 * (np.exp(-np.sum(ev * ev, 1) / sig) + np.exp(-(ew * ew) / sig)), dtype=torch.float32)
+        dev = res.amp_s.device
+        r_task = torch.as_tensor(
+            0.5 * (np.exp(-np.sum(ev * ev, 1) / sig) + np.exp(-(ew * ew) / sig)), dtype=torch.float32, device=dev
+        )
         r = self.cfg.w_task * r_task
         logs = {"r_task": float(r_task.mean())}
         for name, (d, _, buf, w) in self.discs.items():
-            cond = self.styles.one_hot(cmd) if (name == "dataset" and self.styles) else None
+            cond = self.styles.one_hot(cmd).to(dev) if (name == "dataset" and self.styles) else None
             rd = d.reward(res.amp_s, res.amp_s_next, cond)
             buf.add(res.amp_s, res.amp_s_next, cond)
             r = r + w * rd

@@ -139,6 +139,7 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
     amp_arrays["std"] = std.astype(np.float32)
     files["amp.npz"] = npz_bytes(amp_arrays)
     overlap = overlaps(summary, cfg.by)
+    files["summary.txt"] = (format_summary(summary) + "\n").encode()
     manifest = {
         "schema_version": SCHEMA_VERSION,
         "motionkit_version": __version__,
