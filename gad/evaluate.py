@@ -63,12 +63,16 @@ def evaluate_policy(
     commands: CommandRanges = DISTILL_COMMANDS,
     max_steps: int = 1000,
     record_env: int | None = None,
+    fixed_command: tuple[float, float, float] | None = None,
 ) -> tuple[EvalResult, dict | None]:
     """Run the fixed evaluation; optionally record env ``record_env``'s trajectory for viewing."""
     from gad.student import actor_input
 
     cfg = EnvConfig(num_envs=episodes, seed=seed, commands=commands, episode_steps=max_steps)
     env = H1Env(cfg)
+    if fixed_command is not None:
+        env.command_sampler = lambda rng, k: np.tile(np.asarray(fixed_command, dtype=float), (k, 1))
+        env.reset_all()
     dt = env.dt
     alive = np.ones(episodes, bool)
     length = np.zeros(episodes)

@@ -149,6 +149,7 @@ class H1Env:
         self._reset_ids(np.arange(self.n))
         self.episode_sums = {}
         self._obs_cache = self._observe()
+        self._amp = self.amp_features()
         return self._obs_cache
 
     # ------------------------------------------------------------------ derived quantities
@@ -207,9 +208,9 @@ class H1Env:
         ang_w = quat_rotate(qpos[:, 3:7], qvel[:, 3:6])
         return amp_features_from_state(qpos[:, 7:], qvel[:, 6:], qvel[:, :3], ang_w, qpos[:, 3:7], qpos[:, 2])
 
-    def _observe(self) -> dict[str, torch.Tensor]:
-        k = self._kinematics()
-        stance, ref = self._stance_and_ref()
+    def _observe(self, k: dict[str, np.ndarray] | None = None, stance_ref: tuple | None = None) -> dict[str, torch.Tensor]:
+        k = k if k is not None else self._kinematics()
+        stance, ref = stance_ref if stance_ref is not None else self._stance_and_ref()
         contact = k["contact_force"] > 5.0
         student = obs_mod.student_obs(self, k)
         noisy = student + obs_mod.student_noise(self.rng, student.shape, self.cfg.randomization.obs_noise)
@@ -230,7 +231,7 @@ class H1Env:
     def step(self, actions: torch.Tensor | np.ndarray) -> StepResult:
         cfg = self.cfg
         a = np.clip(np.asarray(actions, dtype=np.float64), -cfg.action_clip, cfg.action_clip)
-        amp_s = self.amp_features()
+        amp_s = self._amp  # features of the current (post-reset) state, cached by the last step
         self.actions_last2, self.actions_last, self.actions = self.actions_last, self.actions, a
         ctrl = np.repeat((self.q_default + cfg.action_scale * a)[:, None, :], cfg.decimation, axis=1)
         self._push_some()
@@ -317,8 +318,14 @@ class H1Env:
                 v[ids] = 0.0
         self._reset_ids(ids)
         resample = (self.step_count % int(round(cfg.command_resample_s / self.dt)) == 0) & (self.step_count > 0)
-        self._sample_commands(np.flatnonzero(resample))
-        self._obs_cache = self._observe()
+        resampled = np.flatnonzero(resample)
+        self._sample_commands(resampled)
+        if len(ids) == 0:  # state unchanged since the rewards: reuse kinematics and AMP features
+            self._obs_cache = self._observe(k, None if len(resampled) else (stance, ref))
+            self._amp = amp_next
+        else:
+            self._obs_cache = self._observe()
+            self._amp = self.amp_features()
         return StepResult(
             obs=self._obs_cache,
             reward=torch.as_tensor(reward, dtype=torch.float32),
