@@ -39,6 +39,8 @@ class RunConfig:
     """Learner device (the simulator always runs on CPU threads)."""
     stage2_iter: int = 400
     """Iteration at which the curriculum switches to the mobility stage (-1: never)."""
+    stage2_ramp: int = 300
+    """Iterations over which the stage-2 weights ramp linearly from 0 to their value (0: switch at once)."""
     time_limit_s: float = 0.0
     """Stop after this many seconds of wall time (0 = no limit), saving a checkpoint."""
     torch_threads: int = 2
@@ -179,7 +181,11 @@ class OnPolicyRunner:
         try:
             while self.it < self.run.iterations:
                 if self.run.stage2_iter >= 0 and self.it >= self.run.stage2_iter:
+                    if self.env.stage < 2:
+                        self.save("stage1_last.pt")  # the stability-stage policy, kept if mobility training goes wrong
                     self.env.stage = 2
+                    ramp = max(1, self.run.stage2_ramp)
+                    self.env.stage2_scale = min(1.0, (self.it - self.run.stage2_iter + 1) / ramp)
                 t0 = time.perf_counter()
                 st, last_v, info = self.collect()
                 t1 = time.perf_counter()

@@ -70,6 +70,8 @@ def test_reward_terms_by_hand():
     assert terms["termination"][0] == pytest.approx(-1000 * 0.02) and terms["termination"][1] == 0
     assert set(terms) == set(active_weights(c, 1))
     assert set(active_weights(c, 2)) > set(active_weights(c, 1))
+    half = active_weights(c, 2, stage2_scale=0.5)
+    assert half["track_vel_hard"] == pytest.approx(25.0) and half["tracking_lin_vel"] == pytest.approx(10.0)
     np.testing.assert_allclose(total, np.sum(list(terms.values()), axis=0))
 
 

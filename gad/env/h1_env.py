@@ -62,6 +62,7 @@ class H1Env:
         self.q_default = np.array(cfg.default_pose)
         self.dt = cfg.dt
         self.stage = cfg.stage
+        self.stage2_scale = 1.0
         self.state = np.zeros((self.n, self.nstate))
         self._state_out = np.zeros((self.n, cfg.decimation, self.nstate))
         self._sens_out = np.zeros((self.n, cfg.decimation, m0.nsensordata))
@@ -291,7 +292,7 @@ class H1Env:
             action_last2=self.actions_last2,
             fell=fell,
         )
-        reward, terms = compute_rewards(d, cfg.rewards, self.stage, self.dt)
+        reward, terms = compute_rewards(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
         self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k["tau"], qd.copy()
         for name, v in terms.items():
             self.episode_sums.setdefault(name, np.zeros(self.n))

@@ -234,19 +234,21 @@ TERMS: dict[str, Callable[[StepData, RewardConfig], Array]] = {
 }
 
 
-def active_weights(cfg: RewardConfig, stage: int) -> dict[str, float]:
-    """Weights in force at a curriculum stage (stage 2 adds its terms to stage 1's)."""
+def active_weights(cfg: RewardConfig, stage: int, stage2_scale: float = 1.0) -> dict[str, float]:
+    """Weights in force at a curriculum stage (stage 2 adds its terms, scaled by ``stage2_scale``, to stage 1's)."""
     w = dict(cfg.stage1)
     if stage >= 2:
-        w.update(cfg.stage2)
+        w.update({k: v * stage2_scale for k, v in cfg.stage2.items()})
     unknown = set(w) - set(TERMS)
     if unknown:
         raise KeyError(f"unknown reward terms {sorted(unknown)}; known: {sorted(TERMS)}")
     return {k: v for k, v in w.items() if v != 0.0}
 
 
-def compute_rewards(d: StepData, cfg: RewardConfig, stage: int, dt: float) -> tuple[Array, dict[str, Array]]:
+def compute_rewards(
+    d: StepData, cfg: RewardConfig, stage: int, dt: float, stage2_scale: float = 1.0
+) -> tuple[Array, dict[str, Array]]:
     """Total reward (N,) = sum_i w_i f_i dt, and every weighted term by name."""
-    terms = {name: w * TERMS[name](d, cfg) * dt for name, w in active_weights(cfg, stage).items()}
+    terms = {name: w * TERMS[name](d, cfg) * dt for name, w in active_weights(cfg, stage, stage2_scale).items()}
     total = np.sum(list(terms.values()), axis=0) if terms else np.zeros(d.q.shape[0])
     return total, terms
