@@ -9,6 +9,7 @@ Torch tensors go in and out of :meth:`H1Env.step`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -92,7 +93,7 @@ class H1Env:
     def qvel(self) -> np.ndarray:
         return self.state[:, 1 + self.nq : 1 + self.nq + self.nv]
 
-    command_sampler = None
+    command_sampler: Callable[[np.random.Generator, int], np.ndarray] | None = None
     """Optional ``f(rng, k) -> (k, 3)`` replacing uniform command sampling (style-aware students)."""
 
     def _sample_commands(self, ids: np.ndarray) -> None:
