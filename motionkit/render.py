@@ -42,11 +42,12 @@ def render_frames(motion: RobotMotion, frames: list[int], width: int = 320, heig
     for m in spec.materials:
         if m.name == "black":
             m.rgba = [0.22, 0.22, 0.25, 1.0]  # lift the black a little so it reads against the floor
+    spec.geom("floor").rgba = [0.55, 0.57, 0.62, 1.0]
     model = spec.compile()
     data = mujoco.MjData(model)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.distance, cam.azimuth, cam.elevation = 3.0, 135.0, -12.0
+    cam.distance, cam.azimuth, cam.elevation = 3.2, 115.0, -10.0
     qpos = motion.qpos()
     out = []
     with mujoco.Renderer(model, height, width) as r:
