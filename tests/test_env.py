@@ -72,7 +72,12 @@ def test_reward_terms_by_hand():
     assert set(active_weights(c, 2)) > set(active_weights(c, 1))
     half = active_weights(c, 2, stage2_scale=0.5)
     assert half["track_vel_hard"] == pytest.approx(25.0) and half["tracking_lin_vel"] == pytest.approx(10.0)
-    np.testing.assert_allclose(total, np.sum(list(terms.values()), axis=0))
+    rest = sum(v for k, v in terms.items() if k != "termination")
+    np.testing.assert_allclose(total, np.maximum(rest, 0.0) + terms["termination"])
+    import dataclasses
+
+    raw, _ = compute_rewards(d5, dataclasses.replace(c, only_positive_rewards=False), stage=1, dt=0.02)
+    np.testing.assert_allclose(raw, np.sum(list(terms.values()), axis=0))
 
 
 def test_observation_layouts_and_history():

@@ -121,6 +121,10 @@ class RewardConfig:
     """Amplitude of the phase-based reference hip-pitch swing (rad)."""
     stand_still_threshold: float = 0.1
     """Commands smaller than this (norm) count as 'stand still'."""
+    only_positive_rewards: bool = True
+    """Clip the sum of all terms but termination at 0 (legged_gym / humanoid-gym practice): with the
+    stage-2 penalties (Track Velocity Hard is negative for large errors) an unclipped sum makes
+    falling early the better strategy."""
 
 
 @dataclass(frozen=True)

@@ -250,5 +250,10 @@ def compute_rewards(
 ) -> tuple[Array, dict[str, Array]]:
     """Total reward (N,) = sum_i w_i f_i dt, and every weighted term by name."""
     terms = {name: w * TERMS[name](d, cfg) * dt for name, w in active_weights(cfg, stage, stage2_scale).items()}
-    total = np.sum(list(terms.values()), axis=0) if terms else np.zeros(d.q.shape[0])
+    rest = [v for k, v in terms.items() if k != "termination"]
+    total = np.sum(rest, axis=0) if rest else np.zeros(d.q.shape[0])
+    if cfg.only_positive_rewards:
+        total = np.maximum(total, 0.0)
+    if "termination" in terms:
+        total = total + terms["termination"]
     return total, terms
