@@ -101,3 +101,22 @@ def test_png_render_differs_between_frames(tmp_path):
     assert np.abs(a.astype(int) - b.astype(int)).mean() > 0.5
     data = png_bytes(a)
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 500
+
+
+def test_view_render_synth_urdf_commands(tmp_path, capsys):
+    from motionkit.cli import main
+
+    assert main(["synth", str(tmp_path / "g.bvh"), "--speed", "1.0", "--duration", "2.0"]) == 0
+    assert main(["retarget", str(tmp_path / "g.bvh"), "--out", str(tmp_path / "out")]) == 0
+    assert (
+        main(["view", str(tmp_path / "out" / "g.npz"), "--source", str(tmp_path / "g.bvh"), "--out", str(tmp_path / "v.rrd")])
+        == 0
+    )
+    assert (tmp_path / "v.rrd").stat().st_size > 10_000
+    assert main(["urdf", str(tmp_path / "h1.urdf")]) == 0
+    assert "<robot" in (tmp_path / "h1.urdf").read_text()
+    try:
+        rc = main(["render", str(tmp_path / "out" / "g.npz"), "--out", str(tmp_path / "g.png"), "--frames", "2"])
+    except Exception as exc:  # no offscreen GL here
+        pytest.skip(f"offscreen GL unavailable: {exc}")
+    assert rc == 0 and (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"
