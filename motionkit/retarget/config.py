@@ -112,9 +112,9 @@ class RetargetConfig:
     """Leg scale for root translation and legs; None = H1 leg / measured human leg length."""
     backend: str = "mink"
     """IK backend: ``mink`` (default) or ``placo``."""
-    iterations: int = 2
-    """IK iterations per frame (warm-started from the previous frame)."""
-    first_frame_iterations: int = 60
+    iterations: int = 1
+    """IK iterations per frame (warm-started from the previous frame; one suffices at 30 fps)."""
+    first_frame_iterations: int = 30
     """IK iterations on the first frame (from the default pose)."""
     posture_weight: float = 0.02
     """Cost pulling joints towards zero (regularisation)."""
@@ -152,8 +152,8 @@ class RetargetConfig:
 PRESETS: dict[str, RetargetConfig] = {
     "lafan1": RetargetConfig(),
     "bandai": RetargetConfig(name="bandai", skip_tpose=False),
-    # CMU at 120 fps: smaller per-frame motion, so one IK iteration suffices; wider smoothing.
-    "cmu": RetargetConfig(name="cmu", skip_tpose=False, iterations=1, target_smoothing_sigma=4.0, smoothing_sigma=4.0),
+    # CMU at 120 fps: smaller per-frame motion; smoothing windows scaled to the same time span.
+    "cmu": RetargetConfig(name="cmu", skip_tpose=False, target_smoothing_sigma=4.0, smoothing_sigma=4.0),
 }
 
 

@@ -55,9 +55,13 @@ class MinkSolver:
         self.posture.set_target(target)
 
     def _set_targets(self, pos: Array, quat: Array) -> None:
+        self._set_poses(np.concatenate([quat, pos], axis=-1))
+
+    def _set_poses(self, wxyz_xyz: Array) -> None:
+        """Targets from (K, 7) rows of quaternion wxyz + position."""
         se3 = self._mink.SE3
-        for task, p, q in zip(self.tasks, pos, quat, strict=True):
-            task.set_target(se3(np.concatenate([q, p])))
+        for task, row in zip(self.tasks, wxyz_xyz, strict=True):
+            task.set_target(se3(row))
 
     def step(self, dt: float, iterations: int) -> None:
         """Run ``iterations`` IK steps towards the current targets, each of duration dt/iterations."""
@@ -89,8 +93,9 @@ class MinkSolver:
         self.reset(pos[0], quat[0])
         out[0] = self.configuration.q
         dt = 1.0 / fps
+        poses = np.concatenate([quat, pos], axis=-1)  # (T, K, 7), built once for the clip
         for i in range(1, t):
-            self._set_targets(pos[i], quat[i])
+            self._set_poses(poses[i])
             self.step(dt, self.cfg.iterations)
             out[i] = self.configuration.q
         return out
