@@ -5,7 +5,7 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 . .venv/bin/activate
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
-ruff check motionkit gad tests bench
-ruff format --check motionkit gad tests bench
+ruff check motionkit gad tests bench scripts
+ruff format --check motionkit gad tests bench scripts
 mypy
 python -m pytest "$@"
