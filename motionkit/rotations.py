@@ -195,15 +195,6 @@ def angular_velocity_w(q: Array, dt: float) -> Array:
     return out
 
 
-def frame_from_axes(x_hint: Array, z_axis: Array) -> Array:
-    """Orthonormal frame with given z and x close to ``x_hint``: (..., 3) -> (..., 4) wxyz."""
-    z = z_axis / np.linalg.norm(z_axis, axis=-1, keepdims=True)
-    x = x_hint - np.sum(x_hint * z, -1, keepdims=True) * z
-    x = x / np.maximum(np.linalg.norm(x, axis=-1, keepdims=True), 1e-12)
-    y = np.cross(z, x)
-    return quat_from_matrix(np.stack([x, y, z], -1))
-
-
 def frame_from_y_z(y_hint: Array, z_axis: Array) -> Array:
     """Frame whose y axis is ``y_hint`` orthogonalised against ``z_axis``: (..., 4)."""
     z = z_axis / np.linalg.norm(z_axis, axis=-1, keepdims=True)

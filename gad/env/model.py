@@ -57,24 +57,14 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
         a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         a.forcerange = [-limits[k], limits[k]]
-    for side in ("left", "right"):
-        spec.add_sensor(
-            name=f"{side}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_touch"
-        )
-    for side in ("left", "right"):
-        spec.add_sensor(
-            name=f"{side}_sole_pos",
-            type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
-            objtype=mujoco.mjtObj.mjOBJ_SITE,
-            objname=f"{side}_sole",
-        )
-    for side in ("left", "right"):
-        spec.add_sensor(
-            name=f"{side}_sole_vel",
-            type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
-            objtype=mujoco.mjtObj.mjOBJ_SITE,
-            objname=f"{side}_sole",
-        )
+    site_sensors = (  # (name suffix, sensor type, site name suffix): order fixes the SensorLayout slices
+        ("touch", mujoco.mjtSensor.mjSENS_TOUCH, "touch"),
+        ("sole_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, "sole"),
+        ("sole_vel", mujoco.mjtSensor.mjSENS_FRAMELINVEL, "sole"),
+    )
+    for suffix, kind, site in site_sensors:
+        for side in ("left", "right"):
+            spec.add_sensor(name=f"{side}_{suffix}", type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_{site}")
     for j in H1_JOINTS:
         spec.add_sensor(
             name=f"{j}_tau", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=j
