@@ -67,6 +67,7 @@ class H1Env:
         self.state = np.zeros((self.n, self.nstate))
         self._state_out = np.zeros((self.n, cfg.decimation, self.nstate))
         self._sens_out = np.zeros((self.n, cfg.decimation, m0.nsensordata))
+        self._warmstart = np.zeros((self.n, self.nv))
         self.sens = np.zeros((self.n, m0.nsensordata))
         self.actions = np.zeros((self.n, 19))
         self.actions_last = np.zeros((self.n, 19))
@@ -245,6 +246,7 @@ class H1Env:
             nstep=cfg.decimation,
             state=self._state_out,
             sensordata=self._sens_out,
+            initial_warmstart=self._warmstart,  # explicit zeros: results do not depend on thread scheduling
             skip_checks=True,
         )
         self.state = self._state_out[:, -1].copy()
