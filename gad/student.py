@@ -24,12 +24,12 @@ from gad.discriminator import DiscConfig, Discriminator, ExpertSet, ReplayBuffer
 from gad.env import EnvConfig, H1Env
 from gad.env.config import DISTILL_COMMANDS
 from gad.env.observations import PRIVILEGED_DIM, STUDENT_DIM
+from gad.methods import METHODS
 from gad.networks import ActorCritic, StudentActor
 from gad.ppo import PPOConfig
 from gad.runner import Method, OnPolicyRunner, RunConfig
 from gad.teacher import load_teacher
 
-METHODS = ("gad", "gad-sd", "dagger", "sd-motion", "sd-full", "dagger-style")
 USES_TEACHER_D = {"gad", "gad-sd"}
 USES_DATASET_D = {"gad", "sd-motion", "dagger-style"}
 USES_BC = {"dagger", "dagger-style"}

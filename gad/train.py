@@ -11,7 +11,7 @@ import argparse
 import dataclasses
 import sys
 
-METHODS = ("gad", "gad-sd", "dagger", "sd-motion", "sd-full", "dagger-style")
+from gad.methods import METHODS
 
 
 def main(argv: list[str] | None = None) -> int:

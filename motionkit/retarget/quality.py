@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.retarget.config import RetargetConfig, preset_for
+from motionkit.retarget.targets import Targets, build_targets
 from motionkit.robot import H1Model, load_h1
 from motionkit.robot_motion import RobotMotion
 from motionkit.rotations import quat_rotate_inv, yaw_of, yaw_quat
@@ -97,16 +98,13 @@ def contact_metrics(kin: Kinematics, stance: NDArray[np.bool_], fps: float) -> d
     }
 
 
-def keypoint_errors(kin: Kinematics, source: Motion, cfg: RetargetConfig, h1: H1Model) -> dict[str, float]:
-    """Mean distance (m) of robot keypoints to the scaled human keypoints, pelvis-relative.
+def keypoint_errors(kin: Kinematics, tg: Targets, cfg: RetargetConfig) -> dict[str, float]:
+    """Mean distance (m) of robot keypoints to the scaled human keypoints ``tg``, pelvis-relative.
 
     Both sides are expressed relative to their pelvis and rotated into their own
     heading frame, so a global shift or turn of either clip does not count.
     Reported per body group and overall.
     """
-    from motionkit.retarget.targets import build_targets
-
-    tg = build_targets(source, cfg, h1)
     n = min(tg.positions_w.shape[0], next(iter(kin.frames.values())).shape[0])
     names = [t.robot_frame for t in cfg.targets]
     k_pel = names.index("pelvis")
@@ -144,10 +142,9 @@ def evaluate(
     cfg = cfg or preset_for(source.mapping.name if source is not None and source.mapping else None)
     names = tuple(dict.fromkeys(["pelvis", *(t.robot_frame for t in cfg.targets)]))
     kin = robot_kinematics(motion, h1, names)
-    if stance is None and source is not None:
-        from motionkit.retarget.targets import build_targets
-
-        stance = build_targets(source, cfg, h1).stance
+    targets = build_targets(source, cfg, h1) if source is not None else None  # built once: stance and keypoints
+    if stance is None and targets is not None:
+        stance = targets.stance
     if stance is None:
         stance = motion.contacts
     if stance is None:
@@ -164,6 +161,6 @@ def evaluate(
         "acc_p95": acc,
         "jerk_p95": jerk,
     }
-    if source is not None:
-        out.update(keypoint_errors(kin_n, source, cfg, h1))
+    if targets is not None:
+        out.update(keypoint_errors(kin_n, targets, cfg))
     return out
