@@ -10,7 +10,7 @@ import time
 from _common import shared_data
 
 from motionkit.bvh import parse_bvh_text
-from motionkit.skeleton import bvh_to_motion
+from motionkit.ingest import bvh_to_motion
 
 
 def main() -> None:

@@ -25,12 +25,12 @@ def main() -> None:
     p.add_argument("--profile", action="store_true")
     a = p.parse_args()
     from motionkit.formats import write_motion
+    from motionkit.ingest import load_bvh
     from motionkit.retarget import preset_for, retarget
     from motionkit.retarget.mink_ik import MinkSolver
     from motionkit.retarget.pipeline import trim_tpose
     from motionkit.retarget.targets import build_targets
     from motionkit.robot import load_h1
-    from motionkit.skeleton import load_bvh
 
     src = shared_data() / "lafan1" / f"{a.clip}.bvh"
     h1 = load_h1()

@@ -16,8 +16,8 @@ from _common import shared_data
 
 def _retarget(args):
     from motionkit.formats import write_motion
+    from motionkit.ingest import load_bvh
     from motionkit.retarget import retarget
-    from motionkit.skeleton import load_bvh
 
     src, out = args
     write_motion(retarget(load_bvh(src)), out)

@@ -13,8 +13,8 @@ import numpy as np
 
 
 def main() -> None:
+    from motionkit.ingest import load_bvh
     from motionkit.retarget import retarget
-    from motionkit.skeleton import load_bvh
     from motionkit.synthetic import GaitConfig, write_gait_bvh
     from motionkit.viz import record
 

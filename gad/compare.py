@@ -12,8 +12,9 @@ import argparse
 import json
 from pathlib import Path
 
-from gad.env.config import DISTILL_COMMANDS
-from gad.evaluate import HEADER, evaluate_policy, load_policy
+from gad.env.commands import LOCO_COMMANDS
+from gad.evaluate import HEADER, evaluate_policy
+from gad.policy import load_policy
 
 DISTILL_ROWS = ("teacher", "dagger", "gad-sd")
 COMPARE_ROWS = ("sd-motion", "sd-full", "dagger-style", "gad")
@@ -39,9 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     results = {}
     for c in a.checkpoints:
-        ac, kind, meta = load_policy(c)
-        key = meta.get("method", "teacher") if kind == "student" else "teacher"
-        r, _ = evaluate_policy(ac, kind, a.episodes, a.seed, DISTILL_COMMANDS)
+        pol = load_policy(c)
+        key = pol.name
+        r, _ = evaluate_policy(pol, a.episodes, a.seed, LOCO_COMMANDS)
         results[key] = r
     for title, rows in (
         ("Distillation (paper Table distill)", DISTILL_ROWS),

@@ -82,13 +82,23 @@ class Discriminator(nn.Module):
 
     def update(self, real: tuple, fake: tuple) -> dict[str, float]:
         """One optimiser step; the normaliser is fed the raw features of both batches first."""
+        from gad import distributed
+
         with torch.no_grad():
-            self.norm.update(torch.cat([real[0], fake[0]]))
+            self.norm.update(distributed.gather_rows(torch.cat([real[0], fake[0]])))
         losses = self.loss(real, fake)
         self.opt.zero_grad()
         losses["total"].backward()
+        distributed.average_gradients(list(self.parameters()))
         self.opt.step()
         return {k: float(v.detach()) for k, v in losses.items()}
+
+    @torch.no_grad()
+    def init_normaliser(self, mean: np.ndarray, std: np.ndarray, count: int) -> None:
+        """Start the input normaliser from known statistics (e.g. a dataset's stored AMP mean/std)."""
+        self.norm.mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
+        self.norm.var.copy_(torch.as_tensor(std, dtype=torch.float32) ** 2)
+        self.norm.count.fill_(float(count))
 
     @torch.no_grad()
     def reward(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
@@ -119,12 +129,19 @@ class ReplayBuffer:
 
 
 class ExpertSet:
-    """Fixed real transitions (teacher rollouts or mocap) with optional condition vectors."""
+    """Fixed real transitions (teacher rollouts or mocap) with optional condition vectors.
 
-    def __init__(self, s: np.ndarray, s2: np.ndarray, cond: np.ndarray | None = None) -> None:
+    With ``groups`` (N,) ints, :meth:`sample` draws the same number from every group (stratified:
+    a short style weighs as much as a long one), else uniformly over all transitions.
+    """
+
+    def __init__(self, s: np.ndarray, s2: np.ndarray, cond: np.ndarray | None = None, groups: np.ndarray | None = None) -> None:
         self.s = torch.as_tensor(s, dtype=torch.float32)
         self.s2 = torch.as_tensor(s2, dtype=torch.float32)
         self.c = torch.as_tensor(cond, dtype=torch.float32) if cond is not None else torch.zeros(len(self.s), 0)
+        self.group_index = (
+            [torch.as_tensor(np.flatnonzero(groups == g)) for g in np.unique(groups)] if groups is not None else None
+        )
 
     def __len__(self) -> int:
         return self.s.shape[0]
@@ -134,5 +151,13 @@ class ExpertSet:
         return self
 
     def sample(self, k: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, ...]:
-        idx = torch.randint(0, len(self), (k,), generator=gen).to(self.s.device)
+        if self.group_index is None:
+            idx = torch.randint(0, len(self), (k,), generator=gen)
+        else:
+            g = len(self.group_index)
+            per = [k // g + (1 if i < k % g else 0) for i in range(g)]
+            idx = torch.cat(
+                [gi[torch.randint(0, len(gi), (n,), generator=gen)] for gi, n in zip(self.group_index, per, strict=True)]
+            )
+        idx = idx.to(self.s.device)
         return self.s[idx], self.s2[idx], self.c[idx]

@@ -22,11 +22,16 @@ import numpy as np
 import torch
 
 from gad.env import EnvConfig, H1Env
-from gad.env.config import DISTILL_COMMANDS, CommandRanges
-from gad.networks import ActorCritic
+from gad.env.commands import LOCO_COMMANDS, CommandRanges, final_ranges_sampler, fixed_sampler
+from gad.env.config import EVAL_TRACKING_SIGMA, RewardConfig
+from gad.env.rewards import leg_energy, track_exp, velocity_errors
+from gad.policy import Policy, load_policy
 
-TRACK_W = 10.0
-ENERGY_W = 5e-6
+_W = RewardConfig().stage1
+TRACK_W = _W["tracking_lin_vel"]
+"""Weight of the tracking terms in the paper's tables (10, Table teacher_reward)."""
+ENERGY_W = abs(_W["energy_square"])
+"""|weight| of Energy Square (5e-6, Table teacher_reward)."""
 
 
 @dataclass(frozen=True)
@@ -41,65 +46,42 @@ class EvalResult:
         return f"{name:16s} {self.lin_track:8.3f} {self.ang_track:8.3f} {self.survival:9.1f} {self.energy:9.4f}"
 
 
-def load_policy(path: str) -> tuple[ActorCritic, str, dict]:
-    """(actor-critic, observation kind, meta) of a teacher or student checkpoint."""
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    meta = ck.get("meta", {})
-    if meta.get("kind") == "student":
-        from gad.student import load_student
-
-        ac, meta = load_student(path)
-        return ac, "student", meta
-    from gad.teacher import load_teacher
-
-    return load_teacher(path), "privileged", meta
-
-
 def evaluate_policy(
-    ac: ActorCritic,
-    kind: str,
+    policy: Policy,
     episodes: int = 32,
     seed: int = 12345,
-    commands: CommandRanges = DISTILL_COMMANDS,
+    commands: CommandRanges = LOCO_COMMANDS,
     max_steps: int = 1000,
     record_env: int | None = None,
     fixed_command: tuple[float, float, float] | None = None,
 ) -> tuple[EvalResult, dict | None]:
-    """Run the fixed evaluation; optionally record env ``record_env``'s trajectory for viewing."""
-    from gad.student import actor_input
-
-    cfg = EnvConfig(num_envs=episodes, seed=seed, commands=commands, episode_steps=max_steps)
-    env = H1Env(cfg)
-    if fixed_command is not None:
-        env.command_sampler = lambda rng, k: np.tile(np.asarray(fixed_command, dtype=float), (k, 1))
-        env.reset_all()
+    """Run the fixed evaluation (no training aids, full episodes from step 0); optionally record env
+    ``record_env``'s trajectory for viewing."""
+    cfg = EnvConfig(
+        num_envs=episodes, seed=seed, commands=commands, episode_steps=max_steps, random_start_step=False,
+        action_reference=policy.action_reference,
+    )  # fmt: skip
+    source = fixed_sampler(fixed_command) if fixed_command is not None else final_ranges_sampler(commands, cfg.standing_fraction)
+    env = H1Env(cfg, source)
     dt = env.dt
     alive = np.ones(episodes, bool)
     length = np.zeros(episodes)
     lin = np.zeros(episodes)
     ang = np.zeros(episodes)
     energy = np.zeros(episodes)
-    sig = cfg.rewards.tracking_sigma
     rec: dict[str, list] = {"qpos": [], "command": [], "contacts": []} if record_env is not None else {}
     torch.set_num_threads(1)
     for _ in range(max_steps):
-        obs = env.obs
-        x = actor_input(obs) if kind == "student" else obs["privileged"]
-        with torch.no_grad():
-            a = ac.act_mean(x).numpy()
-        res = env.step(a)
+        res = env.step(policy.act(env.obs))
         info = res.info
-        cmd = info["commands"]
-        ev = cmd[:, :2] - info["lin_vel_h"][:, :2]
-        ew = cmd[:, 2] - info["ang_vel_w"][:, 2]
-        lin += alive * TRACK_W * np.exp(-np.sum(ev * ev, 1) / sig) * dt
-        ang += alive * TRACK_W * np.exp(-(ew * ew) / sig) * dt
-        p = info["tau"][:, :10] * info["qd"][:, :10]
-        energy += alive * ENERGY_W * np.sum(p * p, 1) / (1 + np.linalg.norm(cmd[:, :2], axis=1)) * dt
+        ev2, ew2 = velocity_errors(info.command, info.lin_vel_h, info.ang_vel_w)
+        lin += alive * TRACK_W * track_exp(ev2, EVAL_TRACKING_SIGMA) * dt
+        ang += alive * TRACK_W * track_exp(ew2, EVAL_TRACKING_SIGMA) * dt
+        energy += alive * ENERGY_W * leg_energy(info.tau, info.qd, info.command) * dt
         length += alive
         if record_env is not None and alive[record_env] and not bool(res.done[record_env]):
             rec["qpos"].append(env.qpos[record_env].copy())
-            rec["command"].append(cmd[record_env].copy())
+            rec["command"].append(info.command[record_env].copy())
             rec["contacts"].append(env.contact_last[record_env].copy())
         alive &= ~res.done.numpy()
         if not alive.any():
@@ -126,15 +108,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--commands", default="distill", choices=("teacher", "distill", "styleloco"))
     p.add_argument("--json", default=None, help="write results here")
     a = p.parse_args(argv)
-    from gad.env.config import STYLELOCO_COMMANDS, TEACHER_COMMANDS
+    from gad.env.commands import PAPER_COMMANDS
 
-    rng = {"teacher": TEACHER_COMMANDS, "distill": DISTILL_COMMANDS, "styleloco": STYLELOCO_COMMANDS}[a.commands]
+    rng = PAPER_COMMANDS[a.commands]
     print(HEADER)
     out = {}
     for c in a.checkpoints:
-        ac, kind, meta = load_policy(c)
-        r, _ = evaluate_policy(ac, kind, a.episodes, a.seed, rng)
-        name = meta.get("method", "teacher") if kind == "student" else "Teacher"
+        pol = load_policy(c)
+        r, _ = evaluate_policy(pol, a.episodes, a.seed, rng)
+        name = pol.name if pol.kind == "student" else "Teacher"
         print(r.row(name), flush=True)
         out[c] = {"name": name, **r.__dict__}
     if a.json:

@@ -84,12 +84,13 @@ class ActorCritic(nn.Module):
         critic_dim: int,
         act_dim: int,
         critic_hidden: tuple[int, ...] = (256, 128, 64),
-        init_std: float = 1.0,
+        init_std: float | tuple[float, ...] = 1.0,
     ) -> None:
         super().__init__()
         self.actor = actor
         self.critic = mlp([critic_dim, *critic_hidden, 1])
-        self.log_std = nn.Parameter(torch.full((act_dim,), float(torch.log(torch.tensor(init_std)))))
+        std = torch.as_tensor(init_std, dtype=torch.float32).expand(act_dim).clone()
+        self.log_std = nn.Parameter(torch.log(std))
         self.actor_norm = RunningNorm(actor_dim)
         self.critic_norm = RunningNorm(critic_dim)
 
@@ -104,5 +105,12 @@ class ActorCritic(nn.Module):
         return self.critic(self.critic_norm(critic_obs)).squeeze(-1)
 
 
-def mlp_actor_critic(actor_dim: int, critic_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 128, 64)) -> ActorCritic:
-    return ActorCritic(mlp([actor_dim, *hidden, act_dim]), actor_dim, critic_dim, act_dim, hidden)
+def mlp_actor_critic(
+    actor_dim: int,
+    critic_dim: int,
+    act_dim: int,
+    hidden: tuple[int, ...] = (256, 128, 64),
+    init_std: float | tuple[float, ...] = 1.0,
+) -> ActorCritic:
+    """An MLP actor and critic of the same hidden sizes; ``init_std`` one value or one per action."""
+    return ActorCritic(mlp([actor_dim, *hidden, act_dim]), actor_dim, critic_dim, act_dim, hidden, init_std)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import torch
 
+from gad import distributed
 from gad.networks import ActorCritic
 
 
@@ -22,25 +23,29 @@ class PPOConfig:
     lam: float = 0.95
     """GAE lambda."""
     clip: float = 0.2
-    """Surrogate and value clip range."""
+    """Surrogate clip range (and value clip range when ``clip_value``)."""
     epochs: int = 5
     """Passes over each rollout."""
     minibatches: int = 4
     """Minibatches per epoch."""
     lr: float = 1e-3
-    """Initial learning rate."""
+    """Initial actor learning rate."""
     adaptive_lr: bool = True
-    """Adapt the learning rate to keep the KL near ``desired_kl``."""
+    """Adapt the actor learning rate once per epoch to keep the epoch's mean KL near ``desired_kl``."""
     desired_kl: float = 0.01
     """Target KL for the adaptive schedule."""
+    lr_bounds: tuple[float, float] = (1e-4, 1e-2)
+    """The adaptive actor learning rate stays inside these bounds."""
+    critic_lr: float = 1e-3
+    """Learning rate of the critic's own optimiser (fixed)."""
     value_coef: float = 1.0
-    """Weight of the value loss."""
+    """Weight of the value loss (0: the critic is not trained)."""
     entropy_coef: float = 0.005
     """Weight of the entropy bonus."""
     max_grad_norm: float = 1.0
-    """Gradient clipping."""
-    clip_value: bool = True
-    """Clip the value update around the old values."""
+    """Gradient clipping, actor and critic separately."""
+    clip_value: bool = False
+    """Clip the value update around the old values (off: returns move by far more than the clip range)."""
     policy_coef: float = 1.0
     """Weight of the surrogate loss (0 for pure supervised distillation such as DAgger)."""
 
@@ -111,16 +116,41 @@ class Storage:
 
 
 class PPO:
-    """The learner: owns the optimiser, updates an :class:`ActorCritic` from a :class:`Storage`."""
+    """The learner: owns two optimisers (actor with the log-std, critic) and updates an :class:`ActorCritic`."""
 
     def __init__(self, ac: ActorCritic, cfg: PPOConfig = PPOConfig()) -> None:
         self.ac = ac
         self.cfg = cfg
         self.lr = cfg.lr
-        self.opt = torch.optim.Adam(ac.parameters(), lr=cfg.lr)
+        self.actor_params = [p for n, p in ac.named_parameters() if not n.startswith("critic.")]
+        self.critic_params = [p for n, p in ac.named_parameters() if n.startswith("critic.")]
+        self.opt = torch.optim.Adam(self.actor_params, lr=cfg.lr)
+        self.critic_opt = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
+
+    def state_dict(self) -> dict:
+        return {"actor": self.opt.state_dict(), "critic": self.critic_opt.state_dict(), "lr": self.lr}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.opt.load_state_dict(d["actor"])
+        self.critic_opt.load_state_dict(d["critic"])
+        self.lr = float(d["lr"])
+        for g in self.opt.param_groups:
+            g["lr"] = self.lr
+
+    def _adapt_lr(self, kl: float) -> None:
+        c = self.cfg
+        if not c.adaptive_lr:
+            return
+        lo, hi = c.lr_bounds
+        if kl > 2 * c.desired_kl:
+            self.lr = max(lo, self.lr / 1.5)
+        elif kl < c.desired_kl / 2:
+            self.lr = min(hi, self.lr * 1.5)
+        for g in self.opt.param_groups:
+            g["lr"] = self.lr
 
     def update(self, st: Storage, last_values: torch.Tensor, extra_loss=None) -> dict[str, float]:
-        """PPO epochs over the storage. ``extra_loss(idx_actor_obs, dist, batch)`` adds an auxiliary term."""
+        """PPO epochs over the storage. ``extra_loss(dist, aux)`` adds an auxiliary actor term (DAgger)."""
         c = self.cfg
         adv, ret = compute_gae(st.rewards, st.values, st.dones, last_values, c.gamma, c.lam)
         t, n = st.rewards.shape
@@ -136,38 +166,41 @@ class PPO:
         std0 = self.ac.log_std.exp().detach().clone()  # the collecting policy's std
         for _ in range(c.epochs):
             perm = torch.randperm(total, device=st.rewards.device)
+            epoch_kl = 0.0
             for k in range(c.minibatches):
                 idx = perm[k * mb : (k + 1) * mb]
                 dist = self.ac.distribution(a_obs[idx])
                 new_logp = dist.log_prob(acts[idx]).sum(-1)
-                values = self.ac.value(c_obs[idx])
-                losses = ppo_losses(new_logp, logp0[idx], adv_f[idx], values, v0[idx], ret_f[idx], c.clip, c.clip_value)
+                losses = ppo_losses(
+                    new_logp, logp0[idx], adv_f[idx], self.ac.value(c_obs[idx]), v0[idx], ret_f[idx], c.clip, c.clip_value
+                )
                 entropy = dist.entropy().sum(-1).mean()
-                loss = c.policy_coef * losses["surrogate"] + c.value_coef * losses["value"] - c.entropy_coef * entropy
+                actor_loss = c.policy_coef * losses["surrogate"] - c.entropy_coef * entropy
                 if extra_loss is not None:
                     e = extra_loss(dist, aux[idx])
-                    loss = loss + e
+                    actor_loss = actor_loss + e
                     logs["extra"] += float(e.detach())
                 with torch.no_grad():
                     kl = torch.sum(
                         torch.log(dist.stddev / std0) + (std0**2 + (mu0[idx] - dist.mean) ** 2) / (2 * dist.stddev**2) - 0.5, -1
                     ).mean()
-                if c.adaptive_lr:
-                    if kl > 2 * c.desired_kl:
-                        self.lr = max(1e-5, self.lr / 1.5)
-                    elif 0 < kl < c.desired_kl / 2:
-                        self.lr = min(1e-2, self.lr * 1.5)
-                    for g in self.opt.param_groups:
-                        g["lr"] = self.lr
                 self.opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(self.ac.parameters(), c.max_grad_norm)
+                self.critic_opt.zero_grad()
+                (actor_loss + c.value_coef * losses["value"]).backward()  # disjoint parameters: one backward for both
+                distributed.average_gradients(self.actor_params + self.critic_params)  # no-op in one process
+                torch.nn.utils.clip_grad_norm_(self.actor_params, c.max_grad_norm)
+                torch.nn.utils.clip_grad_norm_(self.critic_params, c.max_grad_norm)
                 self.opt.step()
+                if c.value_coef > 0:
+                    self.critic_opt.step()
                 logs["surrogate"] += float(losses["surrogate"].detach())
                 logs["value"] += float(losses["value"].detach())
                 logs["entropy"] += float(entropy.detach())
                 logs["kl"] += float(kl)
+                epoch_kl += float(kl) / c.minibatches
                 count += 1
+            self._adapt_lr(distributed.mean_scalar(epoch_kl))
         out = {k: v / count for k, v in logs.items()}
         out["lr"] = self.lr
+        out["action_std"] = float(self.ac.log_std.exp().mean().detach())
         return out

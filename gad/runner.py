@@ -1,29 +1,39 @@
 """The on-policy loop shared by the teacher and every student method.
 
 ``OnPolicyRunner`` collects ``steps_per_env`` steps from all envs, lets a
-``Method`` shape rewards and add auxiliary losses, runs PPO, logs CSV rows and
-writes resumable checkpoints (model, optimiser, normalisers, RNG states).
+``Method`` shape rewards and add auxiliary losses, runs PPO, moves the curricula
+(command ranges, reward stage) on the measured tracking, logs a row per iteration
+(:class:`gad.logger.RunLogger`) and writes resumable checkpoints (model, optimisers,
+normalisers, curricula, RNG states; tensors and plain values only, loadable with
+``weights_only=True``). SIGINT/SIGTERM end the run with a checkpoint; a non-finite loss
+or parameter ends it without one (the last good checkpoint stays).
 """
 
 from __future__ import annotations
 
-import csv
 import json
+import signal
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from gad import distributed
+from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import H1Env, StepResult
+from gad.env.observations import Observation
+from gad.errors import TrainingError
+from gad.logger import RunLogger
 from gad.networks import ActorCritic
 from gad.ppo import PPO, PPOConfig, Storage
+from motionkit.robot import NUM_JOINTS
 
 
 @dataclass(frozen=True)
 class RunConfig:
-    """Length, logging and checkpointing of a run."""
+    """Length, logging, curricula and checkpointing of a run."""
 
     iterations: int = 1000
     """PPO iterations (each collects steps_per_env x num_envs steps)."""
@@ -32,41 +42,83 @@ class RunConfig:
     save_every: int = 50
     """Checkpoint period (iterations); the last one is always saved."""
     log_dir: str = "runs/teacher"
-    """Where checkpoints and the CSV log go."""
+    """Where checkpoints and logs go."""
     seed: int = 0
     """Torch seed."""
     device: str = "cpu"
     """Learner device (the simulator always runs on CPU threads)."""
-    stage2_iter: int = 400
-    """Iteration at which the curriculum switches to the mobility stage (-1: never)."""
+    stage2: str = "auto"
+    """Reward-stage switch: ``auto`` (once the policy is stable, after ``stage2_iter``), ``iteration``
+    (at ``stage2_iter``) or ``never``. The paper's first stage is for stability, the second for mobility,
+    so the automatic switch waits for episodes that last, not for tracking (which is stage 2's job)."""
+    stage2_iter: int = 200
+    """Switch iteration (``iteration``) or the earliest one (``auto``)."""
+    stage2_episode_frac: float = 0.6
+    """``auto``: mean episode length (smoothed) at least this fraction of the maximum ..."""
+    stage2_tracking: float = 0.0
+    """... and linear tracking at least this fraction of its maximum (0: stability alone decides)."""
     stage2_ramp: int = 300
-    """Iterations over which the stage-2 weights ramp linearly from 0 to their value (0: switch at once)."""
+    """Iterations over which the stage-2 weights ramp linearly from 0 to their value (0: at once)."""
+    assist: str = "off"
+    """The balance aid (:class:`gad.env.config.AssistConfig`), a CPU-budget training aid: ``off``; ``linear``
+    (full strength fading to zero over ``assist_iterations``); ``adaptive`` (starts at full strength and is
+    lowered by ``assist_step`` after every iteration in which fewer than ``assist_max_falls`` envs in a
+    thousand fell per 1000 steps, so it goes only as fast as the policy learns to balance). While any aid is
+    on, the command ranges do not widen and the reward stays in stage 1: the policy first walks with the aid,
+    then without it, then learns mobility. Evaluation never uses it."""
+    assist_iterations: int = 800
+    """``linear``: iterations to fade out."""
+    assist_step: float = 0.008
+    """``adaptive``: decrement per iteration."""
+    assist_max_falls: float = 0.5
+    """``adaptive``: the aid is lowered while falls per env per 1000 steps stay below this."""
     time_limit_s: float = 0.0
     """Stop after this many seconds of wall time (0 = no limit), saving a checkpoint."""
-    torch_threads: int = 2
-    """Torch threads during the update (1 during collection)."""
+    torch_threads: int = 1
+    """Torch threads (collection and update); on 2 cores more threads fight the simulator."""
+
+
+@dataclass
+class IterationStats:
+    """What one collection measured."""
+
+    episodes: dict[str, list[float]] = field(default_factory=dict)
+    shaping: dict[str, float] = field(default_factory=dict)
+    lin_vel_err: float = 0.0
+    ang_vel_err: float = 0.0
+    negative_fraction: float = 0.0
+    saturated_fraction: float = 0.0
+    falls: int = 0
 
 
 class Method:
     """Hooks a training method plugs into the runner; the default is plain PPO on env rewards."""
 
-    def actor_obs(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        return obs["privileged"]
+    def actor_obs(self, obs: Observation) -> torch.Tensor:
+        return obs.privileged
 
-    def critic_obs(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        return obs["privileged"]
+    def critic_obs(self, obs: Observation) -> torch.Tensor:
+        return obs.privileged
 
-    def reward(self, res: StepResult, obs_before: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+    def reward(self, res: StepResult) -> tuple[torch.Tensor, dict[str, float]]:
+        """Training reward of a step (N,) and shaping means to log."""
         return res.reward, {}
 
-    def aux_target(self, obs: dict[str, torch.Tensor]) -> torch.Tensor | None:
+    def aux_target(self, obs: Observation) -> torch.Tensor | None:
         return None
 
     def extra_loss(self):
         return None
 
+    def before_collect(self, it: int) -> None:
+        """Called before each collection (e.g. refresh online teacher data)."""
+
     def after_update(self, it: int) -> dict[str, float]:
         return {}
+
+    def log_columns(self) -> tuple[str, ...]:
+        """Names of the shaping (``shape_*``) and update logs this method writes, for the CSV header."""
+        return ()
 
     def state_dict(self) -> dict:
         return {}
@@ -75,34 +127,52 @@ class Method:
         pass
 
 
+def _tracking_weights(env: H1Env) -> tuple[float, float]:
+    w = env.cfg.rewards.stage1
+    return float(w.get("tracking_lin_vel", 0.0)), float(w.get("tracking_ang_vel", 0.0))
+
+
 class OnPolicyRunner:
     def __init__(
         self, env: H1Env, ac: ActorCritic, method: Method, run: RunConfig, ppo: PPOConfig | None = None, meta: dict | None = None
     ) -> None:
+        if run.stage2 not in ("auto", "iteration", "never"):
+            raise ValueError(f"RunConfig.stage2 must be auto, iteration or never, not {run.stage2!r}")
+        if run.assist not in ("off", "linear", "adaptive"):
+            raise ValueError(f"RunConfig.assist must be off, linear or adaptive, not {run.assist!r}")
         ppo = ppo or PPOConfig()
         self.env, self.ac, self.method, self.run, self.ppo_cfg = env, ac, method, run, ppo
         self.ppo = PPO(ac, ppo)
         self.it = 0
+        self.stage2_start: int | None = None
+        self.ep_frac_ema: float | None = None
         self.meta = meta or {}
         self.dir = Path(run.log_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(run.seed)
         self.device = torch.device(run.device)
         self.ac.to(self.device)
+        distributed.broadcast_module(self.ac)  # data-parallel replicas start from process 0's weights
+        self._stop_signal: int | None = None
 
     # -------------------------------------------------------------- checkpoints
     def save(self, name: str = "last.pt") -> Path:
         path = self.dir / name
-        tmp = path.with_suffix(".tmp")
+        if distributed.rank() != 0:
+            return path  # replicas are identical: process 0 writes
+        tmp = path.with_name(path.name + ".tmp")
+        cmd = self.env.command_source
         torch.save(
             {
                 "model": self.ac.state_dict(),
-                "optimizer": self.ppo.opt.state_dict(),
-                "lr": self.ppo.lr,
+                "optimizer": self.ppo.state_dict(),
                 "iteration": self.it,
+                "stage2_start": -1 if self.stage2_start is None else self.stage2_start,
+                "commands": cmd.state_dict() if isinstance(cmd, CurriculumSampler) else {},
+                "assist": self.env.assist_scale,
                 "method": self.method.state_dict(),
                 "torch_rng": torch.get_rng_state(),
-                "env_rng": self.env.rng.bit_generator.state,
+                "env_rng": json.dumps(self.env.rng.bit_generator.state),
                 "meta": self.meta,
             },
             tmp,
@@ -111,28 +181,28 @@ class OnPolicyRunner:
         return path
 
     def load(self, path: str | Path) -> None:
-        ck = torch.load(path, map_location="cpu", weights_only=False)
+        from gad.checkpoint import load_checkpoint
+
+        ck = load_checkpoint(path)
         self.ac.load_state_dict(ck["model"])
-        self.ppo.opt.load_state_dict(ck["optimizer"])
-        self.ppo.lr = ck["lr"]
+        self.ppo.load_state_dict(ck["optimizer"])
         self.it = int(ck["iteration"])
+        s2 = int(ck.get("stage2_start", -1))
+        self.stage2_start = None if s2 < 0 else s2
+        if isinstance(self.env.command_source, CurriculumSampler) and ck.get("commands"):
+            self.env.command_source.load_state_dict(ck["commands"])
+        self.env.set_assist(float(ck.get("assist", 0.0)))
         self.method.load_state_dict(ck.get("method", {}))
         torch.set_rng_state(ck["torch_rng"])
-        self.env.rng.bit_generator.state = ck["env_rng"]
+        self.env.rng.bit_generator.state = json.loads(ck["env_rng"])
 
     # -------------------------------------------------------------- loop
-    def collect(self) -> tuple[Storage, torch.Tensor, dict]:
+    def collect(self) -> tuple[Storage, torch.Tensor, IterationStats]:
         env, ac, m = self.env, self.ac, self.method
         t_len, n = self.run.steps_per_env, env.n
-        dev = self.device
-        to = lambda o: {k: v.to(dev) for k, v in o.items()}
-        obs = to(env.obs)
-        a0, c0 = m.actor_obs(obs), m.critic_obs(obs)
-        st = Storage(t_len, n, a0.shape[1], c0.shape[1], 19, device=dev)
-        err_v = err_w = 0.0
-        ep: dict[str, list[float]] = {}
-        shaping: dict[str, float] = {}
-        torch.set_num_threads(1)
+        obs = env.obs.to(self.device)
+        st = Storage(t_len, n, m.actor_obs(obs).shape[1], m.critic_obs(obs).shape[1], NUM_JOINTS, device=self.device)
+        stats = IterationStats()
         for _ in range(t_len):
             a_obs, c_obs = m.actor_obs(obs), m.critic_obs(obs)
             with torch.no_grad():
@@ -142,15 +212,16 @@ class OnPolicyRunner:
                 v = ac.value(c_obs)
                 aux = m.aux_target(obs)
             res = env.step(act.cpu().numpy())
-            cmd = res.info["commands"]
-            err_v += float(np.linalg.norm(cmd[:, :2] - res.info["lin_vel_h"][:, :2], axis=1).mean()) / t_len
-            err_w += float(np.abs(cmd[:, 2] - res.info["ang_vel_w"][:, 2]).mean()) / t_len
-            res.reward, res.done, res.timeout = res.reward.to(dev), res.done.to(dev), res.timeout.to(dev)
-            res.amp_s, res.amp_s_next = res.amp_s.to(dev), res.amp_s_next.to(dev)
-            r, sh = m.reward(res, obs)
-            for k, val in sh.items():
-                shaping[k] = shaping.get(k, 0.0) + val / t_len
-            r = r + self.ppo_cfg.gamma * v * res.timeout.float()
+            inf = res.info
+            stats.lin_vel_err += float(np.linalg.norm(inf.command[:, :2] - inf.lin_vel_h[:, :2], axis=1).mean()) / t_len
+            stats.ang_vel_err += float(np.abs(inf.command[:, 2] - inf.ang_vel_w[:, 2]).mean()) / t_len
+            stats.falls += int((res.done & ~res.timeout).sum())
+            stats.negative_fraction += inf.reward.negative_fraction / t_len
+            stats.saturated_fraction += inf.reward.saturated_fraction / t_len
+            r, sh = m.reward(res)
+            for k, mean in sh.items():
+                stats.shaping[k] = stats.shaping.get(k, 0.0) + mean / t_len
+            r = r.to(self.device) + self.ppo_cfg.gamma * v * res.timeout.to(self.device).float()
             st.add(
                 actor_obs=a_obs,
                 critic_obs=c_obs,
@@ -159,93 +230,165 @@ class OnPolicyRunner:
                 logp=logp,
                 values=v,
                 rewards=r,
-                dones=res.done,
+                dones=res.done.to(self.device),
                 aux=aux if aux is not None else torch.zeros_like(act),
             )
-            if "episode" in res.info:
-                for k, val in res.info["episode"].items():
-                    ep.setdefault(k, []).extend(np.asarray(val).tolist())
-            obs = to(res.obs)
+            if inf.episodes is not None:
+                e = inf.episodes
+                stats.episodes.setdefault("length", []).extend(e.length.tolist())
+                stats.episodes.setdefault("return", []).extend(e.ret.tolist())
+                for k, val in e.terms.items():
+                    stats.episodes.setdefault(f"rew_{k}", []).extend(val.tolist())
+            obs = res.obs.to(self.device)
         with torch.no_grad():
             last_v = ac.value(m.critic_obs(obs))
-        return st, last_v, {"episodes": ep, "shaping": shaping, "lin_vel_err": err_v, "ang_vel_err": err_w}
+        return st, last_v, stats
+
+    def _curricula(self, stats: IterationStats) -> dict[str, float]:
+        """Widen the command ranges and switch the reward stage on what the finished episodes measured."""
+        eps = stats.episodes
+        w_lin, w_ang = _tracking_weights(self.env)
+        lin = float(np.mean(eps["rew_tracking_lin_vel"])) / w_lin if eps.get("rew_tracking_lin_vel") and w_lin else 0.0
+        ang = float(np.mean(eps["rew_tracking_ang_vel"])) / w_ang if eps.get("rew_tracking_ang_vel") and w_ang else 0.0
+        r = self.run
+        fall_rate = 1000.0 * stats.falls / (self.env.n * r.steps_per_env)  # falls per env per 1000 steps
+        lin, ang, fall_rate = (distributed.mean_scalar(x) for x in (lin, ang, fall_rate))  # one decision for all replicas
+        self._update_assist(fall_rate)
+        aided = self.env.assist_scale > 0
+        src = self.env.command_source
+        if isinstance(src, CurriculumSampler) and eps and not aided:
+            src.update(self.it, lin, ang)
+        if eps.get("length"):  # smoothed over iterations: one iteration's few episodes are noisy
+            frac = float(np.mean(eps["length"])) / self.env.cfg.episode_steps
+            self.ep_frac_ema = frac if self.ep_frac_ema is None else 0.9 * self.ep_frac_ema + 0.1 * frac
+        if self.stage2_start is None and r.stage2 != "never" and self.it >= r.stage2_iter and not (aided and r.stage2 == "auto"):
+            ep_frac = self.ep_frac_ema or 0.0
+            if r.stage2 == "iteration" or (ep_frac >= r.stage2_episode_frac and lin >= r.stage2_tracking):
+                self.save("stage1_last.pt")  # the stability-stage policy, kept if mobility training goes wrong
+                self.stage2_start = self.it
+        if self.stage2_start is not None:
+            self.env.set_stage(2, min(1.0, (self.it - self.stage2_start + 1) / max(1, r.stage2_ramp)))
+        out = {
+            "track_lin_frac": lin,
+            "track_ang_frac": ang,
+            "stage": float(self.env.stage),
+            "stage2_scale": self.env.stage2_scale,
+        }
+        out["ep_frac_ema"] = self.ep_frac_ema if self.ep_frac_ema is not None else float("nan")
+        out["assist"] = self.env.assist_scale
+        out["falls_per_1000"] = fall_rate
+        if isinstance(src, CurriculumSampler):
+            b = src.ranges.bounds()
+            out.update({"cmd_vx_lo": b[0, 0], "cmd_vx_hi": b[0, 1], "cmd_vy_hi": b[1, 1], "cmd_wz_hi": b[2, 1]})
+        return out
+
+    def _update_assist(self, fall_rate: float) -> None:
+        r = self.run
+        if r.assist == "linear":
+            self.env.set_assist(max(0.0, 1.0 - self.it / max(1, r.assist_iterations)))
+        elif r.assist == "adaptive" and fall_rate < r.assist_max_falls:
+            self.env.set_assist(max(0.0, self.env.assist_scale - r.assist_step))
+
+    def _check_finite(self, logs: dict[str, float]) -> None:
+        bad = [k for k, v in logs.items() if isinstance(v, float) and not np.isfinite(v)]
+        bad += [n for n, p in self.ac.named_parameters() if not torch.isfinite(p).all()]
+        if bad:
+            raise TrainingError(
+                f"iteration {self.it + 1}: non-finite {', '.join(bad[:5])}; stopped without saving "
+                f"(the last checkpoint in {self.dir} is from iteration {self.it})"
+            )
+
+    def _on_signal(self, signum, frame) -> None:
+        self._stop_signal = signum
 
     def learn(self) -> None:
-        log_path = self.dir / "log.csv"
-        writer = None
-        f = open(log_path, "a", newline="")
+        logger = RunLogger(self.dir, columns=_log_columns() + self.method.log_columns()) if distributed.rank() == 0 else None
         t_start = time.perf_counter()
         (self.dir / "config.json").write_text(
             json.dumps({"run": asdict(self.run), "ppo": asdict(self.ppo_cfg), **self.meta}, indent=1, default=str)
         )
+        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        torch.set_num_threads(self.run.torch_threads)
+        if self.run.assist != "off" and self.it == 0:
+            self.env.set_assist(1.0)
+        ok = False
         try:
-            while self.it < self.run.iterations:
-                if self.run.stage2_iter >= 0 and self.it >= self.run.stage2_iter:
-                    if self.env.stage < 2:
-                        self.save("stage1_last.pt")  # the stability-stage policy, kept if mobility training goes wrong
-                    self.env.stage = 2
-                    ramp = max(1, self.run.stage2_ramp)
-                    self.env.stage2_scale = min(1.0, (self.it - self.run.stage2_iter + 1) / ramp)
+            while self.it < self.run.iterations and self._stop_signal is None:
+                self.method.before_collect(self.it)
                 t0 = time.perf_counter()
-                st, last_v, info = self.collect()
+                st, last_v, stats = self.collect()
                 t1 = time.perf_counter()
-                torch.set_num_threads(self.run.torch_threads)
                 logs = self.ppo.update(st, last_v, self.method.extra_loss())
                 with torch.no_grad():  # after the update, so stored and recomputed means share one normaliser
-                    self.ac.actor_norm.update(st.actor_obs)
-                    self.ac.critic_norm.update(st.critic_obs)
+                    flat = lambda x: distributed.gather_rows(x.reshape(-1, x.shape[-1]))
+                    self.ac.actor_norm.update(flat(st.actor_obs))
+                    self.ac.critic_norm.update(flat(st.critic_obs))
                 logs.update(self.method.after_update(self.it))
+                self._check_finite(logs)
                 t2 = time.perf_counter()
                 self.it += 1
-                steps = st.rewards.numel()
-                row = {
-                    "iteration": self.it,
-                    "steps": self.it * steps,
-                    "stage": self.env.stage,
-                    "collect_s": round(t1 - t0, 3),
-                    "update_s": round(t2 - t1, 3),
-                    "steps_per_s": round(steps / (t2 - t0), 1),
-                    "mean_reward": float(st.rewards.mean()),
-                    "lin_vel_err": round(info["lin_vel_err"], 4),
-                    "ang_vel_err": round(info["ang_vel_err"], 4),
-                    **{k: round(v, 5) for k, v in logs.items()},
-                    **{f"shape_{k}": round(v, 5) for k, v in info["shaping"].items()},
-                }
-                eps = info["episodes"]
-                if eps:
-                    row["episodes"] = len(eps["length"])
-                    for k, vals in eps.items():
-                        row[f"ep_{k}"] = round(float(np.mean(vals)), 4)
-                if writer is None:
-                    writer = csv.DictWriter(
-                        f,
-                        fieldnames=sorted(
-                            set(row) | {f"ep_rew_{k}" for k in _all_terms()} | {"episodes", "ep_length", "ep_return"}
-                        ),
-                        extrasaction="ignore",
-                    )
-                    if f.tell() == 0:
-                        writer.writeheader()
-                writer.writerow(row)
-                f.flush()
-                if self.it % 10 == 0 or self.it == 1:
-                    print(
-                        f"it {self.it:5d}  steps/s {row['steps_per_s']:7.0f}  reward {row['mean_reward']:+.4f}  "
-                        f"ep_len {row.get('ep_length', float('nan')):6.1f}  lin {row.get('ep_rew_tracking_lin_vel', float('nan')):.3f}  "
-                        f"ang {row.get('ep_rew_tracking_ang_vel', float('nan')):.3f}  lr {self.ppo.lr:.1e}",
-                        flush=True,
-                    )
+                row = self._row(st, stats, logs, t1 - t0, t2 - t1)
+                row.update(self._curricula(stats))
+                if logger is not None:
+                    logger.write(row, step=int(row["steps"]) * distributed.world_size())
+                if (self.it % 10 == 0 or self.it == 1) and distributed.rank() == 0:
+                    _print_row(row)
                 if self.it % self.run.save_every == 0:
                     self.save()
                 if self.run.time_limit_s and time.perf_counter() - t_start > self.run.time_limit_s:
                     print(f"time limit reached at iteration {self.it}", flush=True)
                     break
+            ok = True
         finally:
-            f.close()
-            self.save()
+            if logger is not None:
+                logger.close()
+            for s, h in previous.items():
+                signal.signal(s, h)
+            if ok:
+                self.save()
+        if self._stop_signal is not None:
+            print(
+                f"stopped by signal {self._stop_signal} at iteration {self.it}; resumable from {self.dir / 'last.pt'}", flush=True
+            )
+
+    def _row(self, st: Storage, stats: IterationStats, logs: dict[str, float], t_collect: float, t_update: float) -> dict:
+        steps = st.rewards.numel()
+        row = {
+            "iteration": self.it,
+            "steps": self.it * steps,
+            "collect_s": round(t_collect, 3),
+            "update_s": round(t_update, 3),
+            "steps_per_s": round(steps / (t_collect + t_update), 1),
+            "collect_steps_per_s": round(steps / t_collect, 1),
+            "mean_reward": float(st.rewards.mean()),
+            "lin_vel_err": round(stats.lin_vel_err, 4),
+            "ang_vel_err": round(stats.ang_vel_err, 4),
+            "reward_negative_frac": round(stats.negative_fraction, 4),
+            "reward_saturated_frac": round(stats.saturated_fraction, 4),
+            **{k: round(v, 6) for k, v in logs.items()},
+            **{f"shape_{k}": round(v, 5) for k, v in stats.shaping.items()},
+        }
+        if stats.episodes:
+            row["episodes"] = len(stats.episodes["length"])
+            for k, vals in stats.episodes.items():
+                row[f"ep_{k}"] = round(float(np.mean(vals)), 4)
+        return row
 
 
-def _all_terms() -> list[str]:
+def _print_row(row: dict) -> None:
+    nan = float("nan")
+    print(
+        f"it {row['iteration']:5d}  steps/s {row['steps_per_s']:7.0f}  reward {row['mean_reward']:+.4f}  "
+        f"ep_len {row.get('ep_length', nan):6.1f}  lin {row.get('ep_rew_tracking_lin_vel', nan):.3f}  "
+        f"ang {row.get('ep_rew_tracking_ang_vel', nan):.3f}  vx<= {row.get('cmd_vx_hi', nan):.2f}  "
+        f"stage {row.get('stage', nan):.0f}  lr {row.get('lr', nan):.1e}",
+        flush=True,
+    )
+
+
+def _log_columns() -> tuple[str, ...]:
     from gad.env.rewards import TERMS
 
-    return list(TERMS)
+    extra = ("episodes", "ep_length", "ep_return", "track_lin_frac", "track_ang_frac", "stage", "stage2_scale")
+    extra2 = ("ep_frac_ema", "assist", "falls_per_1000", "cmd_vx_lo", "cmd_vx_hi", "cmd_vy_hi", "cmd_wz_hi", "lr", "action_std")
+    return tuple(f"ep_rew_{k}" for k in TERMS) + extra + extra2

@@ -2,52 +2,71 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import torch
 
+from gad.checkpoint import checkpoint_kind, load_checkpoint
 from gad.env import EnvConfig, H1Env
 from gad.env.observations import PRIVILEGED_DIM
+from gad.errors import CheckpointError
 from gad.networks import ActorCritic, mlp_actor_critic
 from gad.ppo import PPOConfig
 from gad.runner import Method, OnPolicyRunner, RunConfig
+from motionkit.robot import NUM_JOINTS, per_joint
 
 
 @dataclass(frozen=True)
 class TeacherConfig:
-    """Teacher training: env, PPO, run."""
+    """Teacher training: env, PPO, run, network."""
 
-    env: EnvConfig = field(default_factory=EnvConfig)
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(action_reference=True))
     ppo: PPOConfig = field(default_factory=PPOConfig)
-    run: RunConfig = field(default_factory=RunConfig)
+    run: RunConfig = field(default_factory=lambda: RunConfig(assist="adaptive"))
     hidden: tuple[int, ...] = (256, 128, 64)
     """Actor and critic hidden sizes."""
+    init_std: dict[str, float] = field(
+        default_factory=lambda: {"hip": 0.6, "knee": 0.6, "ankle": 0.5, "torso": 0.2, "shoulder": 0.3, "elbow": 0.3}
+    )
+    """Initial action std per joint kind: the legs explore, the trunk and arms less (their random motion
+    is the largest early penalty and does not help walking)."""
 
 
 def build_teacher(cfg: TeacherConfig) -> tuple[H1Env, ActorCritic]:
     env = H1Env(cfg.env)
-    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, 19, cfg.hidden)
+    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, NUM_JOINTS, cfg.hidden, per_joint(cfg.init_std))
     return env, ac
 
 
 def train_teacher(cfg: TeacherConfig, resume: str | None = None) -> OnPolicyRunner:
     torch.manual_seed(cfg.run.seed)
     env, ac = build_teacher(cfg)
-    runner = OnPolicyRunner(
-        env, ac, Method(), cfg.run, cfg.ppo, meta={"kind": "teacher", "hidden": cfg.hidden, "env": repr(cfg.env)}
-    )
+    meta = {
+        "kind": "teacher",
+        "hidden": list(cfg.hidden),
+        "action_reference": cfg.env.action_reference,
+        "env": repr(cfg.env),
+        "run": asdict(cfg.run),
+        "ppo": repr(cfg.ppo),
+    }
+    runner = OnPolicyRunner(env, ac, Method(), cfg.run, cfg.ppo, meta=meta)
     if resume:
         runner.load(resume)
     runner.learn()
     return runner
 
 
-def load_teacher(path: str, hidden: tuple[int, ...] = (256, 128, 64)) -> ActorCritic:
+def load_teacher(path: str) -> ActorCritic:
     """A trained teacher's actor-critic (normalisers restored) for distillation and evaluation."""
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    hidden = tuple(ck.get("meta", {}).get("hidden", hidden))
-    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, 19, hidden)
-    ac.load_state_dict(ck["model"])
+    ck = load_checkpoint(path)
+    if checkpoint_kind(ck) != "teacher":
+        raise CheckpointError(f"{path}: a {ck['meta'].get('kind')} checkpoint, not a teacher")
+    hidden = tuple(int(h) for h in ck["meta"].get("hidden", (256, 128, 64)))
+    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, NUM_JOINTS, hidden)
+    try:
+        ac.load_state_dict(ck["model"])
+    except RuntimeError as e:
+        raise CheckpointError(f"{path}: weights do not fit the teacher network ({str(e).splitlines()[0]})") from None
     ac.eval()
     return ac
 

@@ -1,8 +1,12 @@
 """``python -m gad.train``: train the teacher or a student.
 
-python -m gad.train teacher --envs 64 --iterations 1000
-python -m gad.train --clips slow,medium,fast,back --dataset processed/datasets/ID --teacher runs/teacher/last.pt
+python -m gad.train teacher --envs 256 --time-limit 3600
+python -m gad.train --clips slow,medium,fast,back --dataset ID --teacher runs/teacher/last.pt
 python -m gad.train --method dagger --teacher runs/teacher/last.pt
+torchrun --nproc_per_node 2 -m gad.train teacher --device cuda --envs 4096   (data-parallel PPO)
+
+User errors (unknown method or style, missing dataset or checkpoint, a dataset that does not
+fit the env) are one line on stderr and exit code 2. SIGINT/SIGTERM save a resumable checkpoint.
 """
 
 from __future__ import annotations
@@ -14,64 +18,112 @@ import sys
 from gad.methods import METHODS
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    kind = "teacher" if argv[:1] == ["teacher"] else "student"
-    if kind == "teacher":
-        argv = argv[1:]
+def _parser(kind: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m gad.train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="python -m gad.train" + (" teacher" if kind == "teacher" else ""),
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--envs", type=int, default=64, help="parallel environments")
-    p.add_argument("--iterations", type=int, default=1000, help="PPO iterations")
-    p.add_argument("--steps", type=int, default=24, help="steps per env per iteration")
-    p.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
-    p.add_argument("--threads", type=int, default=2, help="simulator threads")
+    positive = _positive_int
+    p.add_argument("--envs", type=positive, default=256 if kind == "teacher" else 128, help="parallel environments")
+    p.add_argument("--iterations", type=positive, default=100_000, help="PPO iterations (see also --time-limit)")
+    p.add_argument("--steps", type=positive, default=24, help="steps per env per iteration")
+    p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device")
+    p.add_argument("--threads", type=positive, default=2, help="simulator threads")
+    p.add_argument("--backend", default="cpu", choices=("cpu", "mjx"), help="simulator: MuJoCo on CPU threads, or MJX (gad[gpu])")
     p.add_argument("--log-dir", default=None)
     p.add_argument("--resume", default=None, help="checkpoint to resume from")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--stage2-iter", type=int, default=None, help="curriculum switch iteration")
-    p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds")
-    p.add_argument("--torch-threads", type=int, default=2, help="torch threads during updates")
+    p.add_argument("--stage2", default=None, choices=("auto", "iteration", "never"), help="reward-stage switch")
+    p.add_argument("--stage2-iter", type=int, default=None, help="switch iteration (or the earliest, with auto)")
+    p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds of wall time")
+    p.add_argument("--torch-threads", type=positive, default=1, help="torch threads")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field, e.g. env.rewards.penalty_budget=20 or ppo.entropy_coef=0.01",
+    )
     if kind == "student":
         p.add_argument("--method", default="gad", choices=METHODS)
         p.add_argument("--teacher", required=True, help="teacher checkpoint")
-        p.add_argument("--dataset", default=None, help="motionkit dataset id or folder (styles)")
+        p.add_argument("--dataset", default=None, help="motionkit dataset id (or unique prefix) or folder")
         p.add_argument("--clips", default="slow,medium,fast,back", help="styles to use from the dataset")
         p.add_argument("--w-teacher", type=float, default=None)
         p.add_argument("--w-dataset", type=float, default=None)
-    a = p.parse_args(argv)
-    from gad.env import EnvConfig
+        p.add_argument("--warmstart", type=int, default=None, help="iterations of a fading DAgger warm start")
+    return p
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, not {v}")
+    return v
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    kind = "teacher" if argv[:1] == ["teacher"] else "student"
+    a = _parser(kind).parse_args(argv[1:] if kind == "teacher" else argv)
+    from gad.errors import GadError
+    from motionkit.errors import MotionkitError
+
+    try:
+        run_from_args(kind, a)
+    except (GadError, MotionkitError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def run_from_args(kind: str, a: argparse.Namespace) -> None:
+    from gad import distributed
     from gad.runner import RunConfig
 
-    env = EnvConfig(num_envs=a.envs, nthread=a.threads, seed=a.seed)
-    run = RunConfig(
+    device = distributed.init_from_env(a.device)  # torchrun: one process per GPU (or CPU share), gradients averaged
+    a.seed = a.seed + 1000 * distributed.rank()  # each replica its own envs
+
+    base_run = RunConfig(assist="adaptive") if kind == "teacher" else RunConfig()
+    run = dataclasses.replace(
+        base_run,
         iterations=a.iterations,
         steps_per_env=a.steps,
-        device=a.device,
+        device=device,
         seed=a.seed,
         time_limit_s=a.time_limit,
         torch_threads=a.torch_threads,
         log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"),
+        stage2="auto" if kind == "teacher" else "never",
     )
     if a.stage2_iter is not None:
         run = dataclasses.replace(run, stage2_iter=a.stage2_iter)
-    elif kind == "student":
-        run = dataclasses.replace(run, stage2_iter=-1)  # env reward stages only matter to the teacher
+    if a.stage2 is not None:
+        run = dataclasses.replace(run, stage2=a.stage2)
     if kind == "teacher":
         from gad.teacher import TeacherConfig, train_teacher
+        from motionkit.config_io import apply_overrides
 
-        train_teacher(TeacherConfig(env=env, run=run), resume=a.resume)
-        return 0
+        tcfg = TeacherConfig()
+        tenv = dataclasses.replace(tcfg.env, num_envs=a.envs, nthread=a.threads, seed=a.seed, backend=a.backend)
+        tcfg = apply_overrides(dataclasses.replace(tcfg, env=tenv, run=run), a.set)
+        train_teacher(tcfg, resume=a.resume)
+        return
     from gad.student import StudentConfig, train_student
 
-    cfg = StudentConfig(method=a.method, env=env, run=run, clips=tuple(c for c in a.clips.split(",") if c))
-    if a.w_teacher is not None:
-        cfg = dataclasses.replace(cfg, w_teacher=a.w_teacher)
-    if a.w_dataset is not None:
-        cfg = dataclasses.replace(cfg, w_dataset=a.w_dataset)
-    train_student(cfg, teacher=a.teacher, dataset=a.dataset, resume=a.resume)
-    return 0
+    base = StudentConfig()
+    env = dataclasses.replace(base.env, num_envs=a.envs, nthread=a.threads, seed=a.seed, backend=a.backend)
+    cfg = dataclasses.replace(base, method=a.method, env=env, run=run, clips=tuple(c for c in a.clips.split(",") if c))
+    for flag, name in (("w_teacher", "w_teacher"), ("w_dataset", "w_dataset"), ("warmstart", "warmstart_iters")):
+        if getattr(a, flag) is not None:
+            cfg = dataclasses.replace(cfg, **{name: getattr(a, flag)})
+    from motionkit.config_io import apply_overrides
+
+    train_student(apply_overrides(cfg, a.set), teacher=a.teacher, dataset=a.dataset, resume=a.resume)
 
 
 if __name__ == "__main__":

@@ -2,11 +2,16 @@
 
 This is the only module that knows about BVH units (centimetres, CMU units) and
 the Y-up convention; everything it returns is SI, Z-up, quaternions wxyz.
+
+The reader is strict and linear in the file size: every frame line must hold exactly
+one value per channel (checked per line, errors name the line), End Site blocks must
+be well formed, and frame time, offsets and channel values must be finite and within
+:class:`BvhLimits`. Every problem is a :class:`~motionkit.errors.BvhError` with file
+and 1-based line.
 """
 
 from __future__ import annotations
 
-import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +28,25 @@ _POS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
 # BVH forward (+Z for LaFAN1 and most exporters) becomes +X, BVH up (+Y) becomes +Z.
 Y_UP_TO_Z_UP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 UP_AXES = {"y": Y_UP_TO_Z_UP, "z": np.eye(3)}
+
+
+@dataclass(frozen=True)
+class BvhLimits:
+    """What the reader accepts as plausible motion capture."""
+
+    min_frame_time: float = 1e-4
+    """Shortest frame time (s): 10 kHz."""
+    max_frame_time: float = 10.0
+    """Longest frame time (s)."""
+    max_abs_value: float = 1e6
+    """Largest |offset| or |channel value| in file units (cm, degrees, ...)."""
+    max_joints: int = 1000
+    """Most joints in a hierarchy."""
+    max_depth: int = 200
+    """Deepest joint nesting."""
+
+
+DEFAULT_LIMITS = BvhLimits()
 
 
 @dataclass(frozen=True)
@@ -49,31 +73,26 @@ class BvhData:
     def num_frames(self) -> int:
         return int(self.values.shape[0])
 
-
-def _tokens(text: str) -> list[tuple[str, int]]:
-    out: list[tuple[str, int]] = []
-    for lineno, line in enumerate(text.split("\n"), start=1):
-        for tok in line.replace("{", " { ").replace("}", " } ").split():
-            out.append((tok, lineno))
-    return out
+    @property
+    def num_channels(self) -> int:
+        return int(self.values.shape[1])
 
 
-def parse_bvh_text(text: str, path: str = "<string>") -> BvhData:
+def parse_bvh_text(text: str, path: str = "<string>", limits: BvhLimits = DEFAULT_LIMITS) -> BvhData:
     """Parse BVH text. Raises BvhError naming the file and line of any problem."""
     if not text.strip():
         raise BvhError(path, None, "file is empty")
-    m = re.search(r"^\s*MOTION\s*$", text, flags=re.MULTILINE)
-    if m is None:
+    lines = text.split("\n")
+    motion_at = next((k for k, ln in enumerate(lines) if ln.strip() == "MOTION"), None)
+    if motion_at is None:
         raise BvhError(path, None, "no MOTION section (truncated file?)")
-    header, motion = text[: m.start()], text[m.end() :]
-    header_lines = header.count("\n")
-    joints = _parse_hierarchy(header, path)
-    motion_first_line = header_lines + 2  # 1-based line after "MOTION"
-    frame_time, values = _parse_motion(motion, path, motion_first_line, sum(len(j.channels) for j in joints))
+    joints = _Hierarchy(path, limits).parse(lines[:motion_at])
+    n_channels = sum(len(j.channels) for j in joints)
+    frame_time, values = _parse_motion(lines, motion_at + 1, path, n_channels, limits)
     return BvhData(path=path, joints=tuple(joints), frame_time=frame_time, values=values)
 
 
-def read_bvh(path: str | Path) -> BvhData:
+def read_bvh(path: str | Path, limits: BvhLimits = DEFAULT_LIMITS) -> BvhData:
     """Read and parse a BVH file."""
     p = Path(path)
     try:
@@ -82,172 +101,259 @@ def read_bvh(path: str | Path) -> BvhData:
         raise BvhError(str(p), None, f"not a text file ({exc.reason})") from None
     except OSError as exc:
         raise BvhError(str(p), None, f"cannot read: {exc.strerror}") from None
-    return parse_bvh_text(text, str(p))
+    if "\x00" in text:
+        raise BvhError(str(p), None, "not a text file (NUL bytes)")
+    return parse_bvh_text(text, str(p), limits)
 
 
-def _parse_hierarchy(header: str, path: str) -> list[BvhJoint]:
-    toks = _tokens(header)
-    if not toks or toks[0][0] != "HIERARCHY":
-        raise BvhError(path, toks[0][1] if toks else 1, "file must start with HIERARCHY")
-    joints: list[dict] = []
-    stack: list[int] = []  # indices of open joints; -2 marks an End Site block
-    names: set[str] = set()
-    i = 1
-    pending: dict | None = None
+@dataclass
+class _OpenJoint:
+    name: str
+    parent: int
+    line: int
+    offset: tuple[float, float, float] | None = None
+    channels: tuple[str, ...] | None = None
+    end_site: tuple[float, float, float] | None = None
 
-    def need(n: int) -> list[tuple[str, int]]:
-        if i + n > len(toks):
-            raise BvhError(path, toks[-1][1], "unexpected end of HIERARCHY")
-        return toks[i : i + n]
 
-    while i < len(toks):
-        tok, line = toks[i]
-        if tok in ("ROOT", "JOINT"):
-            ((name, nline),) = need(2)[1:]
-            if tok == "ROOT" and (joints or stack):
-                raise BvhError(path, line, "only one ROOT is supported")
-            if tok == "JOINT" and not stack:
-                raise BvhError(path, line, "JOINT outside of ROOT")
-            if name in names:
-                raise BvhError(path, nline, f"duplicate joint name {name!r}")
-            names.add(name)
-            parent = stack[-1] if stack else -1
-            if parent == -2:
-                raise BvhError(path, line, "JOINT inside an End Site")
-            pending = {"name": name, "parent": parent, "offset": None, "channels": (), "end": None, "line": line}
-            i += 2
-        elif tok == "End":
-            if need(2)[1][0] != "Site":
-                raise BvhError(path, line, "expected 'End Site'")
-            pending = {"end_of": stack[-1] if stack else None, "line": line}
-            i += 2
-        elif tok == "{":
-            if pending is None:
-                raise BvhError(path, line, "unexpected '{'")
-            if "end_of" in pending:
-                stack.append(-2)
-                stack_end_owner = pending["end_of"]
-                pending = {"end_site_for": stack_end_owner}
-            else:
-                joints.append(pending)
-                stack.append(len(joints) - 1)
-                pending = None
-            i += 1
-        elif tok == "}":
-            if not stack:
-                raise BvhError(path, line, "unbalanced '}'")
-            stack.pop()
-            pending = None
-            i += 1
-        elif tok == "OFFSET":
-            vals = need(4)[1:]
+class _Hierarchy:
+    """Recursive-descent parser of the HIERARCHY section (one token stream with line numbers)."""
+
+    def __init__(self, path: str, limits: BvhLimits) -> None:
+        self.path, self.limits = path, limits
+        self.toks: list[tuple[str, int]] = []
+        self.i = 0
+        self.joints: list[_OpenJoint] = []
+        self.names: set[str] = set()
+
+    def fail(self, line: int | None, msg: str):
+        raise BvhError(self.path, line, msg)
+
+    def parse(self, header: list[str]) -> list[BvhJoint]:
+        for lineno, text in enumerate(header, start=1):
+            for tok in text.replace("{", " { ").replace("}", " } ").split():
+                self.toks.append((tok, lineno))
+        self.last_line = len(header)
+        if not self.toks or self.toks[0][0] != "HIERARCHY":
+            self.fail(self.toks[0][1] if self.toks else 1, "file must start with HIERARCHY")
+        self.i = 1
+        tok, line = self.next("ROOT")
+        if tok != "ROOT":
+            self.fail(line, f"expected ROOT, got {tok!r}")
+        self.joint(-1, line, 0)
+        if self.i < len(self.toks):
+            tok, line = self.toks[self.i]
+            self.fail(line, "only one ROOT is supported" if tok == "ROOT" else f"unexpected {tok!r} after the ROOT block")
+        return [
+            BvhJoint(j.name, j.parent, j.offset, j.channels or (), j.end_site)  # type: ignore[arg-type]
+            for j in self.joints
+        ]
+
+    def next(self, what: str) -> tuple[str, int]:
+        if self.i >= len(self.toks):
+            self.fail(self.last_line, f"unexpected end of HIERARCHY (expected {what})")
+        t = self.toks[self.i]
+        self.i += 1
+        return t
+
+    def expect(self, want: str) -> int:
+        tok, line = self.next(repr(want))
+        if tok != want:
+            self.fail(line, f"expected {want!r}, got {tok!r}")
+        return line
+
+    def numbers(self, n: int, what: str, line: int) -> tuple[float, ...]:
+        vals = []
+        for _ in range(n):
+            tok, tline = self.next(f"{n} numbers after {what}")
             try:
-                off = tuple(float(v) for v, _ in vals)
+                v = float(tok)
             except ValueError:
-                raise BvhError(path, line, f"OFFSET needs 3 numbers, got {' '.join(v for v, _ in vals)!r}") from None
-            if not all(np.isfinite(off)):
-                raise BvhError(path, line, "OFFSET is not finite")
-            if stack and stack[-1] == -2:
-                owner = pending["end_site_for"] if pending else None
-                if owner is not None:
-                    joints[owner]["end"] = off
-            elif stack:
-                joints[stack[-1]]["offset"] = off
+                self.fail(tline, f"{what} needs {n} numbers, got {tok!r}")
+            if not np.isfinite(v) or abs(v) > self.limits.max_abs_value:
+                self.fail(tline, f"{what} value {tok} is not finite or beyond +-{self.limits.max_abs_value:g}")
+            vals.append(v)
+        return tuple(vals)
+
+    def joint(self, parent: int, line: int, depth: int) -> None:
+        if depth > self.limits.max_depth:
+            self.fail(line, f"joints nested deeper than {self.limits.max_depth}")
+        name, nline = self.next("a joint name")
+        if name in ("{", "}", "OFFSET", "CHANNELS", "JOINT", "End") or nline != line:
+            self.fail(nline, f"expected a joint name after {'ROOT' if parent < 0 else 'JOINT'}, got {name!r}")
+        while self.i < len(self.toks) and self.toks[self.i][1] == line and self.toks[self.i][0] != "{":
+            name += " " + self.toks[self.i][0]  # names with spaces ("Bip01 L Thigh") run to the end of the line
+            self.i += 1
+        if name in self.names:
+            self.fail(nline, f"duplicate joint name {name!r}")
+        if len(self.joints) >= self.limits.max_joints:
+            self.fail(nline, f"more than {self.limits.max_joints} joints")
+        self.names.add(name)
+        j = _OpenJoint(name, parent, line)
+        self.joints.append(j)
+        me = len(self.joints) - 1
+        self.expect("{")
+        while True:
+            tok, tline = self.next("'}'")
+            if tok == "}":
+                break
+            if tok == "OFFSET":
+                if j.offset is not None:
+                    self.fail(tline, f"joint {name!r} has two OFFSETs")
+                j.offset = self.numbers(3, "OFFSET", tline)  # type: ignore[assignment]
+            elif tok == "CHANNELS":
+                if j.channels is not None:
+                    self.fail(tline, f"joint {name!r} has two CHANNELS lines")
+                j.channels = self.channels(tline)
+            elif tok == "JOINT":
+                self.joint(me, tline, depth + 1)
+            elif tok == "End":
+                self.end_site(j, tline)
             else:
-                raise BvhError(path, line, "OFFSET outside of a joint")
-            i += 4
-        elif tok == "CHANNELS":
-            if not stack or stack[-1] == -2:
-                raise BvhError(path, line, "CHANNELS outside of a joint")
-            try:
-                n = int(need(2)[1][0])
-            except ValueError:
-                raise BvhError(path, line, "CHANNELS needs a count") from None
-            chans = tuple(t for t, _ in need(2 + n)[2:])
-            for c in chans:
-                if c not in _ROT and c not in _POS:
-                    raise BvhError(path, line, f"unknown channel {c!r} (expected X/Y/Z position or rotation)")
-            rot = [c for c in chans if c in _ROT]
-            if len(rot) not in (0, 3) or len(chans) not in (3, 6) and len(chans) != len(rot):
-                raise BvhError(path, line, f"unsupported channel set {chans} (3 or 6 channels with 3 rotations)")
-            joints[stack[-1]]["channels"] = chans
-            i += 2 + n
-        else:
-            raise BvhError(path, line, f"unexpected token {tok!r} in HIERARCHY")
-    if stack:
-        raise BvhError(path, toks[-1][1], "HIERARCHY has unclosed '{'")
-    if not joints:
-        raise BvhError(path, 1, "HIERARCHY defines no joint")
-    out = []
-    for j in joints:
-        if j["offset"] is None:
-            raise BvhError(path, j["line"], f"joint {j['name']!r} has no OFFSET")
-        out.append(BvhJoint(j["name"], j["parent"], j["offset"], j["channels"], j["end"]))
-    return out
+                self.fail(tline, f"unexpected token {tok!r} in joint {name!r}")
+        if j.offset is None:
+            self.fail(line, f"joint {name!r} has no OFFSET")
+        if parent < 0 and not j.channels:
+            self.fail(line, f"root {name!r} has no CHANNELS")
+
+    def channels(self, line: int) -> tuple[str, ...]:
+        tok, tline = self.next("a channel count")
+        try:
+            n = int(tok)
+        except ValueError:
+            self.fail(tline, f"CHANNELS needs a count, got {tok!r}")
+        chans = tuple(self.next(f"{n} channel names")[0] for _ in range(max(n, 0)))
+        for c in chans:
+            if c not in _ROT and c not in _POS:
+                self.fail(line, f"unknown channel {c!r} (expected X/Y/Z position or rotation)")
+        if len(set(chans)) != len(chans):
+            self.fail(line, f"repeated channel in {chans}")
+        rot = [c for c in chans if c in _ROT]
+        if len(rot) not in (0, 3) or len(chans) not in (3, 6):
+            self.fail(line, f"unsupported channel set {chans} (3 rotations, optionally 3 positions)")
+        return chans
+
+    def end_site(self, owner: _OpenJoint, line: int) -> None:
+        tok, tline = self.next("'Site'")
+        if tok != "Site":
+            self.fail(tline, f"expected 'End Site', got 'End {tok}'")
+        if owner.end_site is not None:
+            self.fail(line, f"joint {owner.name!r} has two End Sites")
+        self.expect("{")
+        tok, tline = self.next("OFFSET")
+        if tok != "OFFSET":
+            self.fail(tline, f"an End Site holds exactly one OFFSET, got {tok!r}")
+        owner.end_site = self.numbers(3, "End Site OFFSET", tline)  # type: ignore[assignment]
+        tok, tline = self.next("'}'")
+        if tok != "}":
+            self.fail(tline, f"an End Site holds exactly one OFFSET, then '}}'; got {tok!r}")
 
 
-def _parse_motion(motion: str, path: str, first_line: int, n_channels: int) -> tuple[float, NDArray[np.float64]]:
-    lines = motion.split("\n")
-    # Skip leading blank lines, then expect "Frames:" and "Frame Time:".
-    k = 0
+def _header_value(lines: list[str], k: int, key: str, path: str) -> tuple[str, int]:
+    """The value after ``key`` on the first non-blank line at or after ``k`` (and the next index)."""
     while k < len(lines) and not lines[k].strip():
         k += 1
-    fr = re.match(r"^\s*Frames:\s*(\S+)\s*$", lines[k]) if k < len(lines) else None
-    if fr is None:
-        raise BvhError(path, first_line + k, "expected 'Frames: N'")
+    if k >= len(lines) or not lines[k].strip().startswith(key):
+        raise BvhError(path, k + 1 if k < len(lines) else len(lines), f"expected '{key} ...'")
+    rest = lines[k].strip()[len(key) :].split()
+    if len(rest) != 1:
+        raise BvhError(path, k + 1, f"expected '{key} VALUE'")
+    return rest[0], k + 1
+
+
+def _parse_motion(lines: list[str], k: int, path: str, n_channels: int, limits: BvhLimits) -> tuple[float, NDArray[np.float64]]:
+    raw, k = _header_value(lines, k, "Frames:", path)
     try:
-        n_frames = int(fr.group(1))
+        n_frames = int(raw)
     except ValueError:
-        raise BvhError(path, first_line + k, f"Frames is not an integer: {fr.group(1)!r}") from None
-    k += 1
-    ft = re.match(r"^\s*Frame Time:\s*(\S+)\s*$", lines[k]) if k < len(lines) else None
-    if ft is None:
-        raise BvhError(path, first_line + k, "expected 'Frame Time: SECONDS'")
+        raise BvhError(path, k, f"Frames is not an integer: {raw!r}") from None
+    if n_frames <= 0:
+        raise BvhError(path, k, f"Frames must be at least 1, got {n_frames}")
+    raw, k = _header_value(lines, k, "Frame Time:", path)
     try:
-        frame_time = float(ft.group(1))
+        frame_time = float(raw)
     except ValueError:
-        raise BvhError(path, first_line + k, f"Frame Time is not a number: {ft.group(1)!r}") from None
-    if not (np.isfinite(frame_time) and frame_time > 0):
-        raise BvhError(path, first_line + k, f"Frame Time must be positive, got {frame_time}")
-    k += 1
-    data_start = k
-    body = lines[k:]
-    while body and not body[-1].strip():
-        body.pop()
+        raise BvhError(path, k, f"Frame Time is not a number: {raw!r}") from None
+    if not (np.isfinite(frame_time) and limits.min_frame_time <= frame_time <= limits.max_frame_time):
+        raise BvhError(path, k, f"Frame Time {raw} s is outside [{limits.min_frame_time:g}, {limits.max_frame_time:g}]")
+    first = k  # 0-based index of the first frame line
+    end = len(lines)
+    while end > first and not lines[end - 1].strip():
+        end -= 1
+    body = lines[first:end]
     if len(body) != n_frames:
         raise BvhError(
-            path,
-            first_line + data_start + min(len(body), n_frames),
-            f"Frames says {n_frames} but {len(body)} frame lines are present",
+            path, first + min(len(body), n_frames) + 1, f"Frames says {n_frames} but {len(body)} frame lines are present"
         )
-    if n_frames == 0:
-        return frame_time, np.zeros((0, n_channels))
-    # Fast C path over the raw block (newlines count as separators); the slow
-    # per-line scan only runs to name the offending line when the count is off.
-    block = motion.split("\n", data_start)[-1] if data_start else motion
+    values = _frame_values(body, path, first + 1, n_channels)
+    bad = ~np.isfinite(values) | (np.abs(values) > limits.max_abs_value)
+    if bad.any():
+        row, col = (int(x) for x in np.argwhere(bad)[0])
+        v = float(values[row, col])
+        what = "non-finite value" if not np.isfinite(v) else f"value {v:g} beyond +-{limits.max_abs_value:g}"
+        raise BvhError(path, first + 1 + row, f"{what} in channel {col + 1} of the frame")
+    return frame_time, values
+
+
+def _frame_values(body: list[str], path: str, line0: int, n_channels: int) -> NDArray[np.float64]:
+    """(T, C) values of the frame lines; each line must hold exactly ``n_channels`` numbers."""
+    block = "\n".join(body)
+    counts = _tokens_per_line(block)
+    wrong = np.flatnonzero(counts != n_channels)
+    if wrong.size:
+        r = int(wrong[0])
+        raise BvhError(path, line0 + r, f"frame has {int(counts[r])} values, expected {n_channels}")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         try:
             flat = np.fromstring(block, dtype=np.float64, sep=" ")
         except (DeprecationWarning, ValueError):
             flat = None
-    if flat is None or flat.size != n_frames * n_channels:
-        _locate_bad_line(body, path, first_line + data_start, n_channels)
-        raise BvhError(path, None, "MOTION data does not match the channel count")  # pragma: no cover
-    values = flat.reshape(n_frames, n_channels)
-    if not np.isfinite(values).all():
-        row = int(np.argwhere(~np.isfinite(values))[0, 0])
-        raise BvhError(path, first_line + data_start + row, "non-finite value (NaN or inf) in frame data")
-    return frame_time, values
+    if flat is None or flat.size != len(body) * n_channels:
+        for r, line in enumerate(body):
+            for p in line.split():
+                try:
+                    float(p)
+                except ValueError:
+                    raise BvhError(path, line0 + r, f"non-numeric value {p!r}") from None
+        raise BvhError(path, None, "MOTION data could not be read as numbers")
+    return flat.reshape(len(body), n_channels)
 
 
-def _locate_bad_line(body: list[str], path: str, line0: int, n_channels: int) -> None:
-    for r, line in enumerate(body):
-        parts = line.split()
-        if len(parts) != n_channels:
-            raise BvhError(path, line0 + r, f"frame has {len(parts)} values, expected {n_channels}")
-        for p in parts:
-            try:
-                float(p)
-            except ValueError:
-                raise BvhError(path, line0 + r, f"non-numeric value {p!r}") from None
+def _tokens_per_line(block: str) -> NDArray[np.int64]:
+    """Whitespace-separated token count of every line of ``block`` (vectorised, linear time)."""
+    b = np.frombuffer(block.encode("utf-8", "surrogatepass"), dtype=np.uint8)
+    newline = b == 10
+    space = newline | (b == 32) | (b == 9) | (b == 13) | (b == 11) | (b == 12)
+    prev_space = np.concatenate([[True], space[:-1]])
+    starts = ~space & prev_space
+    line_id = np.concatenate([[0], np.cumsum(newline)[:-1]])
+    return np.bincount(line_id[starts], minlength=int(newline.sum()) + 1).astype(np.int64)
+
+
+def format_bvh(data: BvhData, precision: int = 6) -> str:
+    """BVH text of ``data`` (the inverse of :func:`parse_bvh_text` up to number formatting)."""
+    children: dict[int, list[int]] = {}
+    for k, j in enumerate(data.joints):
+        children.setdefault(j.parent, []).append(k)
+    out = ["HIERARCHY"]
+    fmt = lambda v: " ".join(f"{x:.{precision}f}" for x in v)
+
+    def emit(k: int, depth: int) -> None:
+        j, pad = data.joints[k], "  " * depth
+        out.append(f"{pad}{'ROOT' if j.parent < 0 else 'JOINT'} {j.name}")
+        out.append(pad + "{")
+        out.append(f"{pad}  OFFSET {fmt(j.offset)}")
+        if j.channels:
+            out.append(f"{pad}  CHANNELS {len(j.channels)} {' '.join(j.channels)}")
+        for c in children.get(k, []):
+            emit(c, depth + 1)
+        if j.end_site is not None:
+            out.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {fmt(j.end_site)}", f"{pad}  }}"])
+        out.append(pad + "}")
+
+    for r in children.get(-1, []):
+        emit(r, 0)
+    out += ["MOTION", f"Frames: {data.num_frames}", f"Frame Time: {data.frame_time:.8f}"]
+    out += [fmt(row) for row in data.values]
+    return "\n".join(out) + "\n"

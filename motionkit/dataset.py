@@ -2,11 +2,12 @@
 
 A dataset is a folder ``<root>/<dataset_id>/`` holding ``clips/*.npz`` (one per
 clip, motionkit motion npz), ``amp.npz`` (per-style (s, s') buffers and
-normalisation statistics) and ``manifest.json``. The id is the SHA-256 (first 16
-hex digits) of the canonical manifest content without the id, which includes
-the hash of every file, input and the resolved config: same inputs and config,
-same bytes and id. A build writes into a temporary folder and renames it into
-place, so an interrupted build leaves nothing that looks complete.
+normalisation statistics), ``summary.txt`` and ``manifest.json`` (its typed
+contract is :class:`motionkit.dataset_info.DatasetInfo`). The id is the SHA-256
+(first 16 hex digits) of the canonical manifest content without the id, which
+includes the hash of every file, input and the resolved config: same inputs (in
+any order) and config, same bytes and id. A build writes into a temporary folder
+and renames it into place, so an interrupted build leaves nothing that looks complete.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -21,16 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
+from motionkit.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo
 from motionkit.errors import DatasetError
-from motionkit.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT, normalisation, transitions
+from motionkit.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT, TransitionBuffer, normalisation, transitions
 from motionkit.formats import motion_npz_bytes, read_motion
-from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file
+from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file, umask
 from motionkit.robot import H1_JOINTS
 from motionkit.robot_motion import RobotMotion
-from motionkit.segment import Segment, SegmentConfig, format_summary, overlaps, segment_motion, summarize
+from motionkit.segment import Segment, SegmentConfig, StyleSummary, format_summary, overlaps, segment_motion, summarize
 
-SCHEMA_VERSION = 1
-SUPPORTED_SCHEMAS = (1,)
 DEFAULT_ROOT = Path("processed/datasets")
 STYLE_ALIASES = {
     "slow_forward": "slow",
@@ -39,6 +40,21 @@ STYLE_ALIASES = {
     "move_backward": "back",
     "backward": "back",
 }
+ID_PATTERN = re.compile(r"^[0-9a-f]{16}$")
+
+Input = tuple[str, RobotMotion, str]
+"""(name, motion, sha256 of the file) as :func:`input_entry` makes them."""
+
+
+@dataclass(frozen=True)
+class DatasetPlan:
+    """Everything a build writes, computed without touching the disk."""
+
+    manifest: dict
+    files: dict[str, bytes]  # relative path -> content
+    summary: list[StyleSummary]
+    summary_text: str
+    overlaps: list[tuple[str, str]]
 
 
 @dataclass(frozen=True)
@@ -59,87 +75,84 @@ def dataset_id_of(manifest: dict) -> str:
     return hashlib.sha256(_canonical(body)).hexdigest()[:16]
 
 
-def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig, feature_fps: float = 50.0):
-    """Segments, clip payloads, AMP arrays and the manifest for ``inputs`` = [(name, motion, sha256)].
-
-    Pure: nothing is written. Raises DatasetError when no clip is found.
-    """
-    from motionkit import __version__
-
+def _segments(inputs: list[Input], cfg: SegmentConfig) -> list[tuple[Segment, RobotMotion, str]]:
     for name, m, _ in inputs:
         if not (np.isfinite(m.root_pos_w).all() and np.isfinite(m.joint_pos).all()):
             raise DatasetError(f"{name}: motion contains NaN")
-    segs: list[tuple[Segment, RobotMotion, str]] = []
-    for name, m, sha in inputs:
-        for s in segment_motion(m, cfg, name):
-            segs.append((s, m, sha))
+    segs = [(s, m, sha) for name, m, sha in inputs for s in segment_motion(m, cfg, name)]
     if not segs:
         raise DatasetError(
-            f"no clip of at least {cfg.min_duration_s} s falls in any style bin ({', '.join(b.name for b in cfg.bins)})"
+            f"no clip of at least {cfg.min_duration_s} s falls in any style bin ({', '.join(b.name for b in cfg.styles)})"
         )
-    fps_of = {name: m.fps for name, m, _ in inputs}
-    summary = summarize([s for s, _, _ in segs], fps_of, cfg)
+    return segs
+
+
+def _clip_files(
+    segs: list[tuple[Segment, RobotMotion, str]],
+) -> tuple[dict[str, bytes], list[dict], dict[str, list[RobotMotion]]]:
+    """Clip npz files, their manifest entries and the clips grouped by style."""
     files: dict[str, bytes] = {}
-    clips_meta = []
-    per_style: dict[str, list[RobotMotion]] = {b.name: [] for b in cfg.bins}
+    entries: list[dict] = []
+    per_style: dict[str, list[RobotMotion]] = {}
     counters: dict[str, int] = {}
     for s, m, sha in segs:
-        clip = m.slice(s.start, s.end)
+        c = m.slice(s.start, s.end)
         clip = RobotMotion(
-            clip.fps,
-            clip.root_pos_w,
-            clip.root_quat_w,
-            clip.joint_pos,
-            clip.joint_names,
-            clip.contacts,
-            clip.valid,
+            c.fps, c.root_pos_w, c.root_quat_w, c.joint_pos, c.joint_names, c.contacts, c.valid,
             {"style": s.style, "source": s.source, "start": s.start, "end": s.end},
-        )
+        )  # fmt: skip
         k = counters.get(s.style, 0)
         counters[s.style] = k + 1
         fname = f"clips/{s.style}_{k:03d}.npz"
-        data = motion_npz_bytes(clip)
-        files[fname] = data
-        per_style[s.style].append(clip)
-        clips_meta.append(
+        files[fname] = data = motion_npz_bytes(clip)
+        per_style.setdefault(s.style, []).append(clip)
+        entries.append(
             {
-                "file": fname,
-                "sha256": sha256_bytes(data),
-                "style": s.style,
-                "source": s.source,
-                "source_sha256": sha,
-                "start": s.start,
-                "end": s.end,
-                "frames": s.frames,
-                "fps": m.fps,
-                "vx_range": list(s.ranges["vx"]),
-                "vy_range": list(s.ranges["vy"]),
-                "wz_range": list(s.ranges["wz"]),
+                "file": fname, "sha256": sha256_bytes(data), "style": s.style, "source": s.source, "source_sha256": sha,
+                "start": s.start, "end": s.end, "frames": s.frames, "fps": m.fps,
+                **{f"{c}_range": list(s.ranges[c]) for c in ("vx", "vy", "wz")},
             }
-        )
-    amp_arrays: dict[str, np.ndarray] = {}
-    amp_counts = {}
-    all_s = []
-    for style, clips in per_style.items():
-        if not clips:
-            continue
-        buf = transitions(clips, feature_fps)
-        amp_arrays[f"{style}/s"] = buf.s.astype(np.float32)
-        amp_arrays[f"{style}/s_next"] = buf.s_next.astype(np.float32)
-        amp_arrays[f"{style}/clip"] = buf.clip
-        amp_counts[style] = buf.size
-        all_s.append(buf)
-    from motionkit.features import TransitionBuffer
+        )  # fmt: skip
+    return files, entries, per_style
 
+
+def _amp_arrays(per_style: dict[str, list[RobotMotion]], feature_fps: float) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    arrays: dict[str, np.ndarray] = {}
+    counts: dict[str, int] = {}
+    bufs = []
+    for style, clips in per_style.items():
+        buf = transitions(clips, feature_fps)
+        arrays[f"{style}/s"] = buf.s.astype(np.float32)
+        arrays[f"{style}/s_next"] = buf.s_next.astype(np.float32)
+        arrays[f"{style}/clip"] = buf.clip
+        counts[style] = buf.size
+        bufs.append(buf)
     merged = TransitionBuffer(
-        np.concatenate([b.s for b in all_s]), np.concatenate([b.s_next for b in all_s]), np.concatenate([b.clip for b in all_s])
+        np.concatenate([b.s for b in bufs]), np.concatenate([b.s_next for b in bufs]), np.concatenate([b.clip for b in bufs])
     )
     mean, std = normalisation(merged)
-    amp_arrays["mean"] = mean.astype(np.float32)
-    amp_arrays["std"] = std.astype(np.float32)
-    files["amp.npz"] = npz_bytes(amp_arrays)
+    arrays["mean"] = mean.astype(np.float32)
+    arrays["std"] = std.astype(np.float32)
+    return arrays, counts
+
+
+def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 50.0) -> DatasetPlan:
+    """Segments, clip payloads, AMP arrays and the manifest for ``inputs``. Pure: nothing is written.
+
+    Inputs are taken in a canonical order (by content hash, then name), so the id does not depend
+    on the order they were listed in. Raises DatasetError when no clip is found.
+    """
+    from motionkit import __version__
+
+    inputs = sorted(inputs, key=lambda x: (x[2], x[0]))
+    segs = _segments(inputs, cfg)
+    summary = summarize([s for s, _, _ in segs], {name: m.fps for name, m, _ in inputs}, cfg)
+    files, clips_meta, per_style = _clip_files(segs)
+    amp, amp_counts = _amp_arrays(per_style, feature_fps)
+    files["amp.npz"] = npz_bytes(amp)
     overlap = overlaps(summary, cfg.by)
-    files["summary.txt"] = (format_summary(summary) + "\n").encode()
+    text = format_summary(summary)
+    files["summary.txt"] = (text + "\n").encode()
     manifest = {
         "schema_version": SCHEMA_VERSION,
         "motionkit_version": __version__,
@@ -148,6 +161,7 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
         "quaternion_order": "wxyz",
         "units": {"length": "m", "angle": "rad", "time": "s", "up": "+z"},
         "feature_fps": feature_fps,
+        "conditioning": {"channel": cfg.by},
         "amp_feature": {"version": AMP_FEATURE_VERSION, "dim": AMP_DIM, "layout": [[n, k] for n, k in AMP_LAYOUT]},
         "config": json.loads(cfg.to_json()),
         "config_sha256": sha256_bytes(cfg.to_json().encode()),
@@ -160,65 +174,84 @@ def plan_dataset(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig,
                 "transitions": amp_counts.get(s.style, 0),
                 "ranges": {c: list(r) for c, r in s.ranges.items()},
             }
-            for s, b in zip(summary, cfg.bins, strict=True)
+            for s, b in zip(summary, cfg.styles, strict=True)
         },
         "overlaps": [list(p) for p in overlap],
         "clips": clips_meta,
         "files": {name: sha256_bytes(data) for name, data in sorted(files.items())},
     }
     manifest["dataset_id"] = dataset_id_of(manifest)
-    return manifest, files, format_summary(summary), overlap
+    return DatasetPlan(manifest, files, summary, text, overlap)
+
+
+def write_plan(plan: DatasetPlan, final: Path) -> None:
+    """Write a plan into ``final`` through a temporary sibling folder renamed into place."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
+    try:
+        for name, data in plan.files.items():
+            p = tmp / name
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_bytes(data)
+        (tmp / "manifest.json").write_text(json.dumps(plan.manifest, indent=1, sort_keys=True) + "\n")
+        mode = 0o777 & ~umask()
+        for d in (tmp, tmp / "clips"):
+            if d.is_dir():
+                os.chmod(d, mode)  # mkdtemp makes 0700
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def build_dataset(
-    inputs: list[tuple[str, RobotMotion, str]],
+    inputs: list[Input],
     cfg: SegmentConfig,
     root: str | Path = DEFAULT_ROOT,
     feature_fps: float = 50.0,
     out: str | Path | None = None,
 ) -> BuildResult:
     """Plan and write a dataset atomically. ``out`` overrides ``root/<id>``."""
-    manifest, files, text, _ = plan_dataset(inputs, cfg, feature_fps)
-    did = manifest["dataset_id"]
+    plan = plan_dataset(inputs, cfg, feature_fps)
+    did = plan.manifest["dataset_id"]
     final = Path(out) if out is not None else Path(root) / did
     if final.exists():
         if (final / "manifest.json").is_file() and _read_manifest(final).get("dataset_id") == did:
-            return BuildResult(final, did, manifest, text, False)
+            return BuildResult(final, did, plan.manifest, plan.summary_text, False)
         raise DatasetError(f"{final} exists and is not dataset {did}; remove it or choose another --out")
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
-    try:
-        for name, data in files.items():
-            p = tmp / name
-            p.parent.mkdir(parents=True, exist_ok=True)
-            p.write_bytes(data)
-        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return BuildResult(final, did, manifest, text, True)
+    write_plan(plan, final)
+    return BuildResult(final, did, plan.manifest, plan.summary_text, True)
 
 
 def _read_manifest(path: Path) -> dict:
     try:
-        return json.loads((path / "manifest.json").read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        m = json.loads((path / "manifest.json").read_text())
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise DatasetError(f"{path}: no readable manifest.json ({exc})") from None
+    if not isinstance(m, dict):
+        raise DatasetError(f"{path}: manifest.json is not a JSON object")
+    return m
 
 
-def resolve_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT) -> Path:
-    """A dataset folder from a path or an id (or unique id prefix) under ``root``."""
+def resolve_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT) -> tuple[Path, str | None]:
+    """(folder, id asked for) from a folder path, or an exact id or unique id prefix under ``root``.
+
+    The id asked for is the folder name when the path's name is an id, else None (a custom ``--out``).
+    """
+    text = str(ref)
     p = Path(ref)
-    if (p / "manifest.json").is_file():
-        return p
+    if text and (p / "manifest.json").is_file():
+        return p, (p.name if ID_PATTERN.match(p.name) else None)
+    if not re.fullmatch(r"[0-9a-f]{1,16}", text):
+        raise DatasetError(f"no dataset {text!r}: not a folder with manifest.json, and not a dataset id (hex digits)")
     r = Path(root)
-    cands = [d for d in r.glob(f"{ref}*") if (d / "manifest.json").is_file()] if r.is_dir() else []
+    cands = [d for d in sorted(r.iterdir()) if d.name.startswith(text) and ID_PATTERN.match(d.name)] if r.is_dir() else []
+    cands = [d for d in cands if (d / "manifest.json").is_file()]
     if len(cands) == 1:
-        return cands[0]
+        return cands[0], text
     if not cands:
-        raise DatasetError(f"no dataset {ref!r} (not a folder with manifest.json, nor an id under {r})")
-    raise DatasetError(f"dataset id prefix {ref!r} is ambiguous: {[c.name for c in cands]}")
+        raise DatasetError(f"no dataset {text!r} under {r}")
+    raise DatasetError(f"dataset id prefix {text!r} is ambiguous: {[c.name for c in cands]}")
 
 
 @dataclass(frozen=True)
@@ -234,8 +267,13 @@ class Dataset:
         return self.manifest["dataset_id"]
 
     @property
+    def info(self) -> DatasetInfo:
+        """The typed, validated manifest."""
+        return DatasetInfo.from_manifest(self.manifest, str(self.path / "manifest.json"))
+
+    @property
     def styles(self) -> list[str]:
-        return [s for s, v in self.manifest["styles"].items() if v["clips"]]
+        return list(self.info.nonempty_styles)
 
     def transitions(self, styles: list[str] | tuple[str, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(s, s') arrays (float32) of the chosen styles (all by default)."""
@@ -243,14 +281,16 @@ class Dataset:
         return (np.concatenate([self.amp[f"{s}/s"] for s in styles]), np.concatenate([self.amp[f"{s}/s_next"] for s in styles]))
 
     def select(self, styles) -> list[str]:
+        """Style names (aliases resolved), checked to exist and hold clips; all styles for None/empty."""
         if not styles:
             return self.styles
         out = []
+        info = self.info
         for s in styles:
             s = STYLE_ALIASES.get(s, s)
-            if s not in self.manifest["styles"]:
-                raise DatasetError(f"{self.path}: unknown style {s!r}; the dataset has {list(self.manifest['styles'])}")
-            if not self.manifest["styles"][s]["clips"]:
+            if s not in info.styles:
+                raise DatasetError(f"{self.path}: unknown style {s!r}; the dataset has {list(info.styles)}")
+            if not info.styles[s].clips:
                 raise DatasetError(f"{self.path}: no clip in style {s!r}")
             out.append(s)
         return out
@@ -260,48 +300,56 @@ class Dataset:
 
 
 def load_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT, verify: bool = True) -> Dataset:
-    """Read and verify a dataset: schema known, id matches the manifest, file hashes match."""
-    path = resolve_dataset(ref, root)
+    """Read and verify a dataset: schema known and valid, id as asked and matching the content, file hashes match."""
+    path, asked = resolve_dataset(ref, root)
     man = _read_manifest(path)
     ver = man.get("schema_version")
     if ver not in SUPPORTED_SCHEMAS:
         raise DatasetError(
             f"{path}: dataset schema version {ver!r} is not supported by this motionkit (supports {SUPPORTED_SCHEMAS})"
         )
+    info = DatasetInfo.from_manifest(man, str(path / "manifest.json"))
+    if asked is not None and not info.dataset_id.startswith(asked):
+        raise DatasetError(f"{path}: manifest is dataset {info.dataset_id}, not the {asked} asked for")
     if verify:
-        if dataset_id_of(man) != man.get("dataset_id"):
-            raise DatasetError(f"{path}: manifest.json was modified (its content no longer hashes to id {man.get('dataset_id')})")
-        for name, sha in man["files"].items():
+        if dataset_id_of(man) != info.dataset_id:
+            raise DatasetError(f"{path}: manifest.json was modified (its content no longer hashes to id {info.dataset_id})")
+        for name, sha in info.files.items():
             f = path / name
             if not f.is_file():
                 raise DatasetError(f"{path}: file {name} listed in the manifest is missing")
             if sha256_file(f) != sha:
                 raise DatasetError(f"{path}: file {name} does not match its hash in the manifest")
-    if man["amp_feature"]["version"] != AMP_FEATURE_VERSION:
-        raise DatasetError(f"{path}: AMP feature version {man['amp_feature']['version']} != {AMP_FEATURE_VERSION}")
-    with np.load(path / "amp.npz") as z:
-        amp = {k: z[k] for k in z.files}
+    if info.amp_version != AMP_FEATURE_VERSION:
+        raise DatasetError(f"{path}: AMP feature version {info.amp_version} != {AMP_FEATURE_VERSION}")
+    try:
+        with np.load(path / "amp.npz", allow_pickle=False) as z:
+            amp = {k: z[k] for k in z.files}
+    except Exception as exc:  # noqa: BLE001 - zip / format errors of a damaged file
+        raise DatasetError(f"{path}: amp.npz is not readable ({type(exc).__name__}: {exc})") from None
     return Dataset(path, man, amp)
 
 
-def list_datasets(root: str | Path = DEFAULT_ROOT) -> list[dict]:
+def list_datasets(root: str | Path = DEFAULT_ROOT) -> tuple[list[dict], list[tuple[str, str]]]:
+    """(readable datasets, [(folder, problem)] of broken ones) under ``root``."""
     r = Path(root)
-    out = []
+    out, broken = [], []
     for d in sorted(r.iterdir()) if r.is_dir() else []:
-        if (d / "manifest.json").is_file() and not d.name.startswith("."):
-            m = _read_manifest(d)
-            out.append(
-                {
-                    "id": m.get("dataset_id"),
-                    "path": str(d),
-                    "styles": {k: v["clips"] for k, v in m["styles"].items()},
-                    "inputs": len(m["inputs"]),
-                }
-            )
-    return out
+        if not d.is_dir() or d.name.startswith(".") or not (d / "manifest.json").exists():
+            continue
+        try:
+            info = DatasetInfo.from_manifest(_read_manifest(d), str(d / "manifest.json"))
+        except DatasetError as exc:
+            broken.append((str(d), str(exc)))
+            continue
+        n_inputs = len(_read_manifest(d).get("inputs", []))
+        out.append(
+            {"id": info.dataset_id, "path": str(d), "styles": {k: v.clips for k, v in info.styles.items()}, "inputs": n_inputs}
+        )
+    return out, broken
 
 
-def input_entry(path: str | Path) -> tuple[str, RobotMotion, str]:
+def input_entry(path: str | Path, allow_pickle: bool = False) -> Input:
     """(name, motion, sha256) for a motion file, as :func:`build_dataset` takes them."""
     p = Path(path)
-    return p.name, read_motion(p), sha256_file(p)
+    return p.name, read_motion(p, allow_pickle=allow_pickle), sha256_file(p)

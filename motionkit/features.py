@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from motionkit.robot import NUM_JOINTS
 from motionkit.robot_motion import RobotMotion
 from motionkit.rotations import angular_velocity_w, make_continuous, quat_rotate_inv, roll_pitch_of, slerp
 
@@ -29,8 +30,8 @@ Array = NDArray[np.float64]
 
 AMP_FEATURE_VERSION = "amp-h1-v1"
 AMP_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("joint_pos", 19),
-    ("joint_vel", 19),
+    ("joint_pos", NUM_JOINTS),
+    ("joint_vel", NUM_JOINTS),
     ("root_lin_vel_b", 3),
     ("root_ang_vel_b", 3),
     ("roll_pitch", 2),

@@ -11,8 +11,19 @@ from pathlib import Path
 from motionkit.errors import MotionkitError
 
 
+def umask() -> int:
+    """The process umask (read without changing it for longer than the call)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it into place."""
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it into place.
+
+    The file gets the mode a plain ``open(path, "w")`` would give it (0666 less the umask),
+    not the 0600 of a temporary file.
+    """
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -22,6 +33,7 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
         raise MotionkitError(f"{path}: cannot write: {exc.strerror}") from None
     try:
         write(Path(tmp))
+        os.chmod(tmp, 0o666 & ~umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -24,6 +24,8 @@ from motionkit.errors import RobotModelError
 if TYPE_CHECKING:
     import mujoco
 
+    from motionkit.kinematics import KinematicTree
+
 H1_JOINTS: tuple[str, ...] = (
     "left_hip_yaw",
     "left_hip_roll",
@@ -71,9 +73,71 @@ H1_SITES: dict[str, tuple[str, tuple[float, float, float]]] = {
     "head": ("torso_link", (0.05, 0.0, 0.68)),
 }
 
+NUM_JOINTS = len(H1_JOINTS)
+"""19 actuated hinges."""
+
 FOOT_BODIES = ("left_ankle_link", "right_ankle_link")
+"""The two foot bodies (the H1's ankle links carry the foot geometry), left first."""
+SOLE_SITES = ("left_sole", "right_sole")
+"""Sites at the lowest point of each foot (under the ankle), left first."""
 FOOT_SOLE_DEPTH = 0.07
 """Vertical distance from the ankle joint to the sole (capsules at -0.056, radius 0.014)."""
+
+H1_NOMINAL_POSE: dict[str, float] = {
+    "left_hip_pitch": -0.1,
+    "left_knee": 0.3,
+    "left_ankle": -0.2,
+    "right_hip_pitch": -0.1,
+    "right_knee": 0.3,
+    "right_ankle": -0.2,
+}
+"""Standing pose with slightly bent knees (unitree_rl_gym's H1 default; other joints 0): the
+simulator's zero-action pose and the retarget's posture target. Foot flat: hip + knee + ankle = 0."""
+
+H1_KP: dict[str, float] = {"hip": 150.0, "knee": 200.0, "ankle": 40.0, "torso": 300.0, "shoulder": 150.0, "elbow": 100.0}
+"""PD stiffness by joint kind (N m / rad), unitree_rl_gym's H1 gains."""
+H1_KD: dict[str, float] = {"hip": 2.0, "knee": 4.0, "ankle": 2.0, "torso": 6.0, "shoulder": 2.0, "elbow": 2.0}
+"""PD damping by joint kind (N m s / rad), unitree_rl_gym's H1 gains."""
+
+
+def joint_ids(*names: str) -> tuple[int, ...]:
+    """Indices into :data:`H1_JOINTS` (and every (..., 19) joint array) of the named joints."""
+    out = []
+    for n in names:
+        if n not in H1_JOINTS:
+            raise KeyError(f"no H1 joint {n!r}; joints: {list(H1_JOINTS)}")
+        out.append(H1_JOINTS.index(n))
+    return tuple(out)
+
+
+def joint_kind(name: str) -> str:
+    """Joint name without its side: ``left_hip_pitch`` -> ``hip_pitch``."""
+    return name.removeprefix("left_").removeprefix("right_")
+
+
+def per_joint(values: dict[str, float], default: float | None = None) -> tuple[float, ...]:
+    """Expand {joint name or name prefix without side: value} to the 19 joints, most specific key first.
+
+    ``per_joint({"hip": 150, "knee": 200, ...})``; exact names (``left_knee``) override kinds.
+    """
+    out = []
+    for j in H1_JOINTS:
+        keys = [k for k in values if j == k or joint_kind(j).startswith(k)]
+        if not keys:
+            if default is None:
+                raise KeyError(f"no value for joint {j} in {sorted(values)}")
+            out.append(float(default))
+            continue
+        out.append(float(values[max(keys, key=lambda k: (k == j, len(k)))]))
+    return tuple(out)
+
+
+LEG_JOINTS = H1_JOINTS[:10]
+"""Both legs (hip yaw, roll, pitch, knee, ankle; left then right)."""
+ARM_JOINTS = tuple(j for j in H1_JOINTS if "shoulder" in j or "elbow" in j)
+"""Both arms (shoulder pitch, roll, yaw, elbow)."""
+HIP_YAW_ROLL_JOINTS = ("left_hip_yaw", "left_hip_roll", "right_hip_yaw", "right_hip_roll")
+ANKLE_JOINTS = ("left_ankle", "right_ankle")
 
 MJCF_RELATIVE = "mujoco/playground/assets/mujoco_menagerie/unitree_h1/h1.xml"
 
@@ -163,6 +227,38 @@ def load_h1(path: str | None = None) -> H1Model:
     )
 
 
+@dataclass(frozen=True)
+class ArmGeometry:
+    """The H1's shoulders and arms at the zero pose, for re-rooting human arm motion."""
+
+    shoulder_from_hip_center_b: dict[str, NDArray[np.float64]]  # side -> (3,) in the pelvis frame (m)
+    arm_length: float  # shoulder (roll link) to elbow to hand site (m)
+
+
+@functools.lru_cache(maxsize=4)
+def arm_geometry(path: str | None = None) -> ArmGeometry:
+    from motionkit.kinematics import forward_kinematics, site_positions
+
+    tree = h1_tree(path)
+    q = default_qpos(load_h1(path), 0.0)
+    poses = forward_kinematics(tree, q[None])
+    pos = lambda b: poses.pos_w[0, tree.body_id(b)]
+    hip_c = 0.5 * (pos("left_hip_pitch_link") + pos("right_hip_pitch_link"))
+    hand = site_positions(tree, poses, [tree.site_id("left_hand")])[0, 0]
+    length = float(
+        np.linalg.norm(pos("left_elbow_link") - pos("left_shoulder_roll_link")) + np.linalg.norm(hand - pos("left_elbow_link"))
+    )
+    return ArmGeometry({s: pos(f"{s}_shoulder_roll_link") - hip_c for s in ("left", "right")}, length)
+
+
+@functools.lru_cache(maxsize=4)
+def h1_tree(path: str | None = None) -> KinematicTree:
+    """The H1's :class:`~motionkit.kinematics.KinematicTree` (cached), for :func:`motionkit.kinematics.forward_kinematics`."""
+    from motionkit.kinematics import KinematicTree
+
+    return KinematicTree.from_model(load_h1(path).model)
+
+
 def _standing_height(model: mujoco.MjModel) -> float:
     import mujoco
 
@@ -202,6 +298,69 @@ def default_qpos(h1: H1Model, base_height: float = 1.0) -> NDArray[np.float64]:
     q[2] = base_height
     q[3] = 1.0
     return q
+
+
+def foot_geoms(model: mujoco.MjModel) -> NDArray[np.int64]:
+    """Collision geoms (group 3) of the two foot bodies."""
+    feet = {model.body(b).id for b in FOOT_BODIES}
+    return np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in feet and model.geom_group[g] == 3], dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class FootGeometry:
+    """The feet's collision capsules as segment end points in their body frames.
+
+    The lowest point of a capsule is its lowest end point minus the radius, so
+    the sole height of a foot is a function of the two foot-body poses alone.
+    """
+
+    bodies: tuple[int, int]  # body ids, left then right
+    points_b: NDArray[np.float64]  # (2, P, 3) capsule end points in each foot body's frame
+    radius: NDArray[np.float64]  # (2, P)
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> FootGeometry:
+        import mujoco
+
+        from motionkit.rotations import quat_rotate
+
+        pts, rad = [], []
+        for name in FOOT_BODIES:
+            b = model.body(name).id
+            p, r = [], []
+            for g in foot_geoms(model):
+                if model.geom_bodyid[g] != b:
+                    continue
+                if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE:
+                    raise RobotModelError(f"foot geom {g} of {name} is not a capsule")
+                half = quat_rotate(model.geom_quat[g], np.array([0.0, 0.0, model.geom_size[g][1]]))
+                p += [model.geom_pos[g] + half, model.geom_pos[g] - half]
+                r += [model.geom_size[g][0]] * 2
+            pts.append(p)
+            rad.append(r)
+        return cls((model.body(FOOT_BODIES[0]).id, model.body(FOOT_BODIES[1]).id), np.array(pts), np.array(rad))
+
+    def sole_heights(self, pos_w: NDArray[np.float64], rot_w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(..., 2) lowest collision point of each foot from body poses (..., nbody, 3) / (..., nbody, 3, 3)."""
+        b = list(self.bodies)
+        z = pos_w[..., b, :][..., 2:3] + np.einsum("...fj,fpj->...fp", rot_w[..., b, :, :][..., 2, :], self.points_b)
+        return np.min(z - self.radius, axis=-1)
+
+
+def standing_base_height(model: mujoco.MjModel, joint_pos: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pelvis height at which the lowest foot point of ``joint_pos`` (..., 19) touches z = 0 (upright base).
+
+    The simulator's reset height and the nominal pelvis-to-sole height of the base-height reward.
+    """
+    from motionkit.kinematics import KinematicTree, forward_kinematics
+
+    joint_pos = np.asarray(joint_pos, dtype=np.float64)
+    q = np.zeros((*joint_pos.shape[:-1], model.nq))
+    q[..., 3] = 1.0
+    q[..., 7 : 7 + NUM_JOINTS] = joint_pos
+    feet = FootGeometry.from_model(model)
+    poses = forward_kinematics(KinematicTree.from_model(model), q, list(feet.bodies))
+    return -np.min(feet.sole_heights(poses.pos_w, poses.rot_w), axis=-1)
 
 
 # ----------------------------------------------------------------------------- URDF

@@ -78,6 +78,16 @@ def matrix_from_quat(q: Array) -> Array:
     return out
 
 
+def wxyz_to_xyzw(q: Array) -> Array:
+    """Scalar-first to scalar-last (for writers of xyzw formats: Unitree CSV, GMR, Rerun, scipy)."""
+    return q[..., [1, 2, 3, 0]]
+
+
+def xyzw_to_wxyz(q: Array) -> Array:
+    """Scalar-last to scalar-first (for readers of xyzw formats)."""
+    return q[..., [3, 0, 1, 2]]
+
+
 def quat_mul(a: Array, b: Array) -> Array:
     """Hamilton product a * b (wxyz)."""
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
@@ -102,11 +112,11 @@ def quat_rotate(q: Array, v: Array) -> Array:
     """Rotate vectors v (..., 3) by unit quaternions q (..., 4)."""
     w = q[..., :1]
     u = q[..., 1:]
-    t = 2.0 * _cross(u, v)
-    return v + w * t + _cross(u, t)
+    t = 2.0 * cross(u, v)
+    return v + w * t + cross(u, t)
 
 
-def _cross(a: Array, b: Array) -> Array:
+def cross(a: Array, b: Array) -> Array:
     """Cross product over the last axis (faster than np.cross for small batches)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]

@@ -51,15 +51,32 @@ DEFAULT_BINS: tuple[StyleBin, ...] = (
 )
 """Paper Table vel_motion classes with gaps between the forward ranges (no overlap)."""
 
+LATERAL_BINS: tuple[StyleBin, ...] = (
+    StyleBin("left", (-0.6, 0.6), (0.2, 1.2), (-1.0, 1.0), "side step to the left"),
+    StyleBin("right", (-0.6, 0.6), (-1.2, -0.2), (-1.0, 1.0), "side step to the right"),
+)
+"""Styles binned on the lateral velocity (``--by lateral``)."""
+
+YAW_BINS: tuple[StyleBin, ...] = (
+    StyleBin("turn_left", (-0.5, 2.5), (-0.6, 0.6), (0.3, 2.5), "turning left"),
+    StyleBin("turn_right", (-0.5, 2.5), (-0.6, 0.6), (-2.5, -0.3), "turning right"),
+)
+"""Styles binned on the yaw rate (``--by yaw_rate``)."""
+
+BINS_BY_CHANNEL: dict[str, tuple[StyleBin, ...]] = {"vx": DEFAULT_BINS, "vy": LATERAL_BINS, "wz": YAW_BINS}
+BY_ALIASES = {"velocity": "vx", "vx": "vx", "forward": "vx", "lateral": "vy", "vy": "vy", "yaw_rate": "wz", "wz": "wz"}
+"""Names accepted by ``--by``."""
+
 
 @dataclass(frozen=True)
 class SegmentConfig:
     """How clips are cut."""
 
-    bins: tuple[StyleBin, ...] = DEFAULT_BINS
-    """The styles, in priority order (first match wins)."""
+    bins: tuple[StyleBin, ...] | None = None
+    """The styles, in priority order (first match wins); None = the default bins of channel ``by``."""
     by: str = "vx"
-    """Primary channel whose kept ranges must not overlap between styles (``vx``; ``wz`` for turning)."""
+    """The channel the styles are binned on (``vx`` forward, ``vy`` lateral, ``wz`` yaw rate): it picks the
+    default bins, the channel whose kept ranges must not overlap, and the style conditioning of a trainer."""
     window_s: float = 0.5
     """Centred moving-average window of the velocity profile (s)."""
     min_duration_s: float = 2.0
@@ -69,8 +86,19 @@ class SegmentConfig:
     contact_min_run: int = 2
     """Contact-label runs shorter than this (frames) are glitches that cut windows."""
 
+    def __post_init__(self) -> None:
+        if self.by not in CHANNELS:
+            raise DatasetError(f"segment channel {self.by!r} is not one of {CHANNELS} (aliases: {sorted(BY_ALIASES)})")
+
+    @property
+    def styles(self) -> tuple[StyleBin, ...]:
+        """The bins in force."""
+        return self.bins if self.bins is not None else BINS_BY_CHANNEL[self.by]
+
     def to_json(self) -> str:
-        return json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
+        d = asdict(self)
+        d["bins"] = [asdict(b) for b in self.styles]
+        return json.dumps(d, sort_keys=True, separators=(",", ":"))
 
 
 def load_segment_config(path: str | Path) -> SegmentConfig:
@@ -87,7 +115,7 @@ def load_segment_config(path: str | Path) -> SegmentConfig:
             )
             for b in raw.pop("bins", [])
         )
-        or DEFAULT_BINS
+        or None
     )
     known = {f for f in SegmentConfig.__dataclass_fields__ if f != "bins"}
     unknown = set(raw) - known
@@ -141,9 +169,10 @@ def segment_motion(motion: RobotMotion, cfg: SegmentConfig, source: str = "") ->
     if motion.num_frames < 2:
         return []
     prof = velocity_profile(motion, cfg.window_s)
+    bins = cfg.styles
     label = np.full(motion.num_frames, -1)
-    for k in reversed(range(len(cfg.bins))):  # first bin has priority
-        label[cfg.bins[k].contains(prof)] = k
+    for k in reversed(range(len(bins))):  # first bin has priority
+        label[bins[k].contains(prof)] = k
     blocked = np.zeros(motion.num_frames, bool)
     if motion.valid is not None:
         blocked |= ~motion.valid
@@ -154,7 +183,7 @@ def segment_motion(motion: RobotMotion, cfg: SegmentConfig, source: str = "") ->
     trim = int(round(cfg.trim_s * motion.fps))
     min_len = int(np.ceil(cfg.min_duration_s * motion.fps))
     out = []
-    for k, b in enumerate(cfg.bins):
+    for k, b in enumerate(bins):
         for s, e in runs(label == k):
             s2 = s + (trim if s > 0 else 0)
             e2 = e - (trim if e < motion.num_frames else 0)
@@ -176,7 +205,7 @@ class StyleSummary:
 def summarize(segments: list[Segment], fps_of: dict[str, float], cfg: SegmentConfig) -> list[StyleSummary]:
     """Per-style totals and measured ranges (the paper's Table vel_motion layout)."""
     out = []
-    for b in cfg.bins:
+    for b in cfg.styles:
         segs = [s for s in segments if s.style == b.name]
         if not segs:
             out.append(StyleSummary(b.name, 0, 0.0, {}))

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.skeleton import _euler_quats_soa, forward_kinematics
+from motionkit.fk import euler_quats_soa, forward_kinematics
 
 # (name, parent, offset in cm, Y-up rest pose = T-pose, forward +Z, left +X)
 LAFAN_LIKE: tuple[tuple[str, str | None, tuple[float, float, float]], ...] = (
@@ -65,24 +65,17 @@ def _step_frequency(speed: float) -> float:
     return 0.8 + 0.35 * min(abs(speed), 3.0)  # Hz, one stride = two steps
 
 
-def gait_channels(cfg: GaitConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Root positions (T, 3) cm and Euler ZYX degrees (T, J, 3), Y-up, for the gait."""
-    n = int(round(cfg.duration * cfg.fps))
-    t = np.arange(n) / cfg.fps
-    f = _step_frequency(cfg.speed)
-    w = 2 * np.pi * f
-    leg = 0.859  # m, hip to ankle
-    amp = np.clip(cfg.speed / (leg * w), -0.6, 0.6)  # hip pitch amplitude (rad)
+def _joint_angles(cfg: GaitConfig, t: np.ndarray, amp: float) -> np.ndarray:
+    """Euler (Z, Y, X) radians (T, J, 3) of the gait at hip-pitch amplitude ``amp`` (heading excluded)."""
+    w = 2 * np.pi * _step_frequency(cfg.speed)
     ph = w * t
-    nj = len(LAFAN_LIKE)
     idx = {name: k for k, (name, _, _) in enumerate(LAFAN_LIKE)}
-    eul = np.zeros((n, nj, 3))  # (Z, Y, X) in radians
-    rng = np.random.default_rng(cfg.seed)
+    eul = np.zeros((len(t), len(LAFAN_LIKE), 3))
     for side, sgn in (("Left", 1.0), ("Right", -1.0)):
         p = ph + (0.0 if sgn > 0 else np.pi)
         hip = -amp * np.sin(p)  # negative X rotation swings the leg forward
         swing = np.clip(np.cos(p), 0, None) if cfg.speed >= 0 else np.clip(-np.cos(p), 0, None)
-        knee = 0.08 + (0.9 * abs(amp) + 0.2) * swing**2
+        knee = 0.08 + (1.6 * abs(amp) + 0.55) * swing**2  # about 55 deg of swing knee flexion at 1.2 m/s
         eul[:, idx[f"{side}UpLeg"], 2] = hip - 0.5 * knee * 0.4
         eul[:, idx[f"{side}Leg"], 2] = knee
         eul[:, idx[f"{side}Foot"], 2] = -hip * 0.3 - 0.5 * knee * 0.3
@@ -91,25 +84,71 @@ def gait_channels(cfg: GaitConfig) -> tuple[np.ndarray, np.ndarray]:
         eul[:, idx[f"{side}Arm"], 2] = 0.6 * amp * np.sin(p)
         eul[:, idx[f"{side}ForeArm"], 1] = sgn * np.deg2rad(20.0)
     eul[:, idx["Spine"], 0] = 0.02 * np.sin(2 * ph)
-    eul += np.deg2rad(0.3) * rng.standard_normal(eul.shape) * (eul != 0)
+    return eul
+
+
+def _feet_lows(pos: np.ndarray) -> np.ndarray:
+    """(T, 2) lowest foot point height (cm) per foot: heel (ankle - 8 cm) or toe (- 3 cm)."""
+    idx = {name: k for k, (name, _, _) in enumerate(LAFAN_LIKE)}
+    return np.stack(
+        [np.minimum(pos[:, idx[f"{s}Foot"], 1] - 8.0, pos[:, idx[f"{s}Toe"], 1] - 3.0) for s in ("Left", "Right")], -1
+    )
+
+
+def _planted_root(eul: np.ndarray, yaw: np.ndarray, fps: float) -> np.ndarray:
+    """Root path (T, 3) cm that keeps the lower (stance) foot still on the floor: the pelvis moves by
+    the stance foot's motion relative to it, as in real walking."""
+    idx = {name: k for k, (name, _, _) in enumerate(LAFAN_LIKE)}
+    local = _fk_cm(np.zeros((eul.shape[0], 3)), eul)  # root at the origin, heading applied by the Hips yaw channel
+    lows = _feet_lows(local)
+    stance = np.argmin(lows, axis=1)  # 0 left, 1 right
+    feet = np.stack([local[:, idx["LeftFoot"]], local[:, idx["RightFoot"]]], 1)  # (T, 2, 3)
+    rel = feet[np.arange(len(stance)), stance]  # stance ankle relative to the root (world axes, Y-up)
+    d = np.diff(rel, axis=0)
+    same = stance[1:] == stance[:-1]
+    d[~same] = np.where(same.any(), d[same].mean(0) if same.any() else 0.0, 0.0)  # a foot switch: keep the mean step
+    root = np.zeros((eul.shape[0], 3))
+    root[1:, 0] = -np.cumsum(d[:, 0])
+    root[1:, 2] = -np.cumsum(d[:, 2])
+    root[:, 1] = -lows.min(axis=1)  # the lower foot touches the floor
+    return root
+
+
+def gait_channels(cfg: GaitConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Root positions (T, 3) cm and Euler ZYX degrees (T, J, 3), Y-up, for the gait.
+
+    The stance foot is planted: the pelvis path is driven by the legs, and the hip amplitude is
+    tuned (three fixed-point steps) so that the mean speed is ``cfg.speed``.
+    """
+    n = int(round(cfg.duration * cfg.fps))
+    t = np.arange(n) / cfg.fps
+    w = 2 * np.pi * _step_frequency(cfg.speed)
+    leg = 0.859  # m, hip to ankle
+    amp = float(np.clip(cfg.speed / (leg * w), -0.6, 0.6))  # hip pitch amplitude (rad), first guess
     yaw = cfg.yaw_rate * t
-    eul[:, idx["Hips"], 1] = yaw  # rotation about Y = heading in Y-up
-    # root path: integrate speed along the heading (forward +Z, left +X in Y-up)
-    vx = cfg.speed * np.sin(yaw)
-    vz = cfg.speed * np.cos(yaw)
-    root = np.zeros((n, 3))
-    root[:, 0] = np.concatenate([[0.0], np.cumsum(vx[:-1]) / cfg.fps])
-    root[:, 2] = np.concatenate([[0.0], np.cumsum(vz[:-1]) / cfg.fps])
-    root[:, 1] = 0.0
-    root_cm = root * 100.0
-    # pelvis height so that the lower of heel (ankle - 8 cm) and toe (- 3 cm) is on the floor
-    pos = _fk_cm(root_cm, eul)
-    lows = np.stack(
-        [pos[:, idx[j], 1] - d for j, d in (("LeftFoot", 8.0), ("RightFoot", 8.0), ("LeftToe", 3.0), ("RightToe", 3.0))], -1
-    ).min(-1)
-    root_cm[:, 1] -= lows
+    idx = {name: k for k, (name, _, _) in enumerate(LAFAN_LIKE)}
+    rng = np.random.default_rng(cfg.seed)
+    for _ in range(3):
+        eul = _joint_angles(cfg, t, amp)
+        eul[:, idx["Hips"], 1] = yaw  # rotation about Y = heading in Y-up
+        root_cm = _planted_root(eul, yaw, cfg.fps)
+        dist = root_cm[-1, [0, 2]] - root_cm[0, [0, 2]]
+        heading = np.array([np.sin(yaw).mean(), np.cos(yaw).mean()])
+        achieved = (
+            float(dist @ heading) / 100.0 / max(t[-1], 1e-9)
+            if cfg.yaw_rate == 0
+            else float(np.linalg.norm(dist)) / 100.0 / max(t[-1], 1e-9) * np.sign(cfg.speed)
+        )
+        if abs(achieved) < 1e-6 or cfg.speed == 0:
+            break
+        amp = float(np.clip(amp * cfg.speed / achieved, -0.8, 0.8))
+    eul = _joint_angles(cfg, t, amp)
+    eul += np.deg2rad(0.3) * rng.standard_normal(eul.shape) * (eul != 0)
+    eul[:, idx["Hips"], 1] = yaw
+    root_cm = _planted_root(eul, yaw, cfg.fps)
+    nj = len(LAFAN_LIKE)
     if cfg.tpose:
-        tpose_root = np.array([[0.0, root_cm[0, 1] + 3.0, 0.0]])
+        tpose_root = np.array([[0.0, 0.0, 0.0]])
         tpose_eul = np.zeros((1, nj, 3))
         tpose_root[0, 1] = -_fk_cm(np.zeros((1, 3)), tpose_eul)[0, :, 1].min() + 8.0
         root_cm = np.concatenate([tpose_root, root_cm])
@@ -120,7 +159,7 @@ def gait_channels(cfg: GaitConfig) -> tuple[np.ndarray, np.ndarray]:
 def _fk_cm(root_cm: np.ndarray, eul_rad: np.ndarray) -> np.ndarray:
     parents = np.array([-1 if p is None else [n for n, _, _ in LAFAN_LIKE].index(p) for _, p, _ in LAFAN_LIKE])
     offsets = np.array([o for _, _, o in LAFAN_LIKE], dtype=float)
-    q = _euler_quats_soa("ZYX", eul_rad.transpose(2, 1, 0)).transpose(2, 1, 0)
+    q = euler_quats_soa("ZYX", eul_rad.transpose(2, 1, 0)).transpose(2, 1, 0)
     lp = np.broadcast_to(offsets, root_cm.shape[:1] + offsets.shape).copy()
     lp[:, 0] = root_cm
     pos, _ = forward_kinematics(parents, q, lp)

@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from motionkit.errors import MotionkitError
+from motionkit.motion import Motion
 from motionkit.robot_motion import RobotMotion
-from motionkit.skeleton import Motion
+from motionkit.rotations import wxyz_to_xyzw
 
 VIEWS = ("source", "retargeted", "policy")
 BACKGROUND = (58, 60, 68)
@@ -31,10 +32,6 @@ def _rr():
     except ImportError:
         raise MotionkitError("Rerun is not installed: pip install 'motionkit[viz]' (rerun-sdk)") from None
     return rr, rrb
-
-
-def _xyzw(q_wxyz: np.ndarray) -> np.ndarray:
-    return q_wxyz[..., [1, 2, 3, 0]]
 
 
 def blueprint(views: list[str], plots: bool = True):
@@ -115,23 +112,14 @@ def _robot_geoms(h1):
 
 def log_robot(rr, motion: RobotMotion, root: str) -> np.ndarray:
     """H1 meshes (static) and their per-frame poses; returns geom world positions (T, G, 3) for checks."""
-    import mujoco
-
-    from motionkit.robot import load_h1
+    from motionkit.kinematics import forward_kinematics, geom_poses
+    from motionkit.robot import h1_tree, load_h1
 
     h1 = load_h1()
-    m, d = h1.model, mujoco.MjData(h1.model)
     geoms = _robot_geoms(h1)
     t = motion.num_frames
-    pos = np.zeros((t, len(geoms), 3))
-    quat = np.zeros((t, len(geoms), 4))
-    qpos = motion.qpos()
-    for i in range(t):
-        d.qpos[:] = qpos[i]
-        mujoco.mj_kinematics(m, d)
-        for k, (g, *_) in enumerate(geoms):
-            pos[i, k] = d.geom_xpos[g]
-            mujoco.mju_mat2Quat(quat[i, k], d.geom_xmat[g])
+    tree = h1_tree()
+    pos, quat = geom_poses(tree, forward_kinematics(tree, motion.qpos()), [g for g, *_ in geoms])
     idx = _time_columns(rr, t, motion.fps)
     for k, (g, verts, faces, normals, rgba) in enumerate(geoms):
         path = f"{root}/robot/geom_{g:02d}"
@@ -140,7 +128,9 @@ def log_robot(rr, motion: RobotMotion, root: str) -> np.ndarray:
             rr.Mesh3D(vertex_positions=verts, triangle_indices=faces, vertex_normals=normals, albedo_factor=rgba),
             static=True,
         )
-        rr.send_columns(path, indexes=idx, columns=rr.Transform3D.columns(translation=pos[:, k], quaternion=_xyzw(quat[:, k])))
+        rr.send_columns(
+            path, indexes=idx, columns=rr.Transform3D.columns(translation=pos[:, k], quaternion=wxyz_to_xyzw(quat[:, k]))
+        )
     rr.send_columns(f"{root}/pelvis", indexes=idx, columns=rr.Transform3D.columns(translation=motion.root_pos_w))
     return pos
 
@@ -207,7 +197,7 @@ def record(
 def record_from_files(inputs: list[str], out: str | Path, source: str | None = None, rollout: str | None = None) -> dict:
     """CLI helper: a BVH becomes the source view, a motion file the retargeted view."""
     from motionkit.formats import read_motion
-    from motionkit.skeleton import load_bvh
+    from motionkit.ingest import load_bvh
 
     src_m = load_bvh(source) if source else None
     ret = None

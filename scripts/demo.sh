@@ -5,4 +5,4 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 . .venv/bin/activate
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
-python -m motionkit.demo "$@"
+python scripts/demo.py "$@"

@@ -16,9 +16,9 @@ import numpy as np
 
 from gad.evaluate import evaluate_policy, load_policy
 from motionkit.dataset import load_dataset
+from motionkit.ingest import load_bvh
 from motionkit.render import filmstrip, png_bytes
 from motionkit.robot_motion import RobotMotion
-from motionkit.skeleton import load_bvh
 from motionkit.viz import record
 
 ck, ds_ref, style, out = sys.argv[1], sys.argv[2], sys.argv[3], Path(sys.argv[4])

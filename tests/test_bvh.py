@@ -10,9 +10,11 @@ from scipy.spatial.transform import Rotation
 
 import motionkit
 from motionkit.bvh import parse_bvh_text
-from motionkit.errors import BvhError, SkeletonMappingError
+from motionkit.errors import BvhError, MotionkitError, SkeletonMappingError
+from motionkit.fk import euler_quats_soa
+from motionkit.ingest import bvh_to_motion, load_bvh
+from motionkit.measure import human_height
 from motionkit.rotations import euler_to_matrix, matrix_from_quat, quat_from_matrix
-from motionkit.skeleton import _euler_quats_soa, bvh_to_motion, human_height, load_bvh
 from motionkit.synthetic import GaitConfig, gait_bvh_text, write_gait_bvh
 
 TWO_JOINT = """HIERARCHY
@@ -65,7 +67,7 @@ def test_euler_orders_match_scipy(order):
     ang = rng.uniform(-np.pi, np.pi, (50, 3))
     ref = Rotation.from_euler(order, ang).as_matrix()  # upper case = intrinsic, the BVH convention
     np.testing.assert_allclose(euler_to_matrix(order, ang), ref, atol=1e-12)
-    q = _euler_quats_soa(order, ang.T[:, None, :])[:, 0].T
+    q = euler_quats_soa(order, ang.T[:, None, :])[:, 0].T
     np.testing.assert_allclose(matrix_from_quat(q), ref, atol=1e-12)
 
 
@@ -106,7 +108,7 @@ def test_info_json(tmp_path, capsys):
     assert main(["info", str(p), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["skeleton"] == "lafan1" and info["frames"] == 121 and info["tpose_first_frame"]
-    assert info["forward_speed_median_mps"] == pytest.approx(1.2, abs=0.1)
+    assert info["forward_speed_median_mps"] == pytest.approx(1.2, abs=0.15)  # the median of a stride, not its mean
 
 
 BAD = {
@@ -132,17 +134,23 @@ def test_bad_input_raises_typed_error_with_line(case, tmp_path):
     assert needle in str(exc.value)
     assert str(p) in str(exc.value)
     if case in ("wrong_count", "non_numeric", "nan", "inf"):
-        assert exc.value.line == 21  # the second frame line
+        assert exc.value.line == 20  # the second frame line (1-based: MOTION is line 16)
+        assert TWO_JOINT.split("\n")[exc.value.line - 1].startswith("0 0 0 0 0 0 0 0 90")
 
 
-def test_unknown_skeleton_needs_explicit_units(tmp_path):
+def test_any_valid_bvh_loads_raw_and_the_mapping_step_says_why_not(tmp_path):
     p = tmp_path / "two.bvh"
     p.write_text(TWO_JOINT)
-    with pytest.raises(SkeletonMappingError) as exc:
-        load_bvh(p)
-    assert "no skeleton mapping fits" in str(exc.value) and "lafan1" in str(exc.value)
-    m = load_bvh(p, unit_scale=0.01)
-    assert m.mapping is None
+    m = load_bvh(p)  # a two-joint arm is valid BVH: it loads, in file units, without canonical joints
+    assert m.mapping is None and m.positions_w.shape == (2, 2, 3)
+    assert "too few leaf joints" in m.meta["mapping_error"]
+    np.testing.assert_allclose(load_bvh(p, unit_scale=0.01).positions_w, 0.01 * m.positions_w)
+    from motionkit.retarget import retarget
+
+    with pytest.raises(MotionkitError, match="mapping"):
+        retarget(m)
+    with pytest.raises(SkeletonMappingError, match="lafan1"):
+        load_bvh(p, mapping="lafan1")
 
 
 def test_mapping_naming_missing_joint(tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -9,8 +11,9 @@ import torch
 from gad.env import EnvConfig, H1Env
 from gad.env.config import RewardConfig
 from gad.env.observations import PRIVILEGED_DIM, PRIVILEGED_LAYOUT, STUDENT_DIM, STUDENT_LAYOUT
-from gad.env.rewards import TERMS, StepData, active_weights, compute_rewards
+from gad.env.rewards import TERMS, StepData, active_weights, combine, compute_rewards
 from motionkit.features import AMP_DIM
+from motionkit.robot import standing_base_height
 
 
 def _data(n=3, **kw) -> StepData:
@@ -56,28 +59,71 @@ def test_reward_terms_by_hand():
         command=np.array([[1.0, 0.0, 0.5]] * 3), lin_vel_h=np.array([[0.8, 0.1, 0.0]] * 3), ang_vel_w=np.array([[0, 0, 0.2]] * 3)
     )
     e2 = 0.2**2 + 0.1**2
-    np.testing.assert_allclose(TERMS["tracking_lin_vel"](d, c), np.exp(-e2 / 0.1))
-    np.testing.assert_allclose(TERMS["tracking_ang_vel"](d, c), np.exp(-(0.3**2) / 0.1))
+    np.testing.assert_allclose(TERMS["tracking_lin_vel"](d, c), np.exp(-e2 / c.tracking_sigma))
+    np.testing.assert_allclose(TERMS["tracking_ang_vel"](d, c), np.exp(-(0.3**2) / c.tracking_sigma))
     d2 = _data(action=np.ones((3, 19)), action_last=np.zeros((3, 19)), action_last2=np.ones((3, 19)))
     np.testing.assert_allclose(TERMS["action_rate"](d2, c), 19.0)
     np.testing.assert_allclose(TERMS["action_smoothness"](d2, c), 19 * (1 - 0 + 1) ** 2)
     d3 = _data(contact_force=np.array([[600.0, 100.0]] * 3))
     np.testing.assert_allclose(TERMS["feet_contact_forces"](d3, c), 50.0)
-    d4 = _data(base_height=np.full(3, 1.0), feet_z=np.full((3, 2), 0.02))
-    np.testing.assert_allclose(TERMS["base_height"](d4, c), np.exp(-100 * 0.0))
+    c4 = dataclasses.replace(c, base_height_target=0.98)
+    d4 = _data(base_height=np.full(3, 1.0), feet_z=np.array([[0.02, 0.10]] * 3))  # stance foot 2 cm up, swing foot 10 cm
+    np.testing.assert_allclose(TERMS["base_height"](d4, c4), 1.0)  # measured above the lower (stance) foot only
+    with pytest.raises(ValueError, match="resolved"):
+        TERMS["base_height"](d4, c)
     d5 = _data(fell=np.array([True, False, False]))
-    total, terms = compute_rewards(d5, c, stage=1, dt=0.02)
+    raw_c = dataclasses.replace(c, form="raw", base_height_target=1.0)
+    total, terms, _ = compute_rewards(d5, raw_c, stage=1, dt=0.02)
     assert terms["termination"][0] == pytest.approx(-1000 * 0.02) and terms["termination"][1] == 0
     assert set(terms) == set(active_weights(c, 1))
     assert set(active_weights(c, 2)) > set(active_weights(c, 1))
     half = active_weights(c, 2, stage2_scale=0.5)
     assert half["track_vel_hard"] == pytest.approx(25.0) and half["tracking_lin_vel"] == pytest.approx(10.0)
-    rest = sum(v for k, v in terms.items() if k != "termination")
-    np.testing.assert_allclose(total, np.maximum(rest, 0.0) + terms["termination"])
-    import dataclasses
+    np.testing.assert_allclose(total, np.sum(list(terms.values()), axis=0))
 
-    raw, _ = compute_rewards(d5, dataclasses.replace(c, only_positive_rewards=False), stage=1, dt=0.02)
-    np.testing.assert_allclose(raw, np.sum(list(terms.values()), axis=0))
+
+def test_reward_forms_by_hand():
+    """multiplicative = P exp(N/b), bounded = P + b exp(N/b), clipped = max(P + N, 0), raw = P + N; termination outside."""
+    terms = {
+        "tracking_lin_vel": np.array([0.2, 0.2, 0.0]),
+        "action_rate": np.array([-0.05, -1.0, 0.0]),
+        "ref_joint_pos": np.array([0.1, -0.1, 0.0]),
+        "termination": np.array([0.0, -20.0, 0.0]),
+    }
+    dt = 0.02
+    c = RewardConfig(penalty_budget=10.0)
+    b = 10.0 * dt
+    pos = np.array([0.3, 0.2, 0.0])
+    neg = np.array([-0.05, -1.1, 0.0])
+    mult, diag = combine(terms, c, dt)
+    assert c.form == "multiplicative"
+    np.testing.assert_allclose(mult, pos * np.exp(neg / b) + terms["termination"])
+    assert (mult - terms["termination"] >= 0).all()
+    c = dataclasses.replace(c, form="bounded")
+    total, _ = combine(terms, c, dt)
+    np.testing.assert_allclose(total, pos + b * np.exp(neg / b) + terms["termination"])
+    assert (total - terms["termination"] > 0).all()
+    assert diag.negative_fraction == pytest.approx(1 / 3) and diag.saturated_fraction == pytest.approx(1 / 3)
+    # small penalties: the paper's sum plus the constant budget, to first order
+    small = {"tracking_lin_vel": np.array([0.2]), "action_rate": np.array([-1e-4])}
+    np.testing.assert_allclose(combine(small, c, dt)[0], 0.2 - 1e-4 + b, atol=1e-7)
+    clipped, _ = combine(terms, dataclasses.replace(c, form="clipped"), dt)
+    np.testing.assert_allclose(clipped, np.maximum(pos + neg, 0) + terms["termination"])
+    raw, _ = combine(terms, dataclasses.replace(c, form="raw"), dt)
+    np.testing.assert_allclose(raw, pos + neg + terms["termination"])
+    with pytest.raises(ValueError, match="form"):
+        combine(terms, dataclasses.replace(c, form="nope"), dt)
+
+
+def test_default_joint_pos_dead_band():
+    c = RewardConfig()
+    q = np.zeros((2, 19))
+    q[0, 1] = 0.08  # left hip roll inside the 0.1 rad band
+    q[1, 1] = 0.15  # outside it
+    d = _data(n=2, q=q)
+    r = TERMS["default_joint_pos"](d, c)
+    assert r[0] == pytest.approx(1.0 - 0.01 * 0.08)
+    assert r[1] == pytest.approx(np.exp(-100 * 0.05) - 0.01 * 0.15)
 
 
 def test_observation_layouts_and_history():
@@ -85,16 +131,12 @@ def test_observation_layouts_and_history():
     o = env.obs
     assert STUDENT_DIM == sum(n for _, n in STUDENT_LAYOUT) == 65
     assert PRIVILEGED_DIM == sum(n for _, n in PRIVILEGED_LAYOUT)
-    assert (
-        o["student"].shape == (4, 65)
-        and o["student_history"].shape == (4, 3 * 65)
-        and o["privileged"].shape == (4, PRIVILEGED_DIM)
-    )
+    assert o.student.shape == (4, 65) and o.student_history.shape == (4, 3 * 65) and o.privileged.shape == (4, PRIVILEGED_DIM)
     r = env.step(np.zeros((4, 19)))
-    h = r.obs["student_history"].reshape(4, 3, 65)
-    assert torch.allclose(h[:, -1], r.obs["student"])
+    h = r.obs.student_history.reshape(4, 3, 65)
+    assert torch.allclose(h[:, -1], r.obs.student)
     r2 = env.step(np.zeros((4, 19)))
-    h2 = r2.obs["student_history"].reshape(4, 3, 65)
+    h2 = r2.obs.student_history.reshape(4, 3, 65)
     assert torch.allclose(h2[:, -2], h[:, -1])
 
 
@@ -112,12 +154,12 @@ def test_amp_pairs_never_straddle_a_reset():
             after = env.amp_features()[k]
             # the pair ends in the pre-reset state; the env now holds a fresh standing state
             assert not np.allclose(r.amp_s_next[k].numpy(), after, atol=1e-4)
-            assert abs(after[-1] - env.cfg.init_height) < 1e-6
+            assert abs(after[-1] - standing_base_height(env.m0, env.qpos[k, 7:])) < 1e-9
     assert seen_done
 
 
 def test_timeouts_are_flagged_separately():
-    env = H1Env(EnvConfig(num_envs=2, episode_steps=5, seed=0))
+    env = H1Env(EnvConfig(num_envs=2, episode_steps=5, seed=0, random_start_step=False))
     for _ in range(5):
         r = env.step(np.zeros((2, 19)))
     assert r.done.all() and r.timeout.all()
@@ -136,7 +178,7 @@ def test_same_seed_same_first_iterations(tmp_path):
 
 
 def _timing_cols(header: str) -> set[int]:
-    return {j for j, n in enumerate(header.split(",")) if n in ("collect_s", "update_s", "steps_per_s")}
+    return {j for j, n in enumerate(header.split(",")) if n in ("collect_s", "update_s", "steps_per_s", "collect_steps_per_s")}
 
 
 def test_teacher_smoke_and_resume(tmp_path):
@@ -151,3 +193,47 @@ def test_teacher_smoke_and_resume(tmp_path):
     assert runner.it == 3
     rows = (tmp_path / "t" / "log.csv").read_text().splitlines()
     assert len(rows) == 1 + 3
+
+
+def test_random_start_steps_spread_the_resets():
+    """legged_gym's init_at_random_ep_len: envs start at random episode steps, so timeouts do not all come together."""
+    env = H1Env(
+        EnvConfig(
+            num_envs=16, episode_steps=50, seed=0, randomization=dataclasses.replace(EnvConfig().randomization, push_interval_s=0)
+        )
+    )
+    assert len(set(env.step_count.tolist())) > 8
+    timeouts = [int(env.step(np.zeros((16, 19))).timeout.sum()) for _ in range(50)]
+    assert max(timeouts) < 16 and sum(timeouts) >= 8
+
+
+def test_reference_offset_turns_teacher_actions_into_default_pose_actions():
+    """With action_reference a zero action holds the gait reference; the same targets in the student's
+    convention are teacher action + reference_offset()."""
+    a = H1Env(EnvConfig(num_envs=4, seed=2, action_reference=True, random_start_step=False))
+    b = H1Env(EnvConfig(num_envs=4, seed=2, action_reference=False, random_start_step=False))
+    for _ in range(30):  # walk the phase clock into a swing
+        a.step(np.zeros((4, 19)))
+        b.step(b.reference_offset())
+    np.testing.assert_allclose(a.qpos, b.qpos, atol=1e-9)
+    assert np.abs(a.reference_offset()).max() > 0.1
+
+
+def test_balance_aid_holds_the_robot_up_and_is_off_by_default():
+    from gad.env.config import AssistConfig, DomainRandomization
+
+    cfg = EnvConfig(
+        num_envs=8,
+        seed=4,
+        action_reference=True,
+        randomization=DomainRandomization(push_interval_s=0),
+        assist=AssistConfig(lift_kp=3000.0),
+    )
+    falls = {}
+    for scale in (0.0, 1.0):
+        env = H1Env(cfg)
+        assert env.assist_scale == 0.0
+        env.set_assist(scale)
+        rng = np.random.default_rng(0)
+        falls[scale] = sum(int((r.done & ~r.timeout).sum()) for r in (env.step(rng.normal(0, 0.3, (8, 19))) for _ in range(200)))
+    assert falls[1.0] == 0 and falls[0.0] > 0

@@ -136,7 +136,7 @@ def test_formats_round_trip(tmp_path):
     r = retarget(motion, cfg)
     for fmt, suffix in (("npz", ".npz"), ("unitree-csv", ".csv"), ("gmr-pkl", ".pkl"), ("mjlab-npz", ".mjlab.npz")):
         path = write_motion(r, tmp_path / f"m{suffix}", fmt)
-        back = read_motion(path)
+        back = read_motion(path, allow_pickle=fmt == "gmr-pkl")
         if fmt == "mjlab-npz":
             assert back.fps == 50.0
             continue
@@ -145,6 +145,8 @@ def test_formats_round_trip(tmp_path):
         assert np.abs(np.abs(np.sum(back.root_quat_w * r.root_quat_w, -1)) - 1).max() < 1e-5
     full = read_motion(tmp_path / "m.npz")
     assert full.meta["config_sha256"] == r.meta["config_sha256"] and full.contacts is not None
+    for suffix in (".csv", ".pkl", ".mjlab.npz"):  # alignment with the source travels with every format
+        assert read_motion(tmp_path / f"m{suffix}", allow_pickle=True).meta["config_sha256"] == r.meta["config_sha256"]
 
 
 def test_unitree_csv_read_write_identical(tmp_path):

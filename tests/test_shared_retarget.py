@@ -11,8 +11,8 @@ from motionkit.formats import read_motion, read_unitree_csv, write_motion
 
 
 def _retarget_to(args: tuple[str, str]) -> str:
+    from motionkit.ingest import load_bvh
     from motionkit.retarget import retarget
-    from motionkit.skeleton import load_bvh
 
     src, out = args
     write_motion(retarget(load_bvh(src)), out)
@@ -30,8 +30,8 @@ def retargeted(shared, tmp_path_factory) -> dict[str, Path]:
 
 
 def test_every_shared_file_meets_limit_and_penetration_targets(shared, retargeted):
+    from motionkit.ingest import load_bvh
     from motionkit.retarget.quality import evaluate
-    from motionkit.skeleton import load_bvh
 
     assert len(retargeted) >= 19
     for f in sorted(shared.rglob("*.bvh")):
@@ -41,20 +41,27 @@ def test_every_shared_file_meets_limit_and_penetration_targets(shared, retargete
         assert q["penetration_max_m"] < 0.01 and q["penetration_frac_gt_1cm"] == 0.0, f
 
 
-def test_quality_against_unitree_on_dance1(shared, retargeted):
+@pytest.mark.parametrize("take", ["walk4_subject1", "dance1_subject1"])
+def test_quality_against_unitree(shared, retargeted, take):
+    """Issue 12's targets with Unitree's own retarget of the same frames as the peer, same evaluator."""
+    from motionkit.ingest import load_bvh
     from motionkit.retarget.quality import evaluate
-    from motionkit.skeleton import load_bvh
 
-    src = load_bvh(shared / "lafan1" / "dance1_subject1.bvh")
-    ours = read_motion(retargeted["dance1_subject1"])
+    src = load_bvh(shared / "lafan1" / f"{take}.bvh")
+    ours = read_motion(retargeted[take])
     start = ours.meta["source_start_frame"]
-    theirs = read_unitree_csv(shared / "unitree_h1_csv" / "dance1_subject1.csv").slice(start, start + ours.num_frames)
+    theirs = read_unitree_csv(shared / "unitree_h1_csv" / f"{take}.csv").slice(start, start + ours.num_frames)
     a = evaluate(ours, src)
     b = evaluate(theirs, src, source_start=start)
     assert a["limit_violations"] == 0 and b["limit_violations"] > 0
+    assert a["penetration_max_m"] < 0.01 and a["penetration_frac_gt_1cm"] == 0.0
+    assert a["clearance_p90_m"] >= b["clearance_p90_m"]
+    assert a["skim_frac"] <= b["skim_frac"]
+    assert a["slide_geom_mps"] <= 0.5 * b["slide_geom_mps"]
     assert a["foot_slide_mps"] <= 0.5 * b["foot_slide_mps"]
+    assert a["trunk_pitch_err_deg"] <= 3.0
+    assert a["keypoint_err_all_m"] <= b["keypoint_err_all_m"]
     assert a["jerk_p95"] <= b["jerk_p95"]
-    assert a["keypoint_err_all_m"] <= 1.2 * b["keypoint_err_all_m"]
 
 
 def test_walks_segment_into_all_four_styles(retargeted, tmp_path):

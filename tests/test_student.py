@@ -27,13 +27,19 @@ def test_gradient_penalty_uses_real_samples_only():
     out = d.loss(real, fake)
     assert float(out["gp"].detach()) == pytest.approx(float(d.gradient_penalty(real[0], real[1]).detach()), rel=1e-6)
     assert float(out["gp"].detach()) != pytest.approx(float(d.gradient_penalty(fake[0], fake[1]).detach()), rel=1e-3)
-    # hand check on a linear discriminator: D = w . x  ->  ||grad||^2 = ||w||^2 for every sample
+    # hand check: biases push every trunk unit into ELU's linear part, so D(a, b) = w2 . (W1 [a, b] + b1) + b2
+    # is linear in the normalised inputs and ||grad D||^2 = ||W1^T w2||^2 for every sample
     lin = Discriminator(DiscConfig(hidden=(4,)))
+    g = torch.Generator().manual_seed(3)
     with torch.no_grad():
-        for p in lin.trunk.parameters():
-            p.zero_()
-        lin.out.weight.fill_(0.0)
-    assert float(lin.gradient_penalty(*real[:2])) == pytest.approx(0.0)
+        w1 = 0.1 * torch.randn(4, 2 * AMP_DIM, generator=g)
+        w2 = torch.randn(1, 4, generator=g)
+        lin.trunk[0].weight.copy_(w1)
+        lin.trunk[0].bias.fill_(100.0)
+        lin.out.weight.copy_(w2)
+    expected = float((w1.T @ w2.T).pow(2).sum())
+    got = float(lin.gradient_penalty(*real[:2]).detach())
+    assert expected > 0.1 and got == pytest.approx(expected, rel=1e-5)
 
 
 def test_discriminator_separates_two_distributions():
@@ -81,13 +87,14 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     from gad.env import EnvConfig
     from gad.runner import RunConfig
     from gad.student import StudentConfig, load_student, train_student
+    from gad.teacher_data import TeacherDataConfig
 
     teacher, ds = tiny_assets
     cfg = StudentConfig(
         method=method,
         env=EnvConfig(num_envs=4),
-        run=RunConfig(iterations=2, steps_per_env=8, log_dir=str(tmp_path), stage2_iter=-1),
-        teacher_buffer_steps=20,
+        run=RunConfig(iterations=2, steps_per_env=8, log_dir=str(tmp_path), stage2="never"),
+        teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
         clips=("slow", "fast"),
     )
     cfg = dataclasses.replace(cfg, disc=dataclasses.replace(cfg.disc, batch_size=16, hidden=(32,)))
@@ -102,10 +109,10 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
 
 
 def test_evaluation_metrics_shape(tiny_assets):
-    from gad.evaluate import evaluate_policy, load_policy
+    from gad.evaluate import evaluate_policy
+    from gad.policy import load_policy
 
     teacher, _ = tiny_assets
-    ac, kind, _ = load_policy(str(teacher))
-    r, rec = evaluate_policy(ac, kind, episodes=2, max_steps=20, record_env=0)
+    r, rec = evaluate_policy(load_policy(str(teacher)), episodes=2, max_steps=20, record_env=0)
     assert 0 <= r.lin_track <= 10 and 0 <= r.ang_track <= 10 and 1 <= r.survival <= 20
     assert rec is not None and rec["qpos"].shape[1] == 26

@@ -88,15 +88,30 @@ def test_subset_and_missing_input(tmp_path):
         record(tmp_path / "none.rrd")
 
 
-@pytest.mark.skipif(os.environ.get("MOTIONKIT_SKIP_RENDER") == "1", reason="rendering disabled")
+def _gl_available() -> str | None:
+    """None when an offscreen MuJoCo GL context can be made here, else why not (the only reason to skip)."""
+    if os.environ.get("MOTIONKIT_SKIP_RENDER") == "1":
+        return "rendering disabled by MOTIONKIT_SKIP_RENDER=1"
+    import mujoco
+
+    try:
+        ctx = mujoco.GLContext(16, 16)
+        ctx.make_current()
+        ctx.free()
+    except Exception as exc:  # noqa: BLE001 - any failure to make a context means no offscreen GL
+        return f"offscreen GL unavailable ({os.environ.get('MUJOCO_GL')}): {exc}"
+    return None
+
+
+GL_MISSING = _gl_available()
+
+
+@pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
 def test_png_render_differs_between_frames(tmp_path):
     from motionkit.render import png_bytes, render_frames
 
     _, r = _motions(tmp_path)
-    try:
-        a, b = render_frames(r, [0, r.num_frames - 1], width=96, height=120)
-    except Exception as exc:  # no GL on this machine
-        pytest.skip(f"offscreen GL unavailable: {exc}")
+    a, b = render_frames(r, [0, r.num_frames - 1], width=96, height=120)
     assert a.shape == (120, 96, 3) and a.std() > 1.0
     assert np.abs(a.astype(int) - b.astype(int)).mean() > 0.5
     data = png_bytes(a)
@@ -115,8 +130,7 @@ def test_view_render_synth_urdf_commands(tmp_path, capsys):
     assert (tmp_path / "v.rrd").stat().st_size > 10_000
     assert main(["urdf", str(tmp_path / "h1.urdf")]) == 0
     assert "<robot" in (tmp_path / "h1.urdf").read_text()
-    try:
-        rc = main(["render", str(tmp_path / "out" / "g.npz"), "--out", str(tmp_path / "g.png"), "--frames", "2"])
-    except Exception as exc:  # no offscreen GL here
-        pytest.skip(f"offscreen GL unavailable: {exc}")
+    if GL_MISSING is not None:
+        pytest.skip(GL_MISSING)
+    rc = main(["render", str(tmp_path / "out" / "g.npz"), "--out", str(tmp_path / "g.png"), "--frames", "2"])
     assert rc == 0 and (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"

@@ -4,44 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from motionkit.robot import H1_JOINTS
+from gad.env.commands import LOCO_COMMANDS, CommandCurriculum, CommandRanges
+from motionkit.robot import H1_KD, H1_KP, H1_NOMINAL_POSE, per_joint
 
-
-def _per_joint(values: dict[str, float]) -> tuple[float, ...]:
-    """Expand {joint-name suffix: value} to the 19 joints (e.g. 'hip_yaw', 'knee')."""
-    out = []
-    for j in H1_JOINTS:
-        key = j.replace("left_", "").replace("right_", "")
-        match = [v for k, v in values.items() if key.startswith(k)]
-        if not match:
-            raise KeyError(f"no value for joint {j}")
-        out.append(match[0])
-    return tuple(out)
-
-
-# unitree_rl_gym H1 gains and default pose
-H1_KP = _per_joint({"hip": 150.0, "knee": 200.0, "ankle": 40.0, "torso": 300.0, "shoulder": 150.0, "elbow": 100.0})
-H1_KD = _per_joint({"hip": 2.0, "knee": 4.0, "ankle": 2.0, "torso": 6.0, "shoulder": 2.0, "elbow": 2.0})
-H1_DEFAULT_POSE = _per_joint(
-    {"hip_yaw": 0.0, "hip_roll": 0.0, "hip_pitch": -0.1, "knee": 0.3, "ankle": -0.2, "torso": 0.0, "shoulder": 0.0, "elbow": 0.0}
-)
-
-
-@dataclass(frozen=True)
-class CommandRanges:
-    """Uniform command ranges (paper Table loco_cmd_range)."""
-
-    vx: tuple[float, float] = (-1.0, 3.5)
-    """Forward velocity in the heading frame (m/s)."""
-    vy: tuple[float, float] = (-0.8, 0.8)
-    """Lateral velocity (m/s)."""
-    wz: tuple[float, float] = (-1.0, 1.0)
-    """Yaw rate (rad/s)."""
-
-
-TEACHER_COMMANDS = CommandRanges()
-DISTILL_COMMANDS = CommandRanges()
-STYLELOCO_COMMANDS = CommandRanges(vx=(-1.0, 4.5), vy=(-1.0, 1.0), wz=(-1.5, 1.5))
+EVAL_TRACKING_SIGMA = 0.1
+"""The paper's reading of the tracking terms (the "(+-0.1)" of Tables distill and comparison):
+r = exp(-|e|^2 / 0.1). Evaluation always uses it, whatever the training sigma."""
 
 
 @dataclass(frozen=True)
@@ -63,11 +31,31 @@ class DomainRandomization:
 
 
 @dataclass(frozen=True)
+class AssistConfig:
+    """A training aid: roll/pitch torques and an upward harness force on the pelvis that hold the robot up while it learns to step,
+    faded to zero by the runner (:attr:`gad.runner.RunConfig.assist_iterations`). Like training wheels:
+    the policy never observes it, and every evaluation runs without it."""
+
+    kp: float = 800.0
+    """Torque per radian of pelvis roll/pitch at full assistance (N m / rad); about the H1's gravity torque."""
+    kd: float = 80.0
+    """Torque per rad/s of pelvis roll/pitch rate (N m s / rad)."""
+    max_torque: float = 300.0
+    """Bound of each aid torque (N m)."""
+    lift_kp: float = 0.0
+    """Upward force per metre the pelvis is below its nominal standing height (N / m), a harness that only pulls
+    up. Off by default: a policy learns to hang in it (crouched and pitched forward) instead of to walk."""
+    lift_kd: float = 200.0
+    """... per m/s of downward pelvis speed (N s / m)."""
+
+
+@dataclass(frozen=True)
 class RewardConfig:
     """Weights of the paper's teacher reward terms (Table teacher_reward) and their parameters.
 
     Every term is multiplied by its weight and by the policy dt (as in legged_gym).
     A weight of 0 disables a term. ``stage2`` terms are added after the curriculum switch.
+    How the weighted terms are summed is :attr:`form` (see :func:`gad.env.rewards.combine`).
     """
 
     stage1: dict[str, float] = field(
@@ -107,10 +95,12 @@ class RewardConfig:
         }
     )
     """Second (mobility) stage, added to the first."""
-    tracking_sigma: float = 0.1
-    """r_task = exp(-||e||^2 / sigma) for the tracking terms."""
-    base_height_target: float = 0.98
-    """Target pelvis height above the feet (m)."""
+    tracking_sigma: float = 0.25
+    """Training reading of the tracking terms, r = exp(-|e|^2 / sigma). Wider than the paper's
+    evaluation reading (:data:`EVAL_TRACKING_SIGMA`) so that a policy far from the command still
+    has a gradient towards it (legged_gym, unitree_rl_gym and mjlab train with 0.25)."""
+    base_height_target: float | None = None
+    """Target pelvis height above the stance sole (m); None = the nominal standing height from FK."""
     feet_height_target: float = 0.08
     """Swing-foot clearance target (m)."""
     max_contact_force: float = 550.0
@@ -121,10 +111,17 @@ class RewardConfig:
     """Amplitude of the phase-based reference hip-pitch swing (rad)."""
     stand_still_threshold: float = 0.1
     """Commands smaller than this (norm) count as 'stand still'."""
-    only_positive_rewards: bool = True
-    """Clip the sum of all terms but termination at 0 (legged_gym / humanoid-gym practice): with the
-    stage-2 penalties (Track Velocity Hard is negative for large errors) an unclipped sum makes
-    falling early the better strategy."""
+    default_joint_deadband: float = 0.1
+    """Hip yaw/roll deviation (rad, per-leg norm) that the default-joint-pos term ignores (humanoid-gym)."""
+    form: str = "multiplicative"
+    """How weighted terms combine (see :func:`gad.env.rewards.combine`): ``multiplicative`` (default),
+    r = P exp(N / b) with P the positive and N the negative parts and b = ``penalty_budget`` * dt:
+    positive by construction, no free alive bonus, and the paper's ratios at P ~ b; ``bounded``,
+    P + b exp(N / b); ``clipped``, legged_gym's only_positive_rewards max(P + N, 0); ``raw``, P + N.
+    Termination is added outside in every form."""
+    penalty_budget: float = 30.0
+    """b of the multiplicative and bounded forms, per second of episode (reward units / s): about the
+    positive reward per second of a policy that walks and tracks."""
 
 
 @dataclass(frozen=True)
@@ -137,22 +134,39 @@ class EnvConfig:
     """Physics step (s)."""
     decimation: int = 4
     """Physics steps per policy step (50 Hz control)."""
+    solver_iterations: int = 4
+    """Constraint solver iterations per physics step (few: speed; tests of backend parity use many)."""
+    solver_ls_iterations: int = 8
+    """Line-search iterations of the solver."""
+    backend: str = "cpu"
+    """Simulator: ``cpu`` (MuJoCo, ``mujoco.rollout`` threads) or ``mjx`` (MJX on the default JAX device,
+    the ``gad[gpu]`` extra); see :mod:`gad.env.backend`."""
     episode_steps: int = 1000
     """Policy steps per episode (20 s)."""
-    kp: tuple[float, ...] = H1_KP
+    kp: tuple[float, ...] = per_joint(H1_KP)
     """PD stiffness per joint (N m / rad)."""
-    kd: tuple[float, ...] = H1_KD
+    kd: tuple[float, ...] = per_joint(H1_KD)
     """PD damping per joint (N m s / rad)."""
-    default_pose: tuple[float, ...] = H1_DEFAULT_POSE
+    default_pose: tuple[float, ...] = per_joint(H1_NOMINAL_POSE, default=0.0)
     """Joint targets for zero action (rad)."""
     action_scale: float = 0.25
     """q_target = default_pose + action_scale * action."""
     action_clip: float = 10.0
     """Actions are clipped to +-this."""
-    init_height: float = 1.0
-    """Base height at reset (m)."""
-    commands: CommandRanges = TEACHER_COMMANDS
-    """Command sampling ranges."""
+    action_reference: bool = False
+    """PD targets are offsets from the phase clock's reference pose q_ref (the gait of the
+    ref-joint-pos term) instead of the default pose: zero action steps in place rather than
+    stands. The teacher's parameterisation (it sees the phase); the student, which does not,
+    always acts around the default pose, and distillation converts (:meth:`H1Env.reference_offset`)."""
+    init_height: float | None = None
+    """Base height at reset (m); None = feet exactly on the floor at the default pose (from FK)."""
+    commands: CommandRanges = LOCO_COMMANDS
+    """Final command sampling ranges."""
+    curriculum: CommandCurriculum = field(default_factory=CommandCurriculum)
+    """How the command ranges widen during training (``enabled=False`` for evaluation)."""
+    random_start_step: bool = True
+    """At creation, start every env at a random step of its episode (legged_gym's init_at_random_ep_len):
+    resets and timeouts spread out instead of all envs ending together. Evaluation turns it off."""
     command_resample_s: float = 5.0
     """Commands are resampled every this many seconds."""
     standing_fraction: float = 0.05
@@ -166,9 +180,11 @@ class EnvConfig:
     rewards: RewardConfig = field(default_factory=RewardConfig)
     """Reward terms and weights."""
     stage: int = 1
-    """Curriculum stage (1: stability, 2: mobility)."""
+    """Curriculum stage at creation (1: stability, 2: mobility); the runner moves it on."""
     randomization: DomainRandomization = field(default_factory=DomainRandomization)
     """Domain randomisation."""
+    assist: AssistConfig = field(default_factory=AssistConfig)
+    """Gains of the fading balance aid (its scale starts at 0 unless the runner raises it)."""
     nthread: int = 2
     """Simulator threads."""
     seed: int = 0

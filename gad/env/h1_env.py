@@ -4,290 +4,335 @@ All N environments step together: the policy's actions set PD targets (MuJoCo
 actuators do the PD at the physics rate, with torque limits), one multi-threaded
 rollout call advances every env by ``decimation`` physics steps, then
 observations, rewards and resets are computed with numpy over the batch.
-Torch tensors go in and out of :meth:`H1Env.step`.
+Positions and velocities after the step (base, soles) come from the state and
+:mod:`motionkit.kinematics`; contact and actuator forces from the sensors of the
+last physics step. Torch tensors come out of :meth:`H1Env.step` as a :class:`StepResult`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
 import torch
-from mujoco import rollout
+from numpy.typing import NDArray
 
-from gad.env import observations as obs_mod
+import gad.env.observations as ob
+from gad.env.backend import make_backend
+from gad.env.commands import CommandSource, CurriculumSampler
 from gad.env.config import EnvConfig
+from gad.env.gait import gait_phase, stance_and_reference
 from gad.env.model import model_variants
-from gad.env.rewards import StepData, compute_rewards
+from gad.env.rewards import RewardDiagnostics, StepData, compute_rewards
 from motionkit.features import amp_features_from_state
-from motionkit.robot import load_h1
+from motionkit.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
+from motionkit.robot import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
 from motionkit.rotations import quat_rotate, quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
 
+Array = NDArray[np.float64]
 
-@dataclass
+CONTACT_FORCE_N = 5.0
+"""A foot whose touch sensor reads more than this (N) is in contact."""
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Base and foot quantities of the current state, batched over N envs."""
+
+    quat_w: Array  # (N, 4) base orientation, wxyz
+    lin_vel_w: Array  # (N, 3)
+    lin_vel_b: Array  # (N, 3) base frame
+    lin_vel_h: Array  # (N, 3) heading frame (yaw of the base)
+    ang_vel_b: Array  # (N, 3)
+    ang_vel_w: Array  # (N, 3)
+    gravity_b: Array  # (N, 3) unit gravity in the base frame
+    roll_pitch: Array  # (N, 2)
+    feet_z: Array  # (N, 2) lowest collision point of each foot (m)
+    sole_vel_w: Array  # (N, 2, 3) world velocity of the sole sites
+    feet_y_h: Array  # (N, 2) lateral sole position relative to the pelvis, heading frame
+    contact_force: Array  # (N, 2) touch sensors (N)
+    tau: Array  # (N, 19) actuator forces (N m)
+
+
+@dataclass(frozen=True)
+class EpisodeStats:
+    """Episodes that ended this step (k of them)."""
+
+    length: Array  # (k,) policy steps
+    ret: Array  # (k,) training return
+    terms: dict[str, Array]  # term -> (k,) episode sum / max episode seconds (legged_gym's normalisation)
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """Diagnostics of one step, numpy, batch first."""
+
+    command: Array  # (N, 3) the command in force during the step
+    lin_vel_h: Array  # (N, 3) after the step
+    ang_vel_w: Array  # (N, 3)
+    tau: Array  # (N, 19)
+    qd: Array  # (N, 19)
+    terms: dict[str, float]  # batch mean of each weighted reward term
+    reward: RewardDiagnostics
+    episodes: EpisodeStats | None
+
+
+@dataclass(frozen=True)
 class StepResult:
     """What :meth:`H1Env.step` returns (torch tensors, batch first)."""
 
-    obs: dict[str, torch.Tensor]  # observation groups after resets
+    obs: ob.Observation  # after resets
     reward: torch.Tensor  # (N,)
     done: torch.Tensor  # (N,) bool, fall or timeout
     timeout: torch.Tensor  # (N,) bool, episode length reached (bootstrap)
     amp_s: torch.Tensor  # (N, 47) AMP state before the step
     amp_s_next: torch.Tensor  # (N, 47) AMP state after the step, before any reset
-    info: dict
+    info: StepInfo
 
 
 class H1Env:
-    """N H1 robots tracking (vx, vy, wz) commands. See the module doc."""
+    """N H1 robots tracking (vx, vy, wz) commands. See the module doc.
 
-    def __init__(self, cfg: EnvConfig | None = None) -> None:
+    ``command_source`` gives new commands (default: a :class:`CurriculumSampler` over
+    ``cfg.commands`` with ``cfg.curriculum``).
+    """
+
+    def __init__(self, cfg: EnvConfig | None = None, command_source: CommandSource | None = None) -> None:
         cfg = cfg or EnvConfig()
-        self.cfg = cfg
         self.n = cfg.num_envs
         self.rng = np.random.default_rng(cfg.seed)
         models, fr, ms, self.layout = model_variants(cfg, self.rng)
         variant = np.arange(self.n) % len(models)
         self.models = [models[v] for v in variant]
-        self.friction = fr[variant]
-        self.added_mass = ms[variant]
-        m0 = models[0]
-        self.m0 = m0
-        self.nq, self.nv = m0.nq, m0.nv
-        self.nstate = mujoco.mj_stateSize(m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        self.datas = [mujoco.MjData(m0) for _ in range(cfg.nthread)]
-        self.pool = rollout.Rollout(nthread=cfg.nthread)
-        h1 = load_h1()
-        self.q_limits = h1.joint_limits
+        self.friction, self.added_mass = fr[variant], ms[variant]
+        self.m0 = models[0]
+        self.nq, self.nv = self.m0.nq, self.m0.nv
+        self.tree = KinematicTree.from_model(self.m0)
+        self.feet = FootGeometry.from_model(self.m0)
+        self._soles = [self.tree.site_id(s) for s in SOLE_SITES]
         self.q_default = np.array(cfg.default_pose)
+        nominal = float(standing_base_height(self.m0, self.q_default))
+        self.nominal_height = nominal
+        rew = cfg.rewards if cfg.rewards.base_height_target is not None else replace(cfg.rewards, base_height_target=nominal)
+        self.cfg = replace(cfg, init_height=cfg.init_height, rewards=rew)
+        self.command_source: CommandSource = command_source or CurriculumSampler(
+            cfg.commands, cfg.curriculum, cfg.standing_fraction
+        )
+        self.nstate = mujoco.mj_stateSize(self.m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.datas = [mujoco.MjData(self.m0) for _ in range(max(1, cfg.nthread))]
+        self.backend = make_backend(cfg, models, variant, self.layout)
+        self.q_limits = load_h1().joint_limits
         self.dt = cfg.dt
-        self.stage = cfg.stage
-        self.stage2_scale = 1.0
+        self.stage, self.stage2_scale = cfg.stage, 1.0
+        self.assist_scale = 0.0
+        self.nu = self.m0.nu
         self.state = np.zeros((self.n, self.nstate))
-        self._state_out = np.zeros((self.n, cfg.decimation, self.nstate))
-        self._sens_out = np.zeros((self.n, cfg.decimation, m0.nsensordata))
-        self._warmstart = np.zeros((self.n, self.nv))
-        self.sens = np.zeros((self.n, m0.nsensordata))
-        self.actions = np.zeros((self.n, 19))
-        self.actions_last = np.zeros((self.n, 19))
-        self.actions_last2 = np.zeros((self.n, 19))
-        self.tau_last = np.zeros((self.n, 19))
-        self.tau_last2 = np.zeros((self.n, 19))
-        self.qd_last = np.zeros((self.n, 19))
-        self.commands = np.zeros((self.n, 3))
+        self.sens = np.zeros((self.n, self.m0.nsensordata))
+        z = lambda *s: np.zeros((self.n, *s))
+        self.actions, self.actions_last, self.actions_last2 = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
+        self.tau_last, self.tau_last2, self.qd_last = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
+        self.commands = z(3)
         self.step_count = np.zeros(self.n, dtype=np.int64)
-        self.air_time = np.zeros((self.n, 2))
+        self.air_time = z(2)
         self.contact_last = np.zeros((self.n, 2), bool)
-        self.push = np.zeros((self.n, 2))
-        self.history = np.zeros((self.n, cfg.history, obs_mod.STUDENT_DIM))
-        self.episode_sums: dict[str, np.ndarray] = {}
-        self.episode_return = np.zeros(self.n)
+        self.push = z(2)
+        self.history = z(cfg.history, ob.STUDENT_DIM)
+        self.episode_sums: dict[str, Array] = {}
+        self.episode_return = z()
         self.reset_all()
 
     # ------------------------------------------------------------------ state access
     @property
-    def qpos(self) -> np.ndarray:
+    def qpos(self) -> Array:
         return self.state[:, 1 : 1 + self.nq]
 
     @property
-    def qvel(self) -> np.ndarray:
+    def qvel(self) -> Array:
         return self.state[:, 1 + self.nq : 1 + self.nq + self.nv]
 
-    command_sampler: Callable[[np.random.Generator, int], np.ndarray] | None = None
-    """Optional ``f(rng, k) -> (k, 3)`` replacing uniform command sampling (style-aware students)."""
+    @property
+    def obs(self) -> ob.Observation:
+        return self._obs_cache
 
-    def _sample_commands(self, ids: np.ndarray) -> None:
-        c = self.cfg.commands
-        k = len(ids)
-        if k and self.command_sampler is not None:
-            self.commands[ids] = self.command_sampler(self.rng, k)
-            return
-        cmd = np.stack([self.rng.uniform(*c.vx, k), self.rng.uniform(*c.vy, k), self.rng.uniform(*c.wz, k)], -1)
-        stand = self.rng.random(k) < self.cfg.standing_fraction
-        cmd[stand] = 0.0
-        self.commands[ids] = cmd
+    def set_assist(self, scale: float) -> None:
+        """Strength of the balance aid (0 = none, the default and what evaluation uses; 1 = full gains)."""
+        self.assist_scale = float(max(scale, 0.0))
 
-    def _reset_ids(self, ids: np.ndarray) -> None:
+    def set_stage(self, stage: int, stage2_scale: float = 1.0) -> None:
+        """Reward curriculum: stage 1 (stability) or 2 (mobility, its terms scaled by ``stage2_scale``)."""
+        if stage not in (1, 2):
+            raise ValueError(f"stage must be 1 or 2, not {stage}")
+        self.stage, self.stage2_scale = stage, float(stage2_scale)
+
+    # ------------------------------------------------------------------ resets
+    def _sample_commands(self, ids: NDArray[np.int64]) -> None:
+        if len(ids):
+            self.commands[ids] = self.command_source.sample(self.rng, len(ids))
+
+    def _reset_ids(self, ids: NDArray[np.int64]) -> None:
         if len(ids) == 0:
             return
         k = len(ids)
-        st = np.zeros((k, self.nstate))
+        joints = self.q_default + self.rng.uniform(-0.05, 0.05, (k, NUM_JOINTS))
         qpos = np.zeros((k, self.nq))
-        qpos[:, 2] = self.cfg.init_height
-        yaw = self.rng.uniform(-np.pi, np.pi, k)
-        qpos[:, 3:7] = yaw_quat(yaw)
-        qpos[:, 7:] = self.q_default + self.rng.uniform(-0.05, 0.05, (k, 19))
-        st[:, 1 : 1 + self.nq] = qpos
+        qpos[:, 2] = self.cfg.init_height if self.cfg.init_height is not None else standing_base_height(self.m0, joints)
+        qpos[:, 3:7] = yaw_quat(self.rng.uniform(-np.pi, np.pi, k))
+        qpos[:, 7:] = joints
         qvel = np.zeros((k, self.nv))
         qvel[:, :2] = self.rng.uniform(-0.1, 0.1, (k, 2))
+        st = np.zeros((k, self.nstate))
+        st[:, 1 : 1 + self.nq] = qpos
         st[:, 1 + self.nq : 1 + self.nq + self.nv] = qvel
         self.state[ids] = st
-        self.actions[ids] = 0
-        self.actions_last[ids] = 0
-        self.actions_last2[ids] = 0
-        self.tau_last[ids] = 0
-        self.tau_last2[ids] = 0
-        self.qd_last[ids] = 0
+        for buf in (self.actions, self.actions_last, self.actions_last2, self.tau_last, self.tau_last2, self.qd_last):
+            buf[ids] = 0.0
         self.step_count[ids] = 0
         self.air_time[ids] = 0
         self.contact_last[ids] = True
         self.push[ids] = 0
         self._sample_commands(ids)
-        self.sens[ids] = self._sensors_at_rest(qpos)
+        self.sens[ids] = self._sensors_at(ids)
         self.history[ids] = 0.0
         self.episode_return[ids] = 0.0
 
-    def _sensors_at_rest(self, qpos: np.ndarray) -> np.ndarray:
+    def _sensors_at(self, ids: NDArray[np.int64]) -> Array:
+        """Sensor values of the current state of envs ``ids``, each with its own model, PD at the default pose."""
         d = self.datas[0]
-        out = np.zeros((qpos.shape[0], self.m0.nsensordata))
-        for i, q in enumerate(qpos):
-            d.qpos[:] = q
-            d.qvel[:] = 0
-            mujoco.mj_forward(self.m0, d)
-            out[i] = d.sensordata
+        out = np.zeros((len(ids), self.m0.nsensordata))
+        for r, i in enumerate(ids):
+            m = self.models[i]
+            mujoco.mj_setState(m, d, self.state[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            d.ctrl[:NUM_JOINTS] = self.q_default
+            d.ctrl[NUM_JOINTS:] = 0.0
+            mujoco.mj_forward(m, d)
+            out[r] = d.sensordata
         return out
 
-    def reset_all(self) -> dict[str, torch.Tensor]:
+    def reset_all(self) -> ob.Observation:
         self._reset_ids(np.arange(self.n))
+        if self.cfg.random_start_step:
+            self.step_count[:] = self.rng.integers(0, self.cfg.episode_steps, self.n)
         self.episode_sums = {}
-        self._obs_cache = self._observe()
+        self._obs_cache = self._observe(self._kinematics())
         self._amp = self.amp_features()
         return self._obs_cache
 
     # ------------------------------------------------------------------ derived quantities
-    def _phase(self) -> np.ndarray:
-        return (self.step_count * self.dt / self.cfg.rewards.cycle_time) % 1.0
-
-    def _stance_and_ref(self) -> tuple[np.ndarray, np.ndarray]:
-        s = np.sin(2 * np.pi * self._phase())
-        stance = np.stack([s >= 0, s < 0], -1).astype(float)
-        double = np.abs(s) < 0.1
+    def _gait(self) -> tuple[Array, Array]:
+        phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
         standing = np.linalg.norm(self.commands, axis=1) < self.cfg.rewards.stand_still_threshold
-        stance[double | standing] = 1.0
-        a = self.cfg.rewards.ref_joint_scale
-        sl = np.minimum(s, 0.0)  # left swing when s < 0
-        sr = np.maximum(s, 0.0)  # right swing when s > 0
-        ref = np.tile(self.q_default, (self.n, 1))
-        ref[:, 2] += a * sl
-        ref[:, 3] += -2 * a * sl
-        ref[:, 4] += a * sl
-        ref[:, 7] += -a * sr
-        ref[:, 8] += 2 * a * sr
-        ref[:, 9] += -a * sr
-        ref[double | standing] = self.q_default
-        return stance, ref
+        return stance_and_reference(phase, standing, self.q_default, self.cfg.rewards.ref_joint_scale)
 
-    def _kinematics(self) -> dict[str, np.ndarray]:
+    def _kinematics(self) -> Kinematics:
         qpos, qvel = self.qpos, self.qvel
         quat = qpos[:, 3:7]
-        lin_w = qvel[:, 0:3]
-        ang_b = qvel[:, 3:6]
-        ang_w = quat_rotate(quat, ang_b)
+        lin_w, ang_b = qvel[:, 0:3], qvel[:, 3:6]
         hq = yaw_quat(yaw_of(quat))
+        poses = forward_kinematics(self.tree, qpos, list(self.feet.bodies))
+        twists = body_velocities(self.tree, poses, qvel)
+        sole = site_positions(self.tree, poses, self._soles)
+        rel_h = quat_rotate_inv(np.repeat(hq[:, None], 2, 1), sole - qpos[:, None, :3])
         sl = self.layout
-        sole = self.sens[:, sl.sole_pos].reshape(self.n, 2, 3)
-        rel = sole - qpos[:, None, :3]
-        rel_h = quat_rotate_inv(np.repeat(hq[:, None], 2, 1), rel)
-        return {
-            "quat": quat,
-            "lin_vel_w": lin_w,
-            "lin_vel_b": quat_rotate_inv(quat, lin_w),
-            "lin_vel_h": quat_rotate_inv(hq, lin_w),
-            "ang_vel_b": ang_b,
-            "ang_vel_w": ang_w,
-            "gravity_b": quat_rotate_inv(quat, np.broadcast_to([0.0, 0.0, -1.0], (self.n, 3))),
-            "roll_pitch": roll_pitch_of(quat),
-            "feet_z": sole[:, :, 2],
-            "feet_y_h": rel_h[:, :, 1],
-            "feet_vel_xy": self.sens[:, sl.sole_vel].reshape(self.n, 2, 3)[:, :, :2],
-            "contact_force": self.sens[:, sl.touch],
-            "tau": self.sens[:, sl.torque],
-        }
+        return Kinematics(
+            quat_w=quat,
+            lin_vel_w=lin_w,
+            lin_vel_b=quat_rotate_inv(quat, lin_w),
+            lin_vel_h=quat_rotate_inv(hq, lin_w),
+            ang_vel_b=ang_b,
+            ang_vel_w=quat_rotate(quat, ang_b),
+            gravity_b=quat_rotate_inv(quat, np.broadcast_to([0.0, 0.0, -1.0], (self.n, 3))),
+            roll_pitch=roll_pitch_of(quat),
+            feet_z=self.feet.sole_heights(poses.pos_w, poses.rot_w),
+            sole_vel_w=site_velocities(self.tree, poses, twists, self._soles),
+            feet_y_h=rel_h[:, :, 1],
+            contact_force=self.sens[:, sl.touch],
+            tau=self.sens[:, sl.torque],
+        )
 
-    def amp_features(self) -> np.ndarray:
+    def amp_features(self) -> Array:
         """(N, 47) AMP features of the current state (motionkit's definition)."""
         qpos, qvel = self.qpos, self.qvel
         ang_w = quat_rotate(qpos[:, 3:7], qvel[:, 3:6])
         return amp_features_from_state(qpos[:, 7:], qvel[:, 6:], qvel[:, :3], ang_w, qpos[:, 3:7], qpos[:, 2])
 
-    def _observe(self, k: dict[str, np.ndarray] | None = None, stance_ref: tuple | None = None) -> dict[str, torch.Tensor]:
-        k = k if k is not None else self._kinematics()
-        stance, ref = stance_ref if stance_ref is not None else self._stance_and_ref()
-        contact = k["contact_force"] > 5.0
-        student = obs_mod.student_obs(self, k)
-        noisy = student + obs_mod.student_noise(self.rng, student.shape, self.cfg.randomization.obs_noise)
+    def _observe(self, k: Kinematics, gait: tuple[Array, Array] | None = None) -> ob.Observation:
+        stance, ref = gait if gait is not None else self._gait()
+        q = self.qpos[:, 7:]
+        clean = ob.student_obs(self.commands, q - self.q_default, self.qvel[:, 6:], self.actions, k.ang_vel_b, k.roll_pitch)
+        noisy = clean + ob.student_noise(self.rng, clean.shape, self.cfg.randomization.obs_noise)
         self.history = np.concatenate([self.history[:, 1:], noisy[:, None]], axis=1)
-        teacher = obs_mod.privileged_obs(self, k, stance, ref, contact)
-        return {
-            "student": torch.as_tensor(noisy, dtype=torch.float32),
-            "student_history": torch.as_tensor(self.history.reshape(self.n, -1), dtype=torch.float32),
-            "privileged": torch.as_tensor(teacher, dtype=torch.float32),
-            "command": torch.as_tensor(self.commands, dtype=torch.float32),
-        }
-
-    @property
-    def obs(self) -> dict[str, torch.Tensor]:
-        return self._obs_cache
+        phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
+        priv = ob.privileged_obs(
+            phase, clean, q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force
+        )
+        f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
+        return ob.Observation(f32(noisy), f32(self.history.reshape(self.n, -1)), f32(priv), f32(self.commands))
 
     # ------------------------------------------------------------------ step
-    def step(self, actions: torch.Tensor | np.ndarray) -> StepResult:
+    def reference_offset(self) -> Array:
+        """(N, 19) action that moves the PD targets from the default pose to the gait reference now.
+
+        With ``action_reference`` the env adds it to every action; a student acting around the
+        default pose imitates ``teacher action + reference_offset()``."""
+        return (self._gait()[1] - self.q_default) / self.cfg.action_scale
+
+    def _simulate(self, a: Array) -> None:
+        """Shift the action history, push, and advance every env by ``decimation`` physics steps."""
         cfg = self.cfg
-        a = np.clip(np.asarray(actions, dtype=np.float64), -cfg.action_clip, cfg.action_clip)
-        amp_s = self._amp  # features of the current (post-reset) state, cached by the last step
+        base = self._gait()[1] if cfg.action_reference else self.q_default
         self.actions_last2, self.actions_last, self.actions = self.actions_last, self.actions, a
-        ctrl = np.repeat((self.q_default + cfg.action_scale * a)[:, None, :], cfg.decimation, axis=1)
+        ctrl = np.zeros((self.n, cfg.decimation, self.nu))
+        ctrl[:, :, :NUM_JOINTS] = (base + cfg.action_scale * a)[:, None, :]
+        if self.assist_scale > 0:
+            ctrl[:, :, NUM_JOINTS:] = self._assist_controls()[:, None, :]
         self._push_some()
-        self.pool.rollout(
-            self.models,
-            self.datas,
-            self.state,
-            ctrl,
-            nstep=cfg.decimation,
-            state=self._state_out,
-            sensordata=self._sens_out,
-            initial_warmstart=self._warmstart,  # explicit zeros: results do not depend on thread scheduling
-            skip_checks=True,
-        )
-        self.state = self._state_out[:, -1].copy()
-        self.sens = self._sens_out[:, -1].copy()
+        self.state, self.sens = self.backend.rollout(self.state, ctrl)
         self.step_count += 1
-        k = self._kinematics()
-        stance, ref = self._stance_and_ref()
-        contact = k["contact_force"] > 5.0
+
+    def _assist_controls(self) -> Array:
+        """(N, 3) roll torque, pitch torque, upward force of the balance aid at the current state."""
+        c = self.cfg.assist
+        rp = roll_pitch_of(self.qpos[:, 3:7])
+        w = self.qvel[:, 3:5]  # body-frame roll and pitch rates
+        drop = self.nominal_height - self.qpos[:, 2]
+        lift = np.maximum(c.lift_kp * drop - c.lift_kd * self.qvel[:, 2], 0.0) if c.lift_kp > 0 else np.zeros(self.n)
+        torque = np.clip(-(c.kp * rp + c.kd * w), -c.max_torque, c.max_torque)
+        return self.assist_scale * np.concatenate([torque, lift[:, None]], 1)
+
+    def _step_data(self, k: Kinematics, gait: tuple[Array, Array], fell: NDArray[np.bool_]) -> StepData:
+        """Contact bookkeeping (air time, first contacts) and the reward inputs of this step."""
+        contact = k.contact_force > CONTACT_FORCE_N
         first = contact & ~self.contact_last
         self.air_time += self.dt
         air_at_contact = self.air_time * first
         self.air_time[contact] = 0.0
         self.contact_last = contact
         qd = self.qvel[:, 6:]
-        rp = k["roll_pitch"]
-        fell = (self.qpos[:, 2] < cfg.fall_height) | (np.abs(rp) > cfg.fall_tilt).any(axis=1)
-        timeout = (self.step_count >= cfg.episode_steps) & ~fell
-        d = StepData(
+        return StepData(
             command=self.commands,
-            lin_vel_b=k["lin_vel_b"],
-            ang_vel_b=k["ang_vel_b"],
-            lin_vel_h=k["lin_vel_h"],
-            ang_vel_w=k["ang_vel_w"],
-            projected_gravity=k["gravity_b"],
-            roll_pitch=rp,
+            lin_vel_b=k.lin_vel_b,
+            ang_vel_b=k.ang_vel_b,
+            lin_vel_h=k.lin_vel_h,
+            ang_vel_w=k.ang_vel_w,
+            projected_gravity=k.gravity_b,
+            roll_pitch=k.roll_pitch,
             base_height=self.qpos[:, 2],
-            feet_z=k["feet_z"],
-            feet_vel_xy=k["feet_vel_xy"],
-            feet_y_h=k["feet_y_h"],
+            feet_z=k.feet_z,
+            feet_vel_xy=k.sole_vel_w[:, :, :2],
+            feet_y_h=k.feet_y_h,
             contact=contact,
-            contact_force=k["contact_force"],
+            contact_force=k.contact_force,
             first_contact=first,
             air_time=air_at_contact,
-            stance_mask=stance,
+            stance_mask=gait[0],
             q=self.qpos[:, 7:],
             qd=qd,
             qdd=(qd - self.qd_last) / self.dt,
             q_default=self.q_default,
-            q_ref=ref,
+            q_ref=gait[1],
             q_limits=self.q_limits,
-            tau=k["tau"],
+            tau=k.tau,
             tau_last=self.tau_last,
             tau_last2=self.tau_last2,
             action=self.actions,
@@ -295,8 +340,32 @@ class H1Env:
             action_last2=self.actions_last2,
             fell=fell,
         )
-        reward, terms = compute_rewards(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
-        self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k["tau"], qd.copy()
+
+    def _close_episodes(self, ids: NDArray[np.int64]) -> EpisodeStats | None:
+        if len(ids) == 0:
+            return None
+        horizon = self.cfg.episode_steps * self.dt
+        stats = EpisodeStats(
+            self.step_count[ids].astype(float),
+            self.episode_return[ids].copy(),
+            {n: v[ids] / horizon for n, v in self.episode_sums.items()},
+        )
+        for v in self.episode_sums.values():
+            v[ids] = 0.0
+        return stats
+
+    def step(self, actions: torch.Tensor | Array) -> StepResult:
+        cfg = self.cfg
+        a = np.clip(np.asarray(actions, dtype=np.float64), -cfg.action_clip, cfg.action_clip)
+        amp_s = self._amp  # features of the current (post-reset) state, cached by the last step
+        self._simulate(a)
+        k = self._kinematics()
+        gait = self._gait()
+        fell = (self.qpos[:, 2] < cfg.fall_height) | (np.abs(k.roll_pitch) > cfg.fall_tilt).any(axis=1)
+        timeout = (self.step_count >= cfg.episode_steps) & ~fell
+        d = self._step_data(k, gait, fell)
+        reward, terms, diag = compute_rewards(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
+        self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k.tau, d.qd.copy()
         for name, v in terms.items():
             self.episode_sums.setdefault(name, np.zeros(self.n))
             self.episode_sums[name] += v
@@ -304,40 +373,23 @@ class H1Env:
         amp_next = self.amp_features()  # before resets: no pair straddles a reset
         done = fell | timeout
         ids = np.flatnonzero(done)
-        info: dict = {
-            "terms": {n: float(v.mean()) for n, v in terms.items()},
-            "lin_vel_h": k["lin_vel_h"],
-            "ang_vel_w": k["ang_vel_w"],
-            "commands": self.commands.copy(),
-            "tau": k["tau"],
-            "qd": qd,
-        }
-        if len(ids):
-            info["episode"] = {
-                "length": self.step_count[ids].astype(float),
-                "return": self.episode_return[ids].copy(),
-                **{f"rew_{n}": v[ids] / (cfg.episode_steps * self.dt) for n, v in self.episode_sums.items()},
-            }
-            for v in self.episode_sums.values():
-                v[ids] = 0.0
+        info = StepInfo(
+            self.commands.copy(), k.lin_vel_h, k.ang_vel_w, k.tau, d.qd, {n: float(v.mean()) for n, v in terms.items()}, diag,
+            self._close_episodes(ids),
+        )  # fmt: skip
         self._reset_ids(ids)
         resample = (self.step_count % int(round(cfg.command_resample_s / self.dt)) == 0) & (self.step_count > 0)
         resampled = np.flatnonzero(resample)
         self._sample_commands(resampled)
         if len(ids) == 0:  # state unchanged since the rewards: reuse kinematics and AMP features
-            self._obs_cache = self._observe(k, None if len(resampled) else (stance, ref))
+            self._obs_cache = self._observe(k, None if len(resampled) else gait)
             self._amp = amp_next
         else:
-            self._obs_cache = self._observe()
+            self._obs_cache = self._observe(self._kinematics())
             self._amp = self.amp_features()
+        f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
         return StepResult(
-            obs=self._obs_cache,
-            reward=torch.as_tensor(reward, dtype=torch.float32),
-            done=torch.as_tensor(done),
-            timeout=torch.as_tensor(timeout),
-            amp_s=torch.as_tensor(amp_s, dtype=torch.float32),
-            amp_s_next=torch.as_tensor(amp_next, dtype=torch.float32),
-            info=info,
+            self._obs_cache, f32(reward), torch.as_tensor(done), torch.as_tensor(timeout), f32(amp_s), f32(amp_next), info
         )
 
     def _push_some(self) -> None:
@@ -345,9 +397,9 @@ class H1Env:
         if dr.push_interval_s <= 0:
             return
         hit = self.rng.random(self.n) < self.dt / dr.push_interval_s
+        self.push[~hit] *= 0.9  # decays in the privileged observation
         if not hit.any():
             return
         kick = self.rng.uniform(-dr.push_max_vel, dr.push_max_vel, (int(hit.sum()), 2))
         self.state[hit, 1 + self.nq : 1 + self.nq + 2] += kick
         self.push[hit] = kick
-        self.push[~hit] *= 0.9  # decays in the privileged observation

@@ -8,18 +8,16 @@ import mujoco
 import numpy as np
 
 from gad.env.config import EnvConfig
-from motionkit.robot import H1_JOINTS, h1_spec, load_h1
-
-FOOT_BODIES = ("left_ankle_link", "right_ankle_link")
+from motionkit.robot import FOOT_BODIES, H1_JOINTS, NUM_JOINTS, h1_spec, load_h1
 
 
 @dataclass(frozen=True)
 class SensorLayout:
-    """Slices of the sensordata vector."""
+    """Slices of the sensordata vector. Sensors are computed before the last physics step's
+    integration, so they hold the contact and actuator forces *applied* during that step;
+    positions and velocities after the step come from FK of the state instead."""
 
     touch: slice  # (2,) normal contact force per foot (N)
-    sole_pos: slice  # (6,) world position of the left and right sole sites
-    sole_vel: slice  # (6,) world linear velocity of the sole sites
     torque: slice  # (19,) actuator forces (N m)
 
 
@@ -27,8 +25,8 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
     """Compile the simulation model for one randomisation variant."""
     spec = h1_spec(floor=True)
     spec.option.timestep = cfg.sim_dt
-    spec.option.iterations = 4
-    spec.option.ls_iterations = 8
+    spec.option.iterations = cfg.solver_iterations
+    spec.option.ls_iterations = cfg.solver_ls_iterations
     for g in spec.geoms:
         g.contype = 0
         g.conaffinity = 0
@@ -46,7 +44,15 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
     pelvis = spec.body("pelvis")
     pelvis.mass = pelvis.mass + added_mass
     limits = load_h1().effort_limits
-    for a in spec.actuators:
+    h1_actuators = list(spec.actuators)
+    pelvis.add_site(name="assist", pos=[0.0, 0.0, 0.0], size=[0.01, 0.01, 0.01])
+    for axis, gear in (
+        ("roll", [0, 0, 0, 1, 0, 0]),
+        ("pitch", [0, 0, 0, 0, 1, 0]),
+        ("lift", [0, 0, 1, 0, 0, 0]),
+    ):  # see AssistConfig
+        spec.add_actuator(name=f"assist_{axis}", trntype=mujoco.mjtTrn.mjTRN_SITE, target="assist", gear=gear)
+    for a in h1_actuators:
         k = H1_JOINTS.index(a.name)
         a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         a.gainprm[0] = cfg.kp[k]
@@ -57,21 +63,18 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
         a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         a.forcerange = [-limits[k], limits[k]]
-    site_sensors = (  # (name suffix, sensor type, site name suffix): order fixes the SensorLayout slices
-        ("touch", mujoco.mjtSensor.mjSENS_TOUCH, "touch"),
-        ("sole_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, "sole"),
-        ("sole_vel", mujoco.mjtSensor.mjSENS_FRAMELINVEL, "sole"),
-    )
-    for suffix, kind, site in site_sensors:
-        for side in ("left", "right"):
-            spec.add_sensor(name=f"{side}_{suffix}", type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_{site}")
+    for side in ("left", "right"):  # order fixes the SensorLayout slices
+        spec.add_sensor(
+            name=f"{side}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_touch"
+        )
     for j in H1_JOINTS:
         spec.add_sensor(
             name=f"{j}_tau", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=j
         )
     model = spec.compile()
-    layout = SensorLayout(slice(0, 2), slice(2, 8), slice(8, 14), slice(14, 33))
-    assert model.nsensordata == 33
+    layout = SensorLayout(slice(0, 2), slice(2, 2 + NUM_JOINTS))
+    if model.nsensordata != 2 + NUM_JOINTS:
+        raise RuntimeError(f"sensor layout mismatch: {model.nsensordata} values")
     return model, layout
 
 

@@ -1,4 +1,4 @@
-"""Observation groups of the paper's Table available_obs.
+"""Observation groups of the paper's Table available_obs, as pure functions of named arrays.
 
 - student (deployable): command, joint pos, joint vel, last action, base angular
   velocity, roll/pitch; with an N-step history.
@@ -11,28 +11,31 @@ Layouts are named so they can be inspected and tested.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
+import torch
+from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from gad.env.h1_env import H1Env
+from motionkit.robot import NUM_JOINTS
+
+Array = NDArray[np.float64]
 
 STUDENT_LAYOUT: tuple[tuple[str, int], ...] = (
     ("command", 3),
-    ("joint_pos", 19),
-    ("joint_vel", 19),
-    ("last_action", 19),
+    ("joint_pos", NUM_JOINTS),
+    ("joint_vel", NUM_JOINTS),
+    ("last_action", NUM_JOINTS),
     ("base_ang_vel", 3),
     ("roll_pitch", 2),
 )
 PRIVILEGED_LAYOUT: tuple[tuple[str, int], ...] = (
     ("phase", 2),
     ("command", 3),
-    ("joint_pos", 19),
-    ("joint_vel", 19),
-    ("last_action", 19),
-    ("ref_diff", 19),
+    ("joint_pos", NUM_JOINTS),
+    ("joint_vel", NUM_JOINTS),
+    ("last_action", NUM_JOINTS),
+    ("ref_diff", NUM_JOINTS),
     ("base_lin_vel", 3),
     ("base_ang_vel", 3),
     ("roll_pitch", 2),
@@ -45,60 +48,75 @@ PRIVILEGED_LAYOUT: tuple[tuple[str, int], ...] = (
 STUDENT_DIM = sum(n for _, n in STUDENT_LAYOUT)
 PRIVILEGED_DIM = sum(n for _, n in PRIVILEGED_LAYOUT)
 
-SCALE = {"lin_vel": 2.0, "ang_vel": 0.25, "joint_vel": 0.05, "contact_force": 1.0 / 500.0}
+SCALE = {"lin_vel": 2.0, "ang_vel": 0.25, "joint_vel": 0.05, "contact_force": 1.0 / 500.0, "mass": 0.1}
 NOISE = np.concatenate(
     [
         np.zeros(3),
-        np.full(19, 0.01),
-        np.full(19, 1.5 * SCALE["joint_vel"]),
-        np.zeros(19),
+        np.full(NUM_JOINTS, 0.01),
+        np.full(NUM_JOINTS, 1.5 * SCALE["joint_vel"]),
+        np.zeros(NUM_JOINTS),
         np.full(3, 0.2 * SCALE["ang_vel"]),
         np.full(2, 0.05),
     ]
 )
+"""Per-channel magnitude of the student's uniform observation noise (scaled units)."""
 
 
-def student_obs(env: H1Env, k: dict[str, np.ndarray]) -> np.ndarray:
-    """(N, STUDENT_DIM) noiseless student observation."""
+@dataclass(frozen=True)
+class Observation:
+    """What a policy may read after a step (torch, batch first)."""
+
+    student: torch.Tensor  # (N, STUDENT_DIM) current deployable observation (noisy)
+    student_history: torch.Tensor  # (N, history * STUDENT_DIM) oldest first, the current one last
+    privileged: torch.Tensor  # (N, PRIVILEGED_DIM) noiseless, teacher and critics
+    command: torch.Tensor  # (N, 3)
+
+    def to(self, device: torch.device | str) -> Observation:
+        return Observation(*(getattr(self, f).to(device) for f in ("student", "student_history", "privileged", "command")))
+
+
+def student_obs(
+    command: Array, joint_pos_rel: Array, joint_vel: Array, last_action: Array, ang_vel_b: Array, roll_pitch: Array
+) -> Array:
+    """(N, STUDENT_DIM) noiseless student observation; ``joint_pos_rel`` = q - q_default."""
     return np.concatenate(
-        [
-            env.commands,
-            env.qpos[:, 7:] - env.q_default,
-            env.qvel[:, 6:] * SCALE["joint_vel"],
-            env.actions,
-            k["ang_vel_b"] * SCALE["ang_vel"],
-            k["roll_pitch"],
-        ],
-        axis=1,
+        [command, joint_pos_rel, joint_vel * SCALE["joint_vel"], last_action, ang_vel_b * SCALE["ang_vel"], roll_pitch], axis=1
     )
 
 
-def student_noise(rng: np.random.Generator, shape: tuple[int, ...], scale: float) -> np.ndarray:
+def student_noise(rng: np.random.Generator, shape: tuple[int, ...], scale: float) -> Array:
     """Uniform observation noise, per-channel magnitudes :data:`NOISE` times ``scale``."""
     if scale <= 0:
         return np.zeros(shape)
     return rng.uniform(-1.0, 1.0, shape) * NOISE * scale
 
 
-def privileged_obs(env: H1Env, k: dict[str, np.ndarray], stance: np.ndarray, ref: np.ndarray, contact) -> np.ndarray:
-    """(N, PRIVILEGED_DIM) privileged observation (noiseless)."""
-    ph = env._phase()
+def privileged_obs(
+    phase: Array,
+    student_clean: Array,
+    ref_diff: Array,
+    lin_vel_b: Array,
+    push: Array,
+    friction: Array,
+    added_mass: Array,
+    stance: Array,
+    contact_force: Array,
+) -> Array:
+    """(N, PRIVILEGED_DIM) privileged observation (noiseless), built around the clean student block."""
+    s = student_clean
+    j = 3 + 3 * NUM_JOINTS  # command, joint pos, joint vel, last action
     return np.concatenate(
         [
-            np.stack([np.sin(2 * np.pi * ph), np.cos(2 * np.pi * ph)], -1),
-            env.commands,
-            env.qpos[:, 7:] - env.q_default,
-            env.qvel[:, 6:] * SCALE["joint_vel"],
-            env.actions,
-            env.qpos[:, 7:] - ref,
-            k["lin_vel_b"] * SCALE["lin_vel"],
-            k["ang_vel_b"] * SCALE["ang_vel"],
-            k["roll_pitch"],
-            env.push,
-            env.friction[:, None],
-            env.added_mass[:, None] / 10.0,
+            np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], -1),
+            s[:, :j],
+            ref_diff,
+            lin_vel_b * SCALE["lin_vel"],
+            s[:, j:],
+            push,
+            friction[:, None],
+            added_mass[:, None] * SCALE["mass"],
             stance,
-            k["contact_force"] * SCALE["contact_force"],
+            contact_force * SCALE["contact_force"],
         ],
         axis=1,
     )

@@ -1,8 +1,11 @@
 """The paper's teacher reward terms (Table teacher_reward), one named function each.
 
 Each function maps a batch :class:`StepData` to an (N,) array of the *unweighted*
-term; the env multiplies by the weight and the policy dt and logs every term.
-Where the paper's formula is ambiguous the docstring says how it is read here.
+term; :func:`compute_rewards` multiplies by the weight and the policy dt, and
+:func:`combine` sums them in the configured form. Where the paper's formula is
+ambiguous the docstring says how it is read here. The tracking kernel
+(:func:`track_exp`), the velocity errors and the leg energy are defined here once
+and used by the students and the evaluation too.
 """
 
 from __future__ import annotations
@@ -14,15 +17,36 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gad.env.config import RewardConfig
+from motionkit.robot import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids
 
 Array = NDArray[np.float64]
 
-# joint indices in H1 MJCF order
-LEG = slice(0, 10)
-HIP_YAW_ROLL = [0, 1, 5, 6]
-ANKLES = [4, 9]
-TORSO = 10
-UPPER_CONSTRAINED = [12, 13, 16, 17, 10]  # shoulder roll/yaw of both arms, torso
+LEG = list(joint_ids(*LEG_JOINTS))
+HIP_YAW_ROLL_L = list(joint_ids(*HIP_YAW_ROLL_JOINTS[:2]))
+HIP_YAW_ROLL_R = list(joint_ids(*HIP_YAW_ROLL_JOINTS[2:]))
+ANKLES = list(joint_ids(*ANKLE_JOINTS))
+UPPER_CONSTRAINED = list(
+    joint_ids("left_shoulder_roll", "left_shoulder_yaw", "right_shoulder_roll", "right_shoulder_yaw", "torso")
+)
+"""Paper indices [12:14], [16:18] and 10: shoulder roll/yaw of both arms and the torso."""
+
+
+def track_exp(err_sq: Array, sigma: float) -> Array:
+    """The tracking kernel r_task = exp(-|e|^2 / sigma) (paper, Preliminaries)."""
+    return np.exp(-err_sq / sigma)
+
+
+def velocity_errors(command: Array, lin_vel_h: Array, ang_vel_w: Array) -> tuple[Array, Array]:
+    """Squared tracking errors (N,) of the planar velocity (heading frame) and of the yaw rate."""
+    ev = command[:, :2] - lin_vel_h[:, :2]
+    ew = command[:, 2] - ang_vel_w[:, 2]
+    return np.sum(ev * ev, axis=1), ew * ew
+
+
+def leg_energy(tau: Array, qd: Array, command: Array) -> Array:
+    """The paper's Energy Square: sum over the 10 leg joints of (tau qd)^2 / (1 + ||command_xy||)."""
+    p = tau[:, LEG] * qd[:, LEG]
+    return np.sum(p * p, axis=1) / (1.0 + np.linalg.norm(command[:, :2], axis=1))
 
 
 @dataclass
@@ -71,14 +95,12 @@ def termination(d: StepData, c: RewardConfig) -> Array:
 
 def tracking_lin_vel(d: StepData, c: RewardConfig) -> Array:
     """exp(-||v*_xy - v_xy||^2 / sigma), heading frame (the paper's r_task; norm read as squared)."""
-    e = d.command[:, :2] - d.lin_vel_h[:, :2]
-    return np.exp(-np.sum(e * e, axis=1) / c.tracking_sigma)
+    return track_exp(velocity_errors(d.command, d.lin_vel_h, d.ang_vel_w)[0], c.tracking_sigma)
 
 
 def tracking_ang_vel(d: StepData, c: RewardConfig) -> Array:
     """exp(-(w*_z - w_z)^2 / sigma)."""
-    e = d.command[:, 2] - d.ang_vel_w[:, 2]
-    return np.exp(-(e * e) / c.tracking_sigma)
+    return track_exp(velocity_errors(d.command, d.lin_vel_h, d.ang_vel_w)[1], c.tracking_sigma)
 
 
 def lin_vel_z(d: StepData, c: RewardConfig) -> Array:
@@ -94,8 +116,10 @@ def orientation(d: StepData, c: RewardConfig) -> Array:
 
 
 def base_height(d: StepData, c: RewardConfig) -> Array:
-    """exp(-100 |h - h_target|), h = pelvis z minus the mean sole height."""
-    h = d.base_height - d.feet_z.mean(axis=1)
+    """exp(-100 |h - h_target|), h = pelvis z above the lower (stance) sole; target from FK by default."""
+    if c.base_height_target is None:
+        raise ValueError("RewardConfig.base_height_target must be resolved (the env sets it from FK)")
+    h = d.base_height - d.feet_z.min(axis=1)
     return np.exp(-100.0 * np.abs(h - c.base_height_target))
 
 
@@ -105,8 +129,7 @@ def action_rate(d: StepData, c: RewardConfig) -> Array:
 
 def energy_square(d: StepData, c: RewardConfig) -> Array:
     """sum over the 10 leg joints of (tau qd)^2, divided by 1 + ||command_xy||."""
-    p = d.tau[:, LEG] * d.qd[:, LEG]
-    return np.sum(p * p, axis=1) / (1.0 + np.linalg.norm(d.command[:, :2], axis=1))
+    return leg_energy(d.tau, d.qd, d.command)
 
 
 def stand_still(d: StepData, c: RewardConfig) -> Array:
@@ -125,9 +148,12 @@ def feet_contact_number(d: StepData, c: RewardConfig) -> Array:
 
 
 def default_joint_pos(d: StepData, c: RewardConfig) -> Array:
-    """Hip yaw/roll near default: exp(-100 * sum|dq|) - 0.01 ||q - q_default|| (humanoid-gym's reading)."""
-    dev = np.sum(np.abs(d.q[:, HIP_YAW_ROLL] - d.q_default[HIP_YAW_ROLL]), axis=1)
-    return np.exp(-100.0 * dev) - 0.01 * np.linalg.norm(d.q - d.q_default, axis=1)
+    """Hip yaw/roll near default, humanoid-gym's reading: per-leg norms summed, less a dead band,
+    exp(-100 max(dev - band, 0)) - 0.01 ||q - q_default||."""
+    dq = d.q - d.q_default
+    dev = np.linalg.norm(dq[:, HIP_YAW_ROLL_L], axis=1) + np.linalg.norm(dq[:, HIP_YAW_ROLL_R], axis=1)
+    dev = np.maximum(dev - c.default_joint_deadband, 0.0)
+    return np.exp(-100.0 * dev) - 0.01 * np.linalg.norm(dq, axis=1)
 
 
 def action_smoothness(d: StepData, c: RewardConfig) -> Array:
@@ -182,8 +208,8 @@ def body_roll(d: StepData, c: RewardConfig) -> Array:
 
 
 def track_vel_hard(d: StepData, c: RewardConfig) -> Array:
-    ev = np.linalg.norm(d.command[:, :2] - d.lin_vel_h[:, :2], axis=1)
-    ew = np.abs(d.command[:, 2] - d.ang_vel_w[:, 2])
+    ev2, ew2 = velocity_errors(d.command, d.lin_vel_h, d.ang_vel_w)
+    ev, ew = np.sqrt(ev2), np.sqrt(ew2)
     return 0.5 * (np.exp(-10 * ev) + np.exp(-10 * ew)) - 0.2 * (ev + ew)
 
 
@@ -245,15 +271,55 @@ def active_weights(cfg: RewardConfig, stage: int, stage2_scale: float = 1.0) -> 
     return {k: v for k, v in w.items() if v != 0.0}
 
 
-def compute_rewards(
-    d: StepData, cfg: RewardConfig, stage: int, dt: float, stage2_scale: float = 1.0
-) -> tuple[Array, dict[str, Array]]:
-    """Total reward (N,) = sum_i w_i f_i dt, and every weighted term by name."""
-    terms = {name: w * TERMS[name](d, cfg) * dt for name, w in active_weights(cfg, stage, stage2_scale).items()}
+@dataclass(frozen=True)
+class RewardDiagnostics:
+    """How far the summed reward is from the paper's plain sum, as fractions of the batch's steps."""
+
+    negative_fraction: float
+    """Steps whose plain sum (without termination) is negative: what only_positive_rewards clips to 0."""
+    saturated_fraction: float
+    """Steps whose penalties exceed the budget b (the bounded and multiplicative forms scale them by less than 1/e)."""
+
+
+def combine(terms: dict[str, Array], cfg: RewardConfig, dt: float) -> tuple[Array, RewardDiagnostics]:
+    """Sum weighted terms (each (N,)) in the configured :attr:`RewardConfig.form`; termination outside.
+
+    P is the sum of the positive parts of the terms, N <= 0 the sum of the negative parts, and
+    b = penalty_budget * dt.
+
+    - multiplicative: P exp(N / b) (Walk These Ways' form). Positive by construction and with no
+      free alive bonus: a step is worth what it earns, scaled down by its penalties; near an
+      operating point with P ~ b the gradients keep the paper's ratios.
+    - bounded: P + b exp(N / b). For |N| << b the paper's P + N plus the constant b (an alive
+      bonus); a large penalty saturates instead of making the step worth less than a fall.
+    - clipped: max(P + N, 0) (legged_gym's only_positive_rewards); raw: P + N.
+    """
     rest = [v for k, v in terms.items() if k != "termination"]
-    total = np.sum(rest, axis=0) if rest else np.zeros(d.q.shape[0])
-    if cfg.only_positive_rewards:
-        total = np.maximum(total, 0.0)
+    n = len(next(iter(terms.values()))) if terms else 0
+    stacked = np.stack(rest) if rest else np.zeros((1, n))
+    pos = np.sum(np.maximum(stacked, 0.0), axis=0)
+    neg = np.sum(np.minimum(stacked, 0.0), axis=0)
+    b = cfg.penalty_budget * dt
+    if cfg.form == "multiplicative":
+        total = pos * np.exp(neg / b)
+    elif cfg.form == "bounded":
+        total = pos + b * np.exp(neg / b)
+    elif cfg.form == "clipped":
+        total = np.maximum(pos + neg, 0.0)
+    elif cfg.form == "raw":
+        total = pos + neg
+    else:
+        raise ValueError(f"unknown reward form {cfg.form!r}; choose multiplicative, bounded, clipped or raw")
     if "termination" in terms:
         total = total + terms["termination"]
-    return total, terms
+    diag = RewardDiagnostics(float(np.mean(pos + neg < 0.0)) if n else 0.0, float(np.mean(neg < -b)) if n else 0.0)
+    return total, diag
+
+
+def compute_rewards(
+    d: StepData, cfg: RewardConfig, stage: int, dt: float, stage2_scale: float = 1.0
+) -> tuple[Array, dict[str, Array], RewardDiagnostics]:
+    """Total reward (N,), every weighted term w_i f_i dt by name, and the form's diagnostics."""
+    terms = {name: w * TERMS[name](d, cfg) * dt for name, w in active_weights(cfg, stage, stage2_scale).items()}
+    total, diag = combine(terms, cfg, dt)
+    return total, terms, diag

@@ -54,22 +54,20 @@ class BodyTarget:
     offset_b: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Position offset from the source point to the robot frame, in the target frame (m)."""
     group: str = "other"
-    """Body group for the keypoint-error report (legs, arms, trunk)."""
-    leg: bool = False
-    """Scaled with the leg scale (pelvis-relative) instead of the body scale."""
+    """Body group (legs, arms, trunk). Leg keypoints (knees, ankles) are scaled with the leg scale from the
+    floor, the others with the body scale from the hip centre (:func:`motionkit.retarget.targets.build_targets`)."""
 
 
-# Robot hip midpoint (hip-pitch joints) in the pelvis frame at the zero pose.
-_H1_HIP_CENTER_B = (0.039468, 0.0, -0.1742)
+# The pelvis origin seen from the hip-pitch joints' midpoint, in the pelvis frame (zero pose).
 _H1_PELVIS_FROM_HIP_CENTER = (-0.039468, 0.0, 0.1742)
 
 H1_TARGETS: tuple[BodyTarget, ...] = (
     BodyTarget("pelvis", "body", "hip_center", 4.0, 2.0, "pelvis", _H1_PELVIS_FROM_HIP_CENTER, "trunk"),
     BodyTarget("torso_link", "body", "hip_center", 0.0, 2.0, "torso", (0.0, 0.0, 0.0), "trunk"),
-    BodyTarget("left_knee_link", "body", "left_knee", 3.0, 0.0, group="legs", leg=True),
-    BodyTarget("right_knee_link", "body", "right_knee", 3.0, 0.0, group="legs", leg=True),
-    BodyTarget("left_ankle_link", "body", "left_ankle", 20.0, 0.5, "left_foot", group="legs", leg=True),
-    BodyTarget("right_ankle_link", "body", "right_ankle", 20.0, 0.5, "right_foot", group="legs", leg=True),
+    BodyTarget("left_knee_link", "body", "left_knee", 3.0, 0.0, group="legs"),
+    BodyTarget("right_knee_link", "body", "right_knee", 3.0, 0.0, group="legs"),
+    BodyTarget("left_ankle_link", "body", "left_ankle", 20.0, 0.5, "left_foot", group="legs"),
+    BodyTarget("right_ankle_link", "body", "right_ankle", 20.0, 0.5, "right_foot", group="legs"),
     BodyTarget("left_shoulder_roll_link", "body", "left_shoulder", 1.0, 0.0, group="arms"),
     BodyTarget("right_shoulder_roll_link", "body", "right_shoulder", 1.0, 0.0, group="arms"),
     BodyTarget("left_elbow_link", "body", "left_elbow", 1.0, 0.0, group="arms"),
@@ -86,14 +84,16 @@ class ContactConfig:
 
     height_margin: float = 0.05
     """A foot point is low when within this height (m, source scale) of its floor level."""
-    speed_threshold: float = 0.4
+    speed_threshold: float = 0.3
     """A foot point is still when slower than this (m/s, source scale)."""
     min_stance_frames: int = 3
     """Shorter stance runs are dropped (flicker)."""
     max_gap_frames: int = 2
     """Shorter swing gaps inside stance are filled."""
-    blend_frames: int = 3
+    blend_frames: int = 2
     """Frames over which a locked foot target blends back into the free target."""
+    hold_frames: int = 2
+    """Frames the horizontal lock outlasts the vertical one at each end of a stance (lift, then move on)."""
     lock: bool = True
     """Lock stance feet (flat, on the ground, fixed horizontally)."""
 
@@ -139,6 +139,25 @@ class RetargetConfig:
     """Gaussian smoothing of the IK result in frames (0 = none); kept small so locked feet stay locked."""
     contact: ContactConfig = field(default_factory=ContactConfig)
     """Stance detection and foot locking."""
+    trunk_up: str = "neck"
+    """Up axis of the pelvis and torso targets: from the hip centre to the ``neck`` (the whole trunk, upright in
+    a neutral stance) or to the ``spine`` joint (skeleton-specific: LaFAN1's spine joint sits behind the hips, so
+    that frame leans back about 33 deg even in the T-pose). The H1's torso joint only yaws, so its trunk pitch
+    is its pelvis pitch."""
+    arms: str = "shoulder"
+    """Arm targets: ``shoulder`` re-roots each arm at the H1's own shoulder (placed on the human trunk frame)
+    and scales it by the arm-length ratio, so elbow and hand directions follow the human's; ``hips`` scales
+    shoulders, elbows and hands from the hip centre with the body scale (the H1's shoulders then sit about
+    14 cm from their targets and the arm tasks lose to the legs')."""
+    toe_down_gain: float = 0.0
+    """Share of the human foot's toe-down pitch (toe-off) the H1 foot copies. The H1 foot has no toes: pitching
+    it toe-down drives its front into the floor and keeps it low in swing, so by default it stays flat and
+    lifts with the heel instead; toe-up pitch (heel strike) is always copied."""
+    valid_max_error: float = 0.15
+    """A frame is marked invalid (``RobotMotion.valid``) when a position target of ``valid_groups`` is missed by
+    more than this (m): the IK could not follow the source there (a person on the ground, say)."""
+    valid_groups: tuple[str, ...] = ("trunk", "legs")
+    """Target groups whose misses mark a frame invalid (the arms' reach differs from a human's anyway)."""
     skip_tpose: bool = True
     """Drop a leading T-pose frame (and the transition out of it) when present."""
     tpose_transition_s: float = 1.0

@@ -80,16 +80,25 @@ def lock_weights(stance: Mask, blend_frames: int) -> Array:
     return w
 
 
-def lock_feet(pos: Array, quat: Array, stance: Mask, ground_z: float, blend_frames: int) -> tuple[Array, Array]:
+def lock_feet(
+    pos: Array, quat: Array, stance: Mask, ground_z: float, blend_frames: int, hold_frames: int = 0
+) -> tuple[Array, Array]:
     """Stance-locked foot targets: (T, 3) positions and (T, 4) wxyz orientations.
 
     In each stance run the foot is flat (yaw only, the run's mean heading), at
     ``ground_z`` and fixed at the run's median horizontal position; targets blend
-    back to the free ones over ``blend_frames`` before and after the run.
+    back to the free ones over ``blend_frames`` before and after the run. The
+    horizontal lock lasts ``hold_frames`` longer on each side than the vertical
+    one, so a foot lifts before it moves on and arrives before it sets down
+    (no skimming along the floor).
     """
     w = lock_weights(stance, blend_frames)  # (K, T)
     if w.shape[0] == 0:
         return pos.copy(), quat.copy()
+    w_xy = w
+    if hold_frames > 0:
+        grown = np.convolve(stance.astype(float), np.ones(2 * hold_frames + 1), mode="same") > 0
+        w_xy = _regroup(lock_weights(grown, blend_frames), runs(grown), runs(stance))
     yaw = yaw_of(quat)
     locked_p, locked_q = [], []
     for s, e in runs(stance):
@@ -99,9 +108,23 @@ def lock_feet(pos: Array, quat: Array, stance: Mask, ground_z: float, blend_fram
         locked_q.append(quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(mean_yaw)))
     lp, lq = np.array(locked_p), np.array(locked_q)  # (K, 3), (K, 4)
     free = 1.0 - w.sum(axis=0)  # (T,)
-    out_p = w.T @ lp + free[:, None] * pos
+    free_xy = 1.0 - w_xy.sum(axis=0)
+    out_p = np.concatenate(
+        [w_xy.T @ lp[:, :2] + free_xy[:, None] * pos[:, :2], (w.T @ lp[:, 2:] + free[:, None] * pos[:, 2:])], 1
+    )
     # weighted quaternion average (signs aligned to the free orientation), renormalised
     sign = np.where(np.einsum("tc,kc->kt", quat, lq) < 0, -1.0, 1.0)  # (K, T)
     out_q = np.einsum("kt,kc->tc", w * sign, lq) + free[:, None] * quat
     out_q /= np.linalg.norm(out_q, axis=-1, keepdims=True)
     return out_p, out_q
+
+
+def _regroup(w_grown: Array, grown_runs: list[tuple[int, int]], stance_runs: list[tuple[int, int]]) -> Array:
+    """Weights of the grown runs re-indexed to the stance runs they contain (merged runs share one lock)."""
+    out = np.zeros((len(stance_runs), w_grown.shape[1]))
+    for k, (s, e) in enumerate(stance_runs):
+        g = next(i for i, (gs, ge) in enumerate(grown_runs) if gs <= s and e <= ge)
+        first = next(j for j, (s2, _) in enumerate(stance_runs) if grown_runs[g][0] <= s2 < grown_runs[g][1])
+        if first == k:  # the first stance run of a merged group carries the group's weight
+            out[k] = w_grown[g]
+    return out

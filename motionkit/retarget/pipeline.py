@@ -12,12 +12,13 @@ from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from motionkit.errors import RetargetError
+from motionkit.measure import is_tpose
+from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig, preset_for
 from motionkit.retarget.targets import Targets, build_targets
 from motionkit.robot import H1Model, load_h1
 from motionkit.robot_motion import RobotMotion
 from motionkit.rotations import make_continuous
-from motionkit.skeleton import Motion, is_tpose
 
 Array = NDArray[np.float64]
 
@@ -34,25 +35,31 @@ def trim_tpose(motion: Motion, cfg: RetargetConfig) -> tuple[Motion, int]:
 
 def sole_heights(h1: H1Model, qpos: Array) -> Array:
     """(T, 2) lowest point of each foot's collision capsules (m)."""
-    import mujoco
+    from motionkit.kinematics import forward_kinematics
+    from motionkit.robot import FootGeometry, h1_tree
 
-    m = h1.model
-    d = mujoco.MjData(m)
-    geoms = [
-        [g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body(b).id and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
-        for b in ("left_ankle_link", "right_ankle_link")
-    ]
-    out = np.zeros((qpos.shape[0], 2))
-    for i, q in enumerate(qpos):
-        d.qpos[:] = q
-        mujoco.mj_kinematics(m, d)
-        for s, gs in enumerate(geoms):
-            low = np.inf
-            for g in gs:
-                axis = d.geom_xmat[g].reshape(3, 3)[:, 2]
-                low = min(low, d.geom_xpos[g][2] - abs(axis[2]) * m.geom_size[g][1] - m.geom_size[g][0])
-            out[i, s] = low
-    return out
+    feet = FootGeometry.from_model(h1.model)
+    poses = forward_kinematics(h1_tree(), qpos, list(feet.bodies))
+    return feet.sole_heights(poses.pos_w, poses.rot_w)
+
+
+def tracking_errors(h1: H1Model, qpos: Array, targets: Targets, cfg: RetargetConfig) -> Array:
+    """(T,) largest distance of a position-weighted robot frame of ``cfg.valid_groups`` from its target (m)."""
+    from motionkit.kinematics import forward_kinematics, site_positions
+    from motionkit.robot import h1_tree
+
+    tree = h1_tree()
+    poses = forward_kinematics(tree, qpos)
+    err = np.zeros(qpos.shape[0])
+    for k, t in enumerate(cfg.targets):
+        if t.position_weight <= 0 or t.group not in cfg.valid_groups:
+            continue
+        if t.frame_type == "site":
+            p = site_positions(tree, poses, [tree.site_id(t.robot_frame)])[:, 0]
+        else:
+            p = poses.pos_w[:, tree.body_id(t.robot_frame)]
+        err = np.maximum(err, np.linalg.norm(p - targets.positions_w[:, k], axis=1))
+    return err
 
 
 def smooth_qpos(qpos: Array, sigma: float) -> Array:
@@ -88,17 +95,25 @@ def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | No
     """Retarget ``motion`` (ingested BVH) to the H1. See the package doc for the steps."""
     h1 = h1 or load_h1()
     cfg = cfg or preset_for(motion.mapping.name if motion.mapping else None)
+    neutral = None
+    if motion.num_frames and is_tpose(motion, 0):  # the take's T-pose is the human's neutral stance
+        from motionkit.retarget.targets import neutral_correction, source_frames
+
+        frames = source_frames(motion.slice(0, 1), cfg.trunk_up, cfg.toe_down_gain)
+        neutral = {k: v for k, v in neutral_correction(frames, 0).items() if k in ("pelvis", "torso")}
     motion, start = trim_tpose(motion, cfg)
-    targets = build_targets(motion, cfg, h1)
+    targets = build_targets(motion, cfg, h1, neutral)
     qpos = solve(targets, motion.fps, cfg, h1)
     qpos = smooth_qpos(qpos, cfg.smoothing_sigma)
     lo, hi = h1.joint_limits[:, 0], h1.joint_limits[:, 1]
     qpos[:, 7:] = np.clip(qpos[:, 7:], lo, hi)  # hard limits, after smoothing
+    valid = tracking_errors(h1, qpos, targets, cfg) <= cfg.valid_max_error  # before the ground shift: targets' frame
     qpos[:, 2] += ground_offsets(sole_heights(h1, qpos), targets.stance, cfg.smoothing_sigma)
     meta = {
         "source": motion.source,
         "source_sha256": _source_hash(motion.source),
         "source_start_frame": start,
+        "source_fps": motion.fps,
         "config": cfg.to_json(),
         "config_sha256": hashlib.sha256(cfg.to_json().encode()).hexdigest(),
         "scale": targets.scale,
@@ -106,7 +121,8 @@ def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | No
         "human_height": targets.human_height,
         "backend": cfg.backend,
     }
-    return RobotMotion.from_qpos(qpos, motion.fps, contacts=targets.stance, valid=np.ones(qpos.shape[0], bool), meta=meta)
+    meta["invalid_frames"] = int((~valid).sum())
+    return RobotMotion.from_qpos(qpos, motion.fps, contacts=targets.stance, valid=valid, meta=meta)
 
 
 def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model) -> Array:

@@ -1,6 +1,6 @@
 """Scaled keypoint and orientation targets for the robot, from a source motion.
 
-Pure functions over arrays: a :class:`~motionkit.skeleton.Motion` in, a
+Pure functions over arrays: a :class:`~motionkit.motion.Motion` in, a
 :class:`Targets` record out (T frames, K targets of the config).
 """
 
@@ -12,11 +12,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import RetargetError
+from motionkit.measure import human_height
+from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig
 from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet
 from motionkit.robot import FOOT_SOLE_DEPTH, H1Model
 from motionkit.rotations import frame_from_y_z, quat_from_axis_angle, quat_mul, quat_rotate
-from motionkit.skeleton import Motion, human_height
 
 Array = NDArray[np.float64]
 
@@ -49,23 +50,42 @@ def human_leg_length(motion: Motion) -> float:
     )
 
 
-def source_frames(motion: Motion) -> dict[str, Array]:
+def source_frames(motion: Motion, trunk_up: str = "neck", toe_down_gain: float = 0.0) -> dict[str, Array]:
     """Orientation frames (T, 4) built from keypoint geometry (robot axes: x fwd, y left, z up)."""
     c = motion.canonical
     hip_c = 0.5 * (c("left_hip") + c("right_hip"))
     up = np.array([0.0, 0.0, 1.0])
+    if trunk_up not in ("neck", "spine"):
+        raise RetargetError(f"trunk_up must be 'neck' or 'spine', not {trunk_up!r}")
+    trunk = (c("neck") if trunk_up == "neck" else c("spine")) - hip_c
     frames = {
-        "pelvis": frame_from_y_z(c("left_hip") - c("right_hip"), c("spine") - hip_c),
-        "torso": frame_from_y_z(c("left_shoulder") - c("right_shoulder"), c("neck") - c("spine")),
+        "pelvis": frame_from_y_z(c("left_hip") - c("right_hip"), trunk),
+        "torso": frame_from_y_z(
+            c("left_shoulder") - c("right_shoulder"), c("neck") - (hip_c if trunk_up == "neck" else c("spine"))
+        ),
     }
     for side in ("left", "right"):
         d = c(f"{side}_toe") - c(f"{side}_ankle")
-        frames[f"{side}_foot"] = _foot_frame(d, up)
+        frames[f"{side}_foot"] = _foot_frame(d, up, toe_down_gain)
     return frames
 
 
-def _foot_frame(d: Array, up: Array) -> Array:
-    """Foot frame: yaw from the ankle->toe direction; pitch relative to its median (neutral) pitch."""
+def neutral_correction(frames: dict[str, Array], frame: int) -> dict[str, Array]:
+    """Per frame kind, the (4,) rotation that takes frame ``frame`` (a neutral stance) to upright
+    in its own heading: right-multiplying a target by it makes that stance give an upright H1."""
+    from motionkit.rotations import quat_conj, yaw_of, yaw_quat
+
+    out = {}
+    for k, q in frames.items():
+        q0 = q[frame]
+        heading = yaw_quat(np.asarray(yaw_of(q0)))
+        out[k] = quat_mul(quat_conj(q0), heading)
+    return out
+
+
+def _foot_frame(d: Array, up: Array, toe_down_gain: float = 0.0) -> Array:
+    """Foot frame: yaw from the ankle->toe direction; pitch relative to its median (neutral) pitch,
+    toe-down pitch (positive) scaled by ``toe_down_gain``."""
     horiz = np.linalg.norm(d[:, :2], axis=-1)
     yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
     ok = horiz > 0.5 * np.linalg.norm(d, axis=-1)  # toe pointing steeply down: heading ill-defined
@@ -74,13 +94,41 @@ def _foot_frame(d: Array, up: Array) -> Array:
         yaw = np.interp(idx, idx[ok], yaw[ok])
     pitch = np.arctan2(-d[:, 2], np.linalg.norm(d[:, :2], axis=-1))
     pitch = pitch - np.median(pitch)
+    pitch = np.where(pitch > 0, toe_down_gain * pitch, pitch)
     qy = quat_from_axis_angle(up, yaw)
     qp = quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), pitch)
     return quat_mul(qy, qp)
 
 
-def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> Targets:
-    """Scaled robot targets for every frame of ``motion`` (see module doc)."""
+def human_arm_length(motion: Motion) -> float:
+    """Median shoulder-elbow plus elbow-wrist distance of both arms (m)."""
+    c = motion.canonical
+    d = lambda a, b: float(np.median(np.linalg.norm(c(a) - c(b), axis=-1)))
+    return 0.5 * sum(d(f"{s}_shoulder", f"{s}_elbow") + d(f"{s}_elbow", f"{s}_wrist") for s in ("left", "right"))
+
+
+def rerooted_arms(motion: Motion, hip_t: Array, torso_q: Array) -> dict[str, Array]:
+    """Shoulder, elbow and wrist targets (T, 3) of both arms: the H1's shoulders on the human trunk frame,
+    the human's shoulder-to-elbow and shoulder-to-wrist vectors scaled by the arm-length ratio."""
+    from motionkit.robot import arm_geometry
+
+    geo = arm_geometry()
+    k = geo.arm_length / human_arm_length(motion)
+    c = motion.canonical
+    out: dict[str, Array] = {}
+    for side in ("left", "right"):
+        sh = hip_t + quat_rotate(torso_q, np.broadcast_to(geo.shoulder_from_hip_center_b[side], hip_t.shape))
+        out[f"{side}_shoulder"] = sh
+        for j in ("elbow", "wrist"):
+            out[f"{side}_{j}"] = sh + k * (c(f"{side}_{j}") - c(f"{side}_shoulder"))
+    return out
+
+
+def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dict[str, Array] | None = None) -> Targets:
+    """Scaled robot targets for every frame of ``motion`` (see module doc).
+
+    ``neutral`` (from :func:`neutral_correction` on the take's T-pose) makes the human's neutral
+    stance give upright robot frames."""
     if motion.mapping is None:
         raise RetargetError(f"{motion.source}: the skeleton has no mapping to canonical joints")
     if motion.num_frames < 2:
@@ -119,7 +167,13 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> Targets:
         kp[n] = leg_point(c(n))
     for n in ("left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "head"):
         kp[n] = body_point(c(n))
-    frames = source_frames(motion)
+    frames = source_frames(motion, cfg.trunk_up, cfg.toe_down_gain)
+    if neutral is not None:
+        frames = {k: quat_mul(q, np.broadcast_to(neutral[k], q.shape)) if k in neutral else q for k, q in frames.items()}
+    if cfg.arms == "shoulder":
+        kp.update(rerooted_arms(motion, hip_t, frames["torso"]))
+    elif cfg.arms != "hips":
+        raise RetargetError(f"arms must be 'shoulder' or 'hips', not {cfg.arms!r}")
     t = motion.num_frames
     ident = np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
     pos = np.zeros((t, len(cfg.targets), 3))
@@ -133,7 +187,7 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> Targets:
             p[:, 2] = np.maximum(p[:, 2], FOOT_SOLE_DEPTH)  # never below the floor
             if cfg.contact.lock:
                 side = 0 if tgt.source.startswith("left") else 1
-                p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cfg.contact.blend_frames)
+                p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cfg.contact.blend_frames, cfg.contact.hold_frames)
         pos[:, k] = p
         quat[:, k] = q
     return Targets(pos, quat, stance, float(scale), float(leg_scale), float(height), kp)

@@ -1,0 +1,37 @@
+"""Loading checkpoints safely: ``torch.load(weights_only=True)`` (tensors and plain values only).
+
+Checkpoints are written by :meth:`gad.runner.OnPolicyRunner.save` with tensors, numbers, strings,
+lists and dicts only, so they load without unpickling arbitrary objects.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from gad.errors import CheckpointError
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    """The checkpoint dict at ``path``; :class:`CheckpointError` with the reason otherwise."""
+    p = Path(path)
+    if not p.is_file():
+        raise CheckpointError(f"{p}: no such checkpoint")
+    try:
+        ck = torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises several types for truncated, foreign or unsafe files
+        raise CheckpointError(
+            f"{p}: not a readable gad checkpoint ({type(e).__name__}: {str(e).splitlines()[0][:200]})"
+        ) from None
+    if not isinstance(ck, dict) or "model" not in ck or "meta" not in ck:
+        raise CheckpointError(f"{p}: not a gad checkpoint (no model/meta entries)")
+    return ck
+
+
+def checkpoint_kind(ck: dict) -> str:
+    """``teacher`` or ``student``."""
+    kind = ck["meta"].get("kind", "teacher")
+    if kind not in ("teacher", "student"):
+        raise CheckpointError(f"unknown checkpoint kind {kind!r}")
+    return kind

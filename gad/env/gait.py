@@ -1,0 +1,41 @@
+"""The phase clock of the teacher's gait terms (humanoid-gym's reference, as the paper uses it).
+
+Left foot in stance while sin(2 pi phase) >= 0, right while < 0, both in the double-support band
+|sin| < 0.1 and whenever the command asks to stand still. The reference joint pose swings the
+swinging leg's hip pitch, knee and ankle (amplitude a, 2a, a) so the foot stays parallel to the pelvis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from motionkit.robot import joint_ids
+
+Array = NDArray[np.float64]
+
+_LEFT = joint_ids("left_hip_pitch", "left_knee", "left_ankle")
+_RIGHT = joint_ids("right_hip_pitch", "right_knee", "right_ankle")
+DOUBLE_SUPPORT = 0.1
+"""|sin(2 pi phase)| below this is double support."""
+
+
+def gait_phase(step_count: NDArray[np.int64], dt: float, cycle_time: float) -> Array:
+    """(N,) phase in [0, 1) of each env's clock (it restarts at every reset)."""
+    return np.asarray((step_count * dt / cycle_time) % 1.0, dtype=np.float64)
+
+
+def stance_and_reference(phase: Array, standing: NDArray[np.bool_], q_default: Array, amplitude: float) -> tuple[Array, Array]:
+    """Stance mask (N, 2) (1 = stance, left first) and reference joint positions (N, 19)."""
+    s = np.sin(2 * np.pi * phase)
+    stance = np.stack([s >= 0, s < 0], -1).astype(float)
+    still = (np.abs(s) < DOUBLE_SUPPORT) | standing
+    stance[still] = 1.0
+    swing_l = np.minimum(s, 0.0)[:, None]  # <= 0 while the left leg swings
+    swing_r = np.maximum(s, 0.0)[:, None]  # >= 0 while the right leg swings
+    shape = amplitude * np.array([1.0, -2.0, 1.0])
+    ref = np.tile(q_default, (len(phase), 1))
+    ref[:, _LEFT] += swing_l * shape
+    ref[:, _RIGHT] -= swing_r * shape
+    ref[still] = q_default
+    return stance, ref

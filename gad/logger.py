@@ -1,0 +1,89 @@
+"""Training logs: one row per iteration to CSV (always) and TensorBoard (when installed).
+
+The runner hands each iteration's flat ``{name: number}`` row to :class:`RunLogger`;
+the logger owns the files (rsl_rl's runner / logger split).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import IO
+
+
+class RunLogger:
+    """Appends rows to ``log_dir/log.csv`` (a resumed run continues the file) and to TensorBoard events.
+
+    The CSV's columns are fixed by the first row written (plus ``columns``); later rows may lack
+    some (empty cells) and extra keys are ignored, so the file stays rectangular.
+    """
+
+    def __init__(self, log_dir: str | Path, columns: tuple[str, ...] = (), tensorboard: bool = True) -> None:
+        self.dir = Path(log_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.dir / "log.csv"
+        self.columns = columns
+        self._file: IO[str] | None = None
+        self._writer: csv.DictWriter | None = None
+        self._tb = None
+        if tensorboard:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+            except ImportError:  # the tensorboard package is optional
+                self._tb = None
+            else:
+                self._tb = SummaryWriter(str(self.dir / "tb"))
+
+    def _open(self, row: dict[str, float]) -> csv.DictWriter:
+        if self._writer is not None:
+            return self._writer
+        existing: list[str] | None = None
+        if self.path.is_file() and self.path.stat().st_size > 0:
+            with open(self.path, newline="") as f:
+                existing = next(csv.reader(f), None)
+        self._file = open(self.path, "a", newline="")
+        fields = existing or sorted(set(row) | set(self.columns))
+        self._writer = csv.DictWriter(self._file, fieldnames=fields, extrasaction="ignore")
+        if existing is None:
+            self._writer.writeheader()
+        return self._writer
+
+    def write(self, row: dict[str, float], step: int) -> None:
+        """One iteration: CSV row, and every finite number as a TensorBoard scalar at ``step`` (env steps)."""
+        self._open(row).writerow(row)
+        assert self._file is not None
+        self._file.flush()
+        if self._tb is not None:
+            for k, v in row.items():
+                if isinstance(v, int | float) and math.isfinite(v):
+                    self._tb.add_scalar(_tb_name(k), v, step)
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file, self._writer = None, None
+        if self._tb is not None:
+            self._tb.close()
+            self._tb = None
+
+
+def _tb_name(key: str) -> str:
+    """Group TensorBoard tags: episode terms, shaping rewards, losses, timing."""
+    for prefix, group in (("ep_rew_", "Episode_Reward/"), ("ep_", "Episode/"), ("shape_", "Shaping/"), ("d_", "Discriminator/")):
+        if key.startswith(prefix):
+            return group + key[len(prefix) :]
+    if key in ("collect_s", "update_s", "steps_per_s", "collect_steps_per_s"):
+        return "Perf/" + key
+    return "Train/" + key
+
+
+def read_log(path: str | Path) -> dict[str, list[float]]:
+    """A log.csv as columns of floats (empty cells become NaN)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    cols: dict[str, list[float]] = {}
+    for r in rows:
+        for k, v in r.items():
+            cols.setdefault(k, []).append(float(v) if v not in ("", None) else math.nan)
+    return cols

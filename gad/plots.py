@@ -1,0 +1,116 @@
+"""Training plots: learning curves from run logs and the paper-table comparison as bars.
+
+python -m gad.plots curves runs/teacher runs/gad runs/dagger --out docs/images/learning_curves.png
+python -m gad.plots compare results.json --out docs/images/comparison.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from gad.logger import read_log
+
+CURVES = (
+    ("ep_rew_tracking_lin_vel", "linear tracking (training reading, per s of episode)"),
+    ("ep_rew_tracking_ang_vel", "angular tracking (training reading)"),
+    ("ep_length", "episode length (steps)"),
+)
+METRICS = (
+    ("lin_track", "Linear tracking ↑"),
+    ("ang_track", "Angular tracking ↑"),
+    ("survival", "Survival (of 1000) ↑"),
+    ("energy", "Energy ↓"),
+)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _smooth(y: np.ndarray, k: int = 20) -> np.ndarray:
+    """Moving average ignoring NaN (iterations without finished episodes)."""
+    ok = np.isfinite(y)
+    if ok.sum() < 2:
+        return y
+    x = np.where(ok, y, 0.0)
+    num = np.convolve(x, np.ones(k), "same")
+    den = np.convolve(ok.astype(float), np.ones(k), "same")
+    return np.where(den > 0, num / np.maximum(den, 1e-9), np.nan)
+
+
+def learning_curves(runs: dict[str, str | Path], path: str | Path) -> Path:
+    """Tracking and episode length vs environment steps for each run (``{label: run folder or log.csv}``)."""
+    from motionkit.plots import save_figure
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(CURVES), figsize=(5 * len(CURVES), 4))
+    for label, run in runs.items():
+        p = Path(run)
+        log = read_log(p / "log.csv" if p.is_dir() else p)
+        steps = np.asarray(log["steps"]) / 1e6
+        for ax, (key, _) in zip(axes, CURVES, strict=True):
+            if key in log:
+                ax.plot(steps, _smooth(np.asarray(log[key])), label=label)
+    for ax, (_, title) in zip(axes, CURVES, strict=True):
+        ax.set_xlabel("environment steps (millions)")
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def comparison_bars(
+    results: dict[str, dict[str, float]], path: str | Path, paper: dict[str, dict[str, float]] | None = None
+) -> Path:
+    """The paper's metrics as grouped bars per method (``results[method][metric]``), paper values hatched."""
+    from motionkit.plots import save_figure
+
+    plt = _pyplot()
+    methods = list(results)
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(4 * len(METRICS), 4))
+    x = np.arange(len(methods))
+    for ax, (key, title) in zip(axes, METRICS, strict=True):
+        w = 0.4 if paper else 0.7
+        ax.bar(x - (w / 2 if paper else 0), [results[m].get(key, np.nan) for m in methods], w, label="this project")
+        if paper:
+            ax.bar(x + w / 2, [paper.get(m, {}).get(key, np.nan) for m in methods], w, hatch="//", alpha=0.6, label="paper")
+        ax.set_xticks(x, methods, rotation=30, ha="right", fontsize=8)
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m gad.plots", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = p.add_subparsers(dest="what", required=True)
+    c = sub.add_parser("curves", help="learning curves of run folders")
+    c.add_argument("runs", nargs="+", help="run folders (label = folder name) or LABEL=FOLDER")
+    c.add_argument("--out", required=True)
+    b = sub.add_parser("compare", help="bars of a gad.compare --json file")
+    b.add_argument("results")
+    b.add_argument("--out", required=True)
+    a = p.parse_args(argv)
+    if a.what == "curves":
+        runs = dict(r.split("=", 1) if "=" in r else (Path(r).name, r) for r in a.runs)
+        print(f"wrote {learning_curves(runs, a.out)}")
+    else:
+        print(f"wrote {comparison_bars(json.loads(Path(a.results).read_text()), a.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,263 @@
+"""Batch retargeting: one job per file, run in this process, a process pool, or Ray.
+
+A job is plain data (paths, format, the retarget options as JSON) and :func:`run_job` never
+raises: any exception becomes a failed :class:`JobResult` naming the file, so failures cross
+process boundaries as text and a batch always finishes with a summary. Outputs are skipped when
+their stamp (``<out_dir>/.motionkit/<name>.key``) records the same key: the SHA-256 of the input
+file, the resolved options, the output format and the motionkit version (not file times).
+Pool workers end with their parent (``PR_SET_PDEATHSIG`` on Linux).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from motionkit.errors import MotionkitError
+from motionkit.io_utils import atomic_write_text, sha256_file
+
+EXECUTORS = ("local", "process", "ray")
+STAMP_DIR = ".motionkit"
+
+
+@dataclass(frozen=True)
+class RetargetOptions:
+    """What the user chose for a batch (the per-file preset is resolved from the source skeleton)."""
+
+    fmt: str = "npz"
+    backend: str = "mink"
+    mapping: str | None = None
+    scale: float | None = None
+    config_file: str | None = None  # a TOML of RetargetConfig fields
+    overrides: tuple[str, ...] = ()  # key=value, nested keys with dots
+    allow_pickle: bool = False
+
+    def to_json(self) -> str:
+        from dataclasses import asdict
+
+        d = asdict(self)
+        if self.config_file:  # the content decides the output, not the path
+            d["config_file"] = sha256_file(self.config_file)
+        if self.mapping and Path(self.mapping).is_file():
+            d["mapping"] = sha256_file(self.mapping)
+        return json.dumps(d, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class Job:
+    src: str
+    out: str
+    key: str
+    options: RetargetOptions
+
+
+@dataclass(frozen=True)
+class JobResult:
+    src: str
+    out: str
+    ok: bool
+    frames: int = 0
+    seconds: float = 0.0
+    error: str = ""
+    notes: tuple[str, ...] = ()
+
+
+def config_hash(options: RetargetOptions) -> str:
+    """SHA-256 of every preset's resolved RetargetConfig under ``options`` (a file gets one of them), of the
+    options themselves and of the motionkit version: a changed default, file or override changes it."""
+    from motionkit import __version__
+    from motionkit.retarget import PRESETS
+
+    resolved = {name: resolve_config(name, options).to_json() for name in sorted(PRESETS)}
+    body = json.dumps({"options": options.to_json(), "resolved": resolved, "version": __version__}, sort_keys=True)
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def job_key(src: Path, options: RetargetOptions, cfg_hash: str | None = None) -> str:
+    """SHA-256 of the input file's content hash and :func:`config_hash`."""
+    body = json.dumps({"input": sha256_file(src), "config": cfg_hash or config_hash(options)}, sort_keys=True)
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def stamp_path(out: Path) -> Path:
+    return out.parent / STAMP_DIR / (out.name + ".key")
+
+
+def is_up_to_date(out: Path, key: str) -> bool:
+    st = stamp_path(out)
+    return out.is_file() and st.is_file() and st.read_text().strip() == key
+
+
+def resolve_config(source_name: str | None, options: RetargetOptions):
+    """The RetargetConfig for a source skeleton: preset, then the config file, then overrides, then flags."""
+    import dataclasses
+
+    from motionkit.config_io import apply_overrides, load_config_file
+    from motionkit.retarget import preset_for
+
+    cfg = preset_for(source_name)
+    if options.config_file:
+        cfg = load_config_file(options.config_file, cfg)
+    if options.overrides:
+        cfg = apply_overrides(cfg, options.overrides)
+    cfg = dataclasses.replace(cfg, backend=options.backend)
+    if options.scale is not None:
+        cfg = dataclasses.replace(cfg, scale=options.scale)
+    return cfg
+
+
+def run_job(job: Job) -> JobResult:
+    """Retarget one file and write it; never raises (the error text comes back in the result)."""
+    t0 = time.perf_counter()
+    try:
+        from motionkit.formats import write_motion
+        from motionkit.ingest import load_bvh
+        from motionkit.retarget import retarget
+
+        motion = load_bvh(job.src, mapping=job.options.mapping)
+        cfg = resolve_config(motion.mapping.name if motion.mapping else None, job.options)
+        r = retarget(motion, cfg)
+        out = Path(job.out)
+        notes: list[str] = []
+        write_motion(r, out, job.options.fmt, log=notes.append)
+        atomic_write_text(stamp_path(out), job.key + "\n")
+        return JobResult(job.src, job.out, True, r.num_frames, time.perf_counter() - t0, notes=tuple(notes))
+    except MotionkitError as exc:
+        return JobResult(job.src, job.out, False, seconds=time.perf_counter() - t0, error=str(exc))
+    except Exception as exc:  # noqa: BLE001 - a crash on one file must not end the batch
+        return JobResult(job.src, job.out, False, seconds=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
+
+
+def _die_with_parent() -> None:
+    """Pool initializer: the kernel sends SIGTERM to this worker when its parent dies (Linux)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+        except OSError:
+            pass
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+
+
+def run_jobs(jobs: list[Job], executor: str = "local", workers: int = 1, address: str | None = None) -> Iterator[JobResult]:
+    """Results as they complete (any order)."""
+    if executor not in EXECUTORS:
+        raise MotionkitError(f"unknown executor {executor!r}; choose from {', '.join(EXECUTORS)}")
+    if executor == "local" or (executor == "process" and (workers <= 1 or len(jobs) <= 1)):
+        for j in jobs:
+            yield run_job(j)
+        return
+    if executor == "process":
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(min(workers, len(jobs)), initializer=_die_with_parent) as ex:
+            futs = {ex.submit(run_job, j): j for j in jobs}
+            for f in as_completed(futs):
+                try:
+                    yield f.result()
+                except Exception as exc:  # noqa: BLE001 - a worker killed by the OS (memory, signal)
+                    j = futs[f]
+                    yield JobResult(j.src, j.out, False, error=f"worker lost: {type(exc).__name__}: {exc}")
+        return
+    yield from _run_ray(jobs, workers, address)
+
+
+def _run_ray(jobs: list[Job], workers: int, address: str | None) -> Iterator[JobResult]:
+    try:
+        import ray
+    except ImportError:
+        raise MotionkitError("the ray executor needs Ray: pip install 'motionkit[ray]'") from None
+    started = False
+    if not ray.is_initialized():
+        kw: dict = {"address": address} if address else {"num_cpus": max(1, workers)}
+        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kw)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=3, retry_exceptions=False)(run_job)
+        pending = {remote.remote(j): j for j in jobs}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            ref = done[0]
+            j = pending.pop(ref)
+            try:
+                yield ray.get(ref)
+            except Exception as exc:  # noqa: BLE001 - a task whose worker died past its retries
+                yield JobResult(j.src, j.out, False, error=f"ray task failed: {type(exc).__name__}: {exc}")
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def parse_shard(text: str | None) -> tuple[int, int] | None:
+    """'i/N' -> (i, N) with 0 <= i < N; None passes through."""
+    if text is None:
+        return None
+    parts = text.split("/")
+    try:
+        i, n = (int(p) for p in parts)
+    except ValueError:
+        raise MotionkitError(f"--shard must be i/N with integers (e.g. 0/4), got {text!r}") from None
+    if n < 1 or not 0 <= i < n:
+        raise MotionkitError(f"--shard {text}: need N >= 1 and 0 <= i < N")
+    return i, n
+
+
+def plan_jobs(srcs: list[Path], out_dir: Path, options: RetargetOptions, force: bool = False) -> tuple[list[Job], int]:
+    """Jobs for the sources whose outputs are missing or stale, and the number already up to date."""
+    from motionkit.formats import SUFFIX
+
+    jobs, skipped = [], 0
+    cfg_hash = config_hash(options)
+    for s in srcs:
+        out = out_dir / (s.stem + SUFFIX[options.fmt])
+        if not s.is_file():
+            jobs.append(Job(str(s), str(out), "", options))  # run_job reports the missing file
+            continue
+        key = job_key(s, options, cfg_hash)
+        if not force and is_up_to_date(out, key):
+            skipped += 1
+            continue
+        jobs.append(Job(str(s), str(out), key, options))
+    return jobs, skipped
+
+
+def check_writable(out_dir: Path) -> None:
+    """Raise MotionkitError unless files can be created in ``out_dir`` (a per-run unique probe)."""
+    import tempfile
+
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write_test.", dir=out_dir)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise MotionkitError(f"{out_dir}: output folder is not writable ({exc.strerror})") from None
+
+
+def run_batch(
+    srcs: list[Path],
+    out_dir: Path,
+    options: RetargetOptions,
+    executor: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    force: bool = False,
+    progress: Callable[[int, int, JobResult], None] | None = None,
+) -> tuple[list[JobResult], int]:
+    """Plan, run and collect a batch; returns (results, skipped)."""
+    check_writable(out_dir)
+    jobs, skipped = plan_jobs(srcs, out_dir, options, force)
+    results = []
+    for k, r in enumerate(run_jobs(jobs, executor, workers, address), start=1):
+        results.append(r)
+        if progress is not None:
+            progress(k, len(jobs), r)
+    return results, skipped

@@ -1,0 +1,110 @@
+"""Media commands: view, render, plot, synth, urdf."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from motionkit.errors import MotionkitError
+
+
+def cmd_view(a: argparse.Namespace) -> int:
+    from motionkit import viz
+
+    if len(a.inputs) == 1 and a.inputs[0].endswith(".rrd") and not a.out:
+        return viz.open_viewer(a.inputs[0])
+    out = a.out or "view.rrd"
+    res = viz.record_from_files(a.inputs, out, source=a.source, rollout=a.rollout)
+    print(f"wrote {out} ({res['frames']} frames, {res['seconds']:.2f} s)")
+    if a.png:
+        from motionkit import render
+
+        paths = render.render_files(a.inputs, a.png, frames=a.frames)
+        print("rendered " + ", ".join(map(str, paths)))
+    return 0
+
+
+def cmd_render(a: argparse.Namespace) -> int:
+    from motionkit import render
+
+    paths = render.render_files(a.inputs, a.out, frames=a.frames)
+    print("rendered " + ", ".join(map(str, paths)))
+    return 0
+
+
+def cmd_plot(a: argparse.Namespace) -> int:
+    from motionkit import plots
+
+    if a.what == "profile":
+        import dataclasses
+
+        from motionkit.formats import read_motion
+        from motionkit.segment import BY_ALIASES, SegmentConfig, load_segment_config
+
+        cfg = load_segment_config(a.config) if a.config else SegmentConfig()
+        if a.by not in BY_ALIASES:
+            raise MotionkitError(f"--by must be one of {sorted(BY_ALIASES)}, got {a.by!r}")
+        cfg = dataclasses.replace(cfg, by=BY_ALIASES[a.by])
+        path = plots.velocity_profile_plot(read_motion(a.input, allow_pickle=a.allow_pickle), cfg, a.out, Path(a.input).name)
+    else:
+        from motionkit.dataset import load_dataset
+
+        ds = load_dataset(a.input, a.root)
+        path = plots.amp_feature_plot(ds.amp, ds.styles, a.out)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_synth(a: argparse.Namespace) -> int:
+    from motionkit.synthetic import GaitConfig, write_gait_bvh
+
+    p = write_gait_bvh(a.out, GaitConfig(speed=a.speed, duration=a.duration, yaw_rate=a.yaw_rate))
+    print(f"wrote {p}")
+    return 0
+
+
+def cmd_urdf(a: argparse.Namespace) -> int:
+    from motionkit.robot import write_urdf
+
+    print(f"wrote {write_urdf(a.out, a.mjcf)}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    """The media commands."""
+    s = sub.add_parser("view", help="write a Rerun .rrd (or open one)")
+    s.add_argument("inputs", nargs="+", help="an .rrd to open, or motions / BVH / rollout files to record")
+    s.add_argument("--out", default=None, help="output .rrd")
+    s.add_argument("--source", default=None, help="source BVH shown beside the robot")
+    s.add_argument("--rollout", default=None, help="policy rollout npz shown as a third view")
+    s.add_argument("--png", default=None, help="also render a PNG filmstrip here")
+    s.add_argument("--frames", type=int, default=6)
+    s.set_defaults(fn=cmd_view)
+    s = sub.add_parser("render", help="PNG filmstrip of a motion with MuJoCo's renderer")
+    s.add_argument("inputs", nargs="+")
+    s.add_argument("--out", required=True)
+    s.add_argument("--frames", type=int, default=6)
+    s.set_defaults(fn=cmd_render)
+    s = sub.add_parser("plot", help="PNG plots: a take's velocity profile with the style bins, a dataset's AMP features")
+    ps = s.add_subparsers(dest="what", required=True)
+    p1 = ps.add_parser("profile", help="velocity profile of a retargeted motion, style bins shaded, clips marked")
+    p1.add_argument("input")
+    p1.add_argument("--out", required=True)
+    p1.add_argument("--by", default="velocity")
+    p1.add_argument("--config", default=None)
+    p1.add_argument("--allow-pickle", action="store_true")
+    p2 = ps.add_parser("features", help="AMP feature distributions per style of a dataset")
+    p2.add_argument("input", help="dataset id or folder")
+    p2.add_argument("--root", default="processed/datasets")
+    p2.add_argument("--out", required=True)
+    s.set_defaults(fn=cmd_plot)
+    s = sub.add_parser("synth", help="write a synthetic walking BVH")
+    s.add_argument("out")
+    s.add_argument("--speed", type=float, default=1.0)
+    s.add_argument("--duration", type=float, default=6.0)
+    s.add_argument("--yaw-rate", type=float, default=0.0)
+    s.set_defaults(fn=cmd_synth)
+    s = sub.add_parser("urdf", help="export the H1 URDF")
+    s.add_argument("out")
+    s.add_argument("--mjcf", default=None)
+    s.set_defaults(fn=cmd_urdf)

@@ -1,0 +1,188 @@
+"""Source-side commands: info, mapping, retarget, config, evaluate."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from motionkit.cli._common import expand, positive, progress
+from motionkit.errors import MotionkitError
+
+
+def _mapping_summary(m) -> str:
+    if m.mapping is None:
+        return "none (" + m.meta.get("mapping_error", "no mapping") + ")"
+    mp = m.mapping
+    how = {"shipped": f"shipped {mp.name}", "file": f"file {mp.name}"}.get(mp.origin, f"{mp.origin} {mp.name}")
+    if mp.confidence:
+        low = min(mp.confidence, key=mp.confidence.get)
+        how += f" (min confidence {mp.confidence[low]:.2f} at {low})"
+    return how
+
+
+def cmd_info(a: argparse.Namespace) -> int:
+    import numpy as np
+
+    from motionkit.ingest import load_bvh
+    from motionkit.measure import human_height, is_tpose
+    from motionkit.rotations import quat_rotate_inv, yaw_quat
+
+    m = load_bvh(a.file, mapping=a.mapping)
+    info: dict = {
+        "file": str(a.file),
+        "joints": len(m.joint_names),
+        "joint_names": list(m.joint_names),
+        "frames": m.num_frames,
+        "fps": round(m.fps, 4),
+        "duration_s": round(m.duration, 3),
+        "skeleton": m.mapping.name if m.mapping else None,
+        "mapping": _mapping_summary(m),
+        "unit_scale_m": m.mapping.unit_scale if m.mapping else None,
+        "up_axis": m.mapping.up_axis if m.mapping else None,
+        "tpose_first_frame": bool(m.mapping and is_tpose(m, 0)),
+    }
+    if m.mapping:
+        info["height_m"] = round(human_height(m), 4)
+    if m.mapping and m.num_frames >= 2:
+        pel = m.canonical("pelvis")
+        hips = m.canonical("left_hip") - m.canonical("right_hip")
+        yaw = np.arctan2(-hips[:, 0], hips[:, 1])  # heading: forward is the left-hip axis turned -90 deg about z
+        v = np.gradient(pel, 1.0 / m.fps, axis=0)
+        v_h = quat_rotate_inv(yaw_quat(yaw), v)
+        speed = np.linalg.norm(v[:, :2], axis=1)
+        info["root_speed_mps"] = {
+            "mean": round(float(speed.mean()), 4),
+            "median": round(float(np.median(speed)), 4),
+            "p95": round(float(np.percentile(speed, 95)), 4),
+            "max": round(float(speed.max()), 4),
+        }
+        info["forward_speed_median_mps"] = round(float(np.median(v_h[:, 0])), 4)
+    elif m.num_frames < 2:
+        info["root_speed_mps"] = "n/a (a single pose: speeds need at least 2 frames)"
+    if a.json:
+        print(json.dumps(info, indent=1))
+    else:
+        for k, v in info.items():
+            if k != "joint_names":
+                print(f"{k:26s} {v}")
+    return 0
+
+
+def cmd_mapping(a: argparse.Namespace) -> int:
+    from motionkit.automap import infer_mapping, mapping_toml
+    from motionkit.bvh import read_bvh
+
+    inf = infer_mapping(read_bvh(a.file), name=a.name or Path(a.file).stem)
+    print(mapping_toml(inf.mapping, (f"inferred by motionkit from {a.file}; review before use", *inf.notes)), end="")
+    return 0
+
+
+def cmd_retarget(a: argparse.Namespace) -> int:
+    from motionkit.batch import RetargetOptions, parse_shard, run_batch
+
+    workers = positive("--workers", a.workers)
+    shard = parse_shard(a.shard)
+    srcs = expand(a.src, (".bvh",))
+    if shard is not None:
+        srcs = srcs[shard[0] :: shard[1]]
+    if not srcs:
+        raise MotionkitError(f"no BVH files in {' '.join(a.src)}" + (f" for shard {a.shard}" if shard else ""))
+    opts = RetargetOptions(a.format, a.backend, a.mapping, a.scale, a.config, tuple(a.set or ()), a.allow_pickle)
+    if a.config or a.set:
+        from motionkit.batch import resolve_config
+
+        resolve_config(None, opts)  # a bad key fails now, with the list of valid ones, not once per file
+    executor = a.executor or ("process" if workers > 1 else "local")
+    t0 = time.perf_counter()
+
+    def report(k: int, n: int, r) -> None:
+        progress(k, n, Path(r.src).name, t0)
+
+    results, skipped = run_batch(srcs, Path(a.out), opts, executor, workers, a.address, a.force, report)
+    el = time.perf_counter() - t0
+    failures = [r for r in results if not r.ok]
+    frames = sum(r.frames for r in results)
+    print(
+        f"retargeted {len(results) - len(failures)} file(s), {frames} frames in {el:.1f} s ({frames / max(el, 1e-9):.0f} frames/s); "
+        f"{skipped} up to date; {len(failures)} failed -> {a.out}"
+    )
+    for r in results:
+        for note in r.notes:
+            print(f"note: {note}", file=sys.stderr)
+    for r in failures:
+        print(f"FAILED {r.src}: {r.error}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def cmd_config(a: argparse.Namespace) -> int:
+    from motionkit.batch import RetargetOptions, resolve_config
+    from motionkit.config_io import to_toml
+
+    cfg = resolve_config(a.preset, RetargetOptions(backend=a.backend, config_file=a.config, overrides=tuple(a.set or ())))
+    print(f"# RetargetConfig (preset {a.preset})\n" + to_toml(cfg), end="")
+    return 0
+
+
+def cmd_evaluate(a: argparse.Namespace) -> int:
+    from motionkit.formats import read_motion
+    from motionkit.ingest import load_bvh
+    from motionkit.retarget.quality import evaluate
+
+    motion = read_motion(a.motion, fps=a.fps)
+    source = load_bvh(a.source) if a.source else None
+    res = evaluate(motion, source, source_start=a.source_start)
+    if a.json:
+        print(json.dumps(res, indent=1))
+    else:
+        for k, v in res.items():
+            print(f"{k:28s} {v:12.5f}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    """The source-side commands."""
+    s = sub.add_parser("info", help="summary of a BVH file")
+    s.add_argument("file")
+    s.add_argument("--mapping", default=None, help="skeleton mapping name or TOML file (default: detect)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(fn=cmd_info)
+    s = sub.add_parser("mapping", help="infer a skeleton mapping (motionkit mapping suggest FILE.bvh > my.toml)")
+    ms = s.add_subparsers(dest="action", required=True)
+    m1 = ms.add_parser("suggest", help="print the inferred mapping as TOML")
+    m1.add_argument("file")
+    m1.add_argument("--name", default=None, help="mapping name (default: the file stem)")
+    s.set_defaults(fn=cmd_mapping)
+    s = sub.add_parser("retarget", help="retarget BVH files or folders to the H1")
+    s.add_argument("src", nargs="+")
+    s.add_argument("--out", required=True)
+    s.add_argument("--backend", default="mink", choices=("mink", "placo"))
+    s.add_argument("--format", default="npz", choices=("npz", "unitree-csv", "gmr-pkl", "mjlab-npz"))
+    s.add_argument("--workers", type=int, default=1, help="parallel workers (process pool, or Ray CPUs)")
+    s.add_argument("--executor", default=None, choices=("local", "process", "ray"), help="default: process if --workers > 1")
+    s.add_argument("--address", default=None, help="Ray cluster address (auto or HOST:PORT); default: a local Ray")
+    s.add_argument("--shard", default=None, help="i/N: process every N-th file starting at i (e.g. a SLURM array task)")
+    s.add_argument("--mapping", default=None)
+    s.add_argument("--scale", type=float, default=None, help="override the body scale (robot/human)")
+    s.add_argument("--config", default=None, help="TOML with RetargetConfig fields (see motionkit config show)")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config field (nested: contact.lock=false)")
+    s.add_argument("--allow-pickle", action="store_true", help="allow reading pickle inputs you trust")
+    s.add_argument("--force", action="store_true", help="redo outputs that are up to date")
+    s.set_defaults(fn=cmd_retarget)
+    s = sub.add_parser("config", help="show the resolved retarget config")
+    cs = s.add_subparsers(dest="action", required=True)
+    c1 = cs.add_parser("show")
+    c1.add_argument("--preset", default="lafan1", help="lafan1, bandai or cmu")
+    c1.add_argument("--backend", default="mink", choices=("mink", "placo"))
+    c1.add_argument("--config", default=None)
+    c1.add_argument("--set", action="append", metavar="KEY=VALUE")
+    s.set_defaults(fn=cmd_config)
+    s = sub.add_parser("evaluate", help="quality metrics of an H1 motion (ours or Unitree CSV)")
+    s.add_argument("motion")
+    s.add_argument("--source", default=None, help="source BVH (stance labels and keypoint error)")
+    s.add_argument("--source-start", type=int, default=None, help="source frame of the motion's first frame")
+    s.add_argument("--fps", type=float, default=None, help="frame rate of a CSV (default 30)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(fn=cmd_evaluate)

@@ -1,0 +1,97 @@
+"""Forward kinematics of BVH-style skeletons, vectorised over frames (structure-of-arrays kernels).
+
+Quaternions are wxyz. The kernels work on (4, J, T) / (3, J, T) arrays so every joint is one
+vectorised operation over all frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+def _qmul(a: Array, b: Array) -> Array:
+    """Hamilton product over the first axis: (4, ...) x (4, ...) -> (4, ...)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+def _qrot(q: Array, v: Array) -> Array:
+    """Rotate (3, ...) vectors by (4, ...) quaternions."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return np.stack([vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)])
+
+
+def forward_kinematics(parents: NDArray[np.int64], local_quat: Array, local_pos: Array) -> tuple[Array, Array]:
+    """World transforms of a kinematic tree, vectorised over frames.
+
+    parents (J,) in topological order (parents first), -1 for roots;
+    local_quat (T, J, 4) wxyz rotations of each joint in its parent frame;
+    local_pos (T, J, 3) or (J, 3) translation of each joint in its parent frame.
+    Returns positions (T, J, 3) and world quaternions (T, J, 4) wxyz.
+    """
+    t, j = local_quat.shape[:2]
+    lp = np.broadcast_to(local_pos, (t, j, 3))
+    pos, quat = _fk_soa(parents, np.ascontiguousarray(local_quat.transpose(2, 1, 0)), np.ascontiguousarray(lp.transpose(2, 1, 0)))
+    return pos.transpose(2, 1, 0), quat.transpose(2, 1, 0)
+
+
+def _fk_soa(parents: NDArray[np.int64], lq: Array, lp: Array) -> tuple[Array, Array]:
+    """FK on structure-of-arrays layout: lq (4, J, T), lp (3, J, T) -> (3, J, T), (4, J, T)."""
+    pos = np.empty_like(lp)
+    quat = np.empty_like(lq)
+    for k, p in enumerate(parents):
+        if p < 0:
+            pos[:, k] = lp[:, k]
+            quat[:, k] = lq[:, k]
+        else:
+            quat[:, k] = _qmul(quat[:, p], lq[:, k])
+            pos[:, k] = pos[:, p] + _qrot(quat[:, p], lp[:, k])
+    return pos, quat
+
+
+_AXIS_ROW = {"X": 1, "Y": 2, "Z": 3}
+
+
+def euler_quats_soa(order: str, ang: Array) -> Array:
+    """Intrinsic Euler (BVH order) to quaternions: ang (3, n, T) radians -> (4, n, T).
+
+    q = q_a q_b q_c for the three axis rotations; the first product has only four
+    non-zero terms, so it is written out (a third of the work of two general products).
+    """
+    half = 0.5 * ang
+    c, s = np.cos(half), np.sin(half)
+    i, j, k = (_AXIS_ROW[a] for a in order)
+    if len({i, j, k}) != 3:  # repeated axes (e.g. ZXZ): general products
+        out = None
+        for n, row in enumerate((i, j, k)):
+            q = np.zeros((4,) + ang.shape[1:])
+            q[0], q[row] = c[n], s[n]
+            out = q if out is None else _qmul(out, q)
+        assert out is not None
+        return out
+    # (c0 + s0 e_i)(c1 + s1 e_j) = c0c1 + s0c1 e_i + c0s1 e_j + s0s1 e_i e_j, with e_i e_j = sign * e_m
+    m = 6 - i - j
+    sign = 1.0 if (i, j) in ((1, 2), (2, 3), (3, 1)) else -1.0
+    ab = np.empty((4,) + ang.shape[1:])
+    ab[0] = c[0] * c[1]
+    ab[i] = s[0] * c[1]
+    ab[j] = c[0] * s[1]
+    ab[m] = sign * s[0] * s[1]
+    third = np.zeros((4,) + ang.shape[1:])
+    third[0], third[k] = c[2], s[2]
+    return _qmul(ab, third)

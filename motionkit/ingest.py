@@ -1,0 +1,130 @@
+"""BVH content -> :class:`~motionkit.motion.Motion` (metres, Z-up, wxyz), and :func:`load_bvh`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from motionkit.bvh import _POS, _ROT, UP_AXES, BvhData, read_bvh
+from motionkit.errors import SkeletonMappingError
+from motionkit.fk import _fk_soa, _qmul, euler_quats_soa
+from motionkit.mapping import SkeletonMapping, detect_mapping, resolve_mapping
+from motionkit.motion import Motion
+from motionkit.rotations import quat_from_matrix
+
+
+def bvh_to_motion(data: BvhData, unit_scale: float, up_axis: str = "y") -> Motion:
+    """Convert raw BVH content to a :class:`Motion` (metres, Z-up, wxyz)."""
+    joints = data.joints
+    t = data.num_frames
+    nj = len(joints)
+    names = tuple(j.name for j in joints)
+    parents = np.array([j.parent for j in joints], dtype=np.int64)
+    offsets = np.array([j.offset for j in joints], dtype=np.float64) * unit_scale
+    vals = np.ascontiguousarray(data.values.T)  # (C, T)
+    lq = np.zeros((4, nj, t))
+    lq[0] = 1.0
+    lp = np.repeat(offsets.T[:, :, None], t, axis=2)  # (3, J, T)
+    col = 0
+    by_order: dict[str, tuple[list[int], list[int]]] = {}
+    for k, jt in enumerate(joints):
+        rot_cols = [col + n for n, c in enumerate(jt.channels) if c in _ROT]
+        if rot_cols:
+            order = "".join(_ROT[jt.channels[c - col]] for c in rot_cols)
+            ks, cs = by_order.setdefault(order, ([], []))
+            ks.append(k)
+            cs.extend(rot_cols)
+        for n, c in enumerate(jt.channels):
+            if c in _POS:
+                lp[_POS[c], k] = vals[col + n] * unit_scale
+        col += len(jt.channels)
+    for order, (ks, cs) in by_order.items():
+        ang = np.deg2rad(vals[cs]).reshape(len(ks), 3, t).transpose(1, 0, 2)
+        lq[:, ks] = euler_quats_soa(order, ang)
+    pos, quat = _fk_soa(parents, lq, lp)
+    conv = UP_AXES[up_axis]
+    conv_q = quat_from_matrix(conv)
+    pos_w = np.einsum("ab,bjt->tja", conv, pos)
+    quat_w = _qmul(conv_q.reshape(4, 1, 1), quat)
+    quat_w = quat_w * np.where(quat_w[0] < 0, -1.0, 1.0)
+    return Motion(
+        joint_names=names,
+        parents=parents,
+        fps=nominal_fps(1.0 / data.frame_time),
+        offsets=offsets @ conv.T,
+        positions_w=pos_w,
+        quats_w=np.ascontiguousarray(quat_w.transpose(2, 1, 0)),
+        source=data.path,
+    )
+
+
+def nominal_fps(fps: float) -> float:
+    """The nominal frame rate: BVH frame times are rounded (0.0333333 s), so 30.0003 Hz means 30 Hz."""
+    r = round(fps)
+    return float(r) if r > 0 and abs(fps - r) < 1e-3 * fps else float(fps)
+
+
+def choose_mapping(data: BvhData, mapping: str | Path | SkeletonMapping | None = None) -> SkeletonMapping:
+    """The mapping of a parsed file: the one given (name, file or object); else a shipped one whose
+    joints are all present (its unit re-inferred when it would not give a human height); else one
+    inferred from names and topology. Raises SkeletonMappingError (listing candidates) when none holds."""
+    import dataclasses
+
+    from motionkit.automap import HUMAN_HEIGHT, fit_units, infer_mapping, standing_height
+
+    names = [j.name for j in data.joints]
+    if mapping is not None:
+        return resolve_mapping(mapping, names, data.path)
+    try:
+        m = detect_mapping(names, data.path)
+    except SkeletonMappingError:
+        return infer_mapping(data).mapping
+    lo, hi = HUMAN_HEIGHT
+    if not lo <= standing_height(data, m) <= hi:
+        unit, scale, h = fit_units(data, m)
+        m = dataclasses.replace(
+            m,
+            unit_scale=scale,
+            origin="shipped, unit inferred",
+            description=f"{m.description}; unit {unit} inferred (height {h:.2f} m)",
+        )
+    return m
+
+
+def load_bvh(
+    path: str | Path,
+    *,
+    mapping: str | Path | SkeletonMapping | None = None,
+    unit_scale: float | None = None,
+    up_axis: str | None = None,
+) -> Motion:
+    """Read a BVH file into a :class:`Motion`; any valid BVH loads.
+
+    The mapping to the canonical joints (and with it the unit scale and up axis) is the one
+    given, a shipped one that fits, or one inferred automatically (:func:`choose_mapping`).
+    When no mapping can be had, the raw motion still loads with ``mapping=None`` (the reason is
+    in ``meta["mapping_error"]``), in the unit and up axis inferred from its geometry unless
+    ``unit_scale`` / ``up_axis`` are given; the stages that need canonical joints then say so.
+    """
+    data = read_bvh(path)
+    meta: dict = {}
+    m: SkeletonMapping | None
+    try:
+        m = choose_mapping(data, mapping)
+    except SkeletonMappingError as exc:
+        if mapping is not None:
+            raise
+        m = None
+        meta["mapping_error"] = str(exc)
+    if m is not None:
+        scale, up = m.unit_scale, m.up_axis
+    else:
+        from motionkit.automap import infer_units
+
+        unit, scale, up = infer_units(data)
+        meta["units_inferred"] = unit
+    scale = unit_scale if unit_scale is not None else scale
+    up = up_axis if up_axis is not None else up
+    motion = bvh_to_motion(data, scale, up)
+    return Motion(**{**motion.__dict__, "mapping": m, "meta": meta})

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The paper's six students from one teacher, one after another, each for the same wall time, then both
+# comparison tables (gad.compare) and the plots. Resumable: a method whose run folder has last.pt at its
+# time budget is skipped; kill and rerun at will.
+#   bash scripts/train_students.sh TEACHER.pt DATASET_ID [MINUTES] [RUNS_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+teacher="$1"; dataset="$2"; minutes="${3:-30}"; runs="${4:-runs/students}"
+. .venv/bin/activate 2>/dev/null || true
+mkdir -p "$runs"
+for m in gad gad-sd dagger sd-motion sd-full dagger-style; do
+  if [ -f "$runs/$m/done" ]; then echo "skip $m (done)"; continue; fi
+  resume=(); [ -f "$runs/$m/last.pt" ] && resume=(--resume "$runs/$m/last.pt")
+  echo "== $m ($minutes min)"
+  nice -n 5 python -m gad.train --method "$m" --teacher "$teacher" --dataset "$dataset" --envs 128 \
+    --time-limit "$((minutes * 60))" --log-dir "$runs/$m" "${resume[@]}" > "$runs/$m.log" 2>&1
+  touch "$runs/$m/done"
+done
+python -m gad.compare "$teacher" "$runs"/{dagger,gad-sd,sd-motion,sd-full,dagger-style,gad}/last.pt --json "$runs/compare.json" | tee "$runs/compare.txt"
+python -m gad.plots curves "teacher=$(dirname "$teacher")" "$runs"/{gad,gad-sd,dagger,sd-motion,sd-full,dagger-style} --out "$runs/learning_curves.png"
+python -m gad.plots compare "$runs/compare.json" --out "$runs/comparison.png"

@@ -1,0 +1,96 @@
+"""Every plot is produced from synthetic data: a non-empty PNG whose axes carry labels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+
+def _png_size(path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def _labels_of_last_figure(monkeypatch):
+    """Capture the labelled axes of the figures the plot functions save."""
+    import matplotlib.figure
+
+    seen: list[list[tuple[str, str]]] = []
+    real = matplotlib.figure.Figure.savefig
+
+    def spy(self, *a, **k):
+        seen.append([(ax.get_xlabel(), ax.get_ylabel() or ax.get_title()) for ax in self.axes])
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", spy)
+    return seen
+
+
+def _motion():
+    from motionkit.robot_motion import RobotMotion
+    from motionkit.rotations import yaw_quat
+
+    t = np.arange(300) / 30.0
+    v = np.where(t < 5, 0.6, 1.5)
+    x = np.concatenate([[0.0], np.cumsum(v[:-1]) / 30.0])
+    pos = np.stack([x, np.zeros_like(x), np.full_like(x, 1.0)], -1)
+    return RobotMotion(
+        30.0, pos, yaw_quat(np.zeros_like(t)), 0.2 * np.sin(t)[:, None] * np.ones(19), contacts=np.ones((300, 2), bool)
+    )
+
+
+def test_velocity_profile_plot(tmp_path, monkeypatch):
+    from motionkit.plots import velocity_profile_plot
+    from motionkit.segment import SegmentConfig
+
+    seen = _labels_of_last_figure(monkeypatch)
+    p = velocity_profile_plot(_motion(), SegmentConfig(), tmp_path / "profile.png")
+    w, h = _png_size(p)
+    assert w > 500 and h > 400 and p.stat().st_size > 10_000
+    assert all(y for _, y in seen[-1]) and seen[-1][-1][0] == "time (s)"
+
+
+def test_amp_feature_plot_and_cli(tmp_path, monkeypatch, capsys):
+    from motionkit.cli import main
+    from motionkit.dataset import build_dataset, input_entry
+    from motionkit.formats import write_motion
+    from motionkit.segment import SegmentConfig
+
+    seen = _labels_of_last_figure(monkeypatch)
+    e = input_entry(write_motion(_motion(), tmp_path / "m.npz"))
+    ds = build_dataset([e], SegmentConfig(min_duration_s=1.0), root=tmp_path / "ds")
+    assert main(["plot", "features", str(ds.path), "--out", str(tmp_path / "f.png")]) == 0
+    assert _png_size(tmp_path / "f.png")[0] > 500 and all(x and y for x, y in seen[-1])
+    assert main(["plot", "profile", str(tmp_path / "m.npz"), "--out", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").stat().st_size > 10_000
+
+
+def test_learning_curves_and_comparison_bars(tmp_path, monkeypatch):
+    from gad.logger import RunLogger
+    from gad.plots import comparison_bars, learning_curves
+
+    seen = _labels_of_last_figure(monkeypatch)
+    for name in ("teacher", "gad"):
+        log = RunLogger(tmp_path / name, tensorboard=False)
+        for i in range(1, 40):
+            log.write(
+                {
+                    "steps": i * 1000,
+                    "ep_length": 10.0 * i,
+                    "ep_rew_tracking_lin_vel": 0.1 * i,
+                    "ep_rew_tracking_ang_vel": 0.05 * i,
+                },
+                i,
+            )
+        log.close()
+    p = learning_curves({"teacher": tmp_path / "teacher", "gad": tmp_path / "gad"}, tmp_path / "curves.png")
+    assert _png_size(p)[0] > 800 and all(x for x, _ in seen[-1])
+    res = {
+        "Teacher": {"lin_track": 3.0, "ang_track": 2.0, "survival": 900, "energy": 0.01},
+        "GAD": {"lin_track": 2.0, "ang_track": 1.8, "survival": 850, "energy": 0.005},
+    }
+    q = comparison_bars(res, tmp_path / "bars.png", paper={"Teacher": {"lin_track": 7.4}})
+    assert _png_size(q)[0] > 800 and all(t for _, t in seen[-1])

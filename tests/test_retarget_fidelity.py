@@ -1,0 +1,76 @@
+"""Retarget fidelity on locomotion with a known foot height profile (the synthetic walker), and the
+alignment facts every output keeps (first source frame, nominal fps, T-pose trim switch)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from motionkit.ingest import load_bvh
+from motionkit.retarget import preset_for, retarget
+from motionkit.retarget.quality import evaluate, human_foot_heights
+from motionkit.synthetic import GaitConfig, write_gait_bvh
+
+
+@pytest.fixture(scope="module")
+def walk(tmp_path_factory):
+    p = write_gait_bvh(tmp_path_factory.mktemp("walk") / "walk.bvh", GaitConfig(speed=1.2, duration=6.0))
+    m = load_bvh(p)
+    return m, retarget(m)
+
+
+def test_swing_height_is_kept_and_the_trunk_upright(walk):
+    m, r = walk
+    q = evaluate(r, m)
+    assert q["human_clearance_p90_m"] > 0.02  # the walker lifts its feet: the profile is known and nonzero
+    assert q["clearance_p90_m"] >= 0.8 * q["human_clearance_p90_m"]
+    assert q["trunk_pitch_err_deg"] <= 3.0 and q["trunk_roll_err_deg"] <= 3.0
+    assert q["penetration_max_m"] < 0.01 and q["limit_violations"] == 0
+
+
+def test_holding_the_stance_foot_in_place_while_it_lifts_cuts_skimming(walk):
+    """Kills the horizontal hold: without it the foot slides along the floor as it lifts and sets down."""
+    m, r = walk
+    base = preset_for("lafan1")
+    no_hold = dataclasses.replace(base, contact=dataclasses.replace(base.contact, hold_frames=0))
+    a, b = evaluate(r, m), evaluate(retarget(m, no_hold), m)
+    assert a["skim_frac"] < b["skim_frac"] and a["slide_geom_mps"] < b["slide_geom_mps"]
+
+
+def test_human_foot_heights_follow_the_lower_of_heel_and_toe(walk):
+    m, _ = walk
+    h = human_foot_heights(m, 1.0)
+    a = m.canonical("left_ankle")[:, 2]
+    t = m.canonical("left_toe")[:, 2]
+    from motionkit.retarget.contacts import floor_level
+
+    np.testing.assert_allclose(h[:, 0], np.maximum(np.minimum(a - floor_level(a), t - floor_level(t)), 0))
+
+
+def test_toe_off_does_not_drive_the_toe_into_the_floor(walk):
+    """The H1 foot copies toe-up pitch only: in late stance the foot stays flat, its front at or above the floor."""
+    m, r = walk
+    from motionkit.retarget.quality import robot_kinematics
+
+    kin = robot_kinematics(r)
+    assert kin.feet_low.min() > -1e-6
+    toe_down = dataclasses.replace(preset_for("lafan1"), toe_down_gain=1.0)
+    q_flat, q_down = evaluate(r, m), evaluate(retarget(m, toe_down), m)
+    assert q_flat["clearance_p90_m"] > q_down["clearance_p90_m"]
+
+
+def test_trunk_target_from_the_neck_is_upright_where_the_spine_frame_leans(walk):
+    m, r = walk
+    lean = dataclasses.replace(preset_for("lafan1"), trunk_up="spine")
+    assert evaluate(r, m)["trunk_pitch_err_deg"] < evaluate(retarget(m, lean), m)["trunk_pitch_err_deg"]
+
+
+def test_alignment_facts_and_tpose_switch(walk):
+    m, r = walk
+    assert m.fps == 30.0  # nominal: the file's frame time is 0.0333333 s
+    start = r.meta["source_start_frame"]
+    assert start > 0 and r.num_frames == m.num_frames - start and r.meta["source_fps"] == 30.0
+    keep = retarget(m, dataclasses.replace(preset_for("lafan1"), skip_tpose=False))
+    assert keep.meta["source_start_frame"] == 0 and keep.num_frames == m.num_frames

@@ -1,0 +1,80 @@
+"""Structure rules that keep the packages readable: motionkit never imports gad, no module-level import
+cycle, no function longer than 80 lines."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("motionkit", "gad")
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for f in (ROOT / pkg).rglob("*.py"):
+            rel = f.relative_to(ROOT).with_suffix("")
+            parts = list(rel.parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = f
+    return out
+
+
+def _imports(tree: ast.AST, top_level_only: bool) -> set[str]:
+    nodes = tree.body if top_level_only else list(ast.walk(tree))  # type: ignore[attr-defined]
+    out: set[str] = set()
+    for n in nodes:
+        if isinstance(n, ast.Import):
+            out |= {a.name for a in n.names}
+        elif isinstance(n, ast.ImportFrom) and n.module and n.level == 0:
+            out.add(n.module)
+            out |= {f"{n.module}.{a.name}" for a in n.names}
+    return out
+
+
+def test_motionkit_never_imports_gad():
+    bad = []
+    for name, f in _modules().items():
+        if name.startswith("motionkit"):
+            bad += [
+                f"{name} -> {m}" for m in _imports(ast.parse(f.read_text()), top_level_only=False) if m.split(".")[0] == "gad"
+            ]
+    assert not bad, bad
+
+
+def test_no_module_level_import_cycle():
+    mods = _modules()
+    graph = {}
+    for name, f in mods.items():
+        deps = {m for m in _imports(ast.parse(f.read_text()), top_level_only=True) if m in mods and m != name}
+        graph[name] = deps
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n: str) -> list[str] | None:
+        state[n] = 1
+        stack.append(n)
+        for d in graph[n]:
+            if state.get(d) == 1:
+                return stack[stack.index(d) :] + [d]
+            if d not in state and (c := visit(d)):
+                return c
+        stack.pop()
+        state[n] = 2
+        return None
+
+    for n in graph:
+        if n not in state:
+            cycle = visit(n)
+            assert cycle is None, " -> ".join(cycle)
+
+
+def test_no_function_over_80_lines():
+    long = []
+    for name, f in _modules().items():
+        for n in ast.walk(ast.parse(f.read_text())):
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef) and n.end_lineno - n.lineno + 1 > 80:
+                long.append(f"{name}.{n.name}: {n.end_lineno - n.lineno + 1} lines")
+    assert not long, long
