@@ -1,4 +1,5 @@
-"""Training logs: one row per iteration to CSV (always) and TensorBoard (when installed).
+"""Training logs: one row per iteration to CSV (always), TensorBoard (when installed) and
+Weights & Biases (when ``wandb`` is installed and ``$WANDB_PROJECT`` is set).
 
 The runner hands each iteration's flat ``{name: number}`` row to :class:`RunLogger`;
 the logger owns the files (rsl_rl's runner / logger split).
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from pathlib import Path
 from typing import IO
 
@@ -34,6 +36,7 @@ class RunLogger:
                 self._tb = None
             else:
                 self._tb = SummaryWriter(str(self.dir / "tb"))
+        self._wandb = _wandb_run(self.dir)
 
     def _open(self, row: dict[str, float]) -> csv.DictWriter:
         if self._writer is not None:
@@ -58,6 +61,10 @@ class RunLogger:
             for k, v in row.items():
                 if isinstance(v, int | float) and math.isfinite(v):
                     self._tb.add_scalar(_tb_name(k), v, step)
+        if self._wandb is not None:
+            self._wandb.log(
+                {_tb_name(k): v for k, v in row.items() if isinstance(v, int | float) and math.isfinite(v)}, step=step
+            )
 
     def close(self) -> None:
         if self._file is not None:
@@ -66,6 +73,21 @@ class RunLogger:
         if self._tb is not None:
             self._tb.close()
             self._tb = None
+        if self._wandb is not None:
+            self._wandb.finish()
+            self._wandb = None
+
+
+def _wandb_run(log_dir: Path):
+    """A W&B run named after the log folder when ``$WANDB_PROJECT`` is set and wandb is installed, else None."""
+    project = os.environ.get("WANDB_PROJECT")
+    if not project:
+        return None
+    try:
+        import wandb
+    except ImportError:
+        return None
+    return wandb.init(project=project, name=log_dir.name, dir=str(log_dir), resume="allow")
 
 
 def _tb_name(key: str) -> str:

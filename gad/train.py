@@ -1,7 +1,8 @@
 """``python -m gad.train``: train the teacher or a student.
 
 python -m gad.train teacher --envs 256 --time-limit 3600
-python -m gad.train --clips slow,medium,fast,back --dataset ID --teacher runs/teacher/last.pt
+python -m gad.train --clips slow,medium,fast,back            (committed teacher, the only local dataset)
+python -m gad.train --clips slow,fast --dataset ID --teacher runs/teacher/last.pt
 python -m gad.train --method dagger --teacher runs/teacher/last.pt
 torchrun --nproc_per_node 2 -m gad.train teacher --device cuda --envs 4096   (data-parallel PPO)
 
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from pathlib import Path
 
 from gad.methods import METHODS
 
@@ -47,8 +49,14 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     )
     if kind == "student":
         p.add_argument("--method", default="gad", choices=METHODS)
-        p.add_argument("--teacher", required=True, help="teacher checkpoint")
-        p.add_argument("--dataset", default=None, help="motionkit dataset id (or unique prefix) or folder")
+        p.add_argument(
+            "--teacher", default=str(PRETRAINED_TEACHER), help=f"teacher checkpoint (default: the committed {PRETRAINED_TEACHER})"
+        )
+        p.add_argument(
+            "--dataset",
+            default=None,
+            help="motionkit dataset id (or unique prefix) or folder (default: the only dataset under processed/datasets)",
+        )
         p.add_argument("--clips", default="slow,medium,fast,back", help="styles to use from the dataset")
         p.add_argument("--w-teacher", type=float, default=None)
         p.add_argument("--w-dataset", type=float, default=None)
@@ -64,6 +72,10 @@ def _positive_int(text: str) -> int:
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be positive, not {v}")
     return v
+
+
+PRETRAINED_TEACHER = Path("checkpoints/teacher_h1.pt")
+"""The teacher checkpoint committed with the project (README: how it was trained)."""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,7 +125,7 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
         tcfg = apply_overrides(dataclasses.replace(tcfg, env=tenv, run=run), a.set)
         train_teacher(tcfg, resume=a.resume)
         return
-    from gad.student import StudentConfig, train_student
+    from gad.student import USES_MOCAP, StudentConfig, train_student
 
     base = StudentConfig()
     env = dataclasses.replace(base.env, num_envs=a.envs, nthread=a.threads, seed=a.seed, backend=a.backend)
@@ -123,7 +135,23 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
             cfg = dataclasses.replace(cfg, **{name: getattr(a, flag)})
     from motionkit.config_io import apply_overrides
 
-    train_student(apply_overrides(cfg, a.set), teacher=a.teacher, dataset=a.dataset, resume=a.resume)
+    dataset = a.dataset if a.dataset is not None or cfg.method not in USES_MOCAP else default_dataset()
+    train_student(apply_overrides(cfg, a.set), teacher=a.teacher, dataset=dataset, resume=a.resume)
+
+
+def default_dataset() -> str:
+    """The only dataset under motionkit's default root; with none or several, a GadError saying what to pass."""
+    from gad.errors import GadError
+    from motionkit.dataset import DEFAULT_ROOT, list_datasets
+
+    found, _broken = list_datasets(DEFAULT_ROOT)
+    ids = [m["id"] for m in found]
+    if len(ids) == 1:
+        print(f"dataset: {ids[0]} (the only one under {DEFAULT_ROOT})")
+        return ids[0]
+    if not ids:
+        raise GadError(f"no dataset under {DEFAULT_ROOT}: make one with `motionkit segment --by velocity ...` or pass --dataset")
+    raise GadError(f"{len(ids)} datasets under {DEFAULT_ROOT} ({', '.join(ids)}): pass --dataset ID")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 from motionkit.errors import MotionkitError
 from motionkit.io_utils import atomic_write_text, sha256_file
@@ -95,14 +96,15 @@ def is_up_to_date(out: Path, key: str) -> bool:
     return out.is_file() and st.is_file() and st.read_text().strip() == key
 
 
-def resolve_config(source_name: str | None, options: RetargetOptions):
-    """The RetargetConfig for a source skeleton: preset, then the config file, then overrides, then flags."""
+def resolve_config(source_name: str | None, options: RetargetOptions, fps: float | None = None):
+    """The RetargetConfig for a source skeleton (and frame rate, for inferred mappings): preset, then the
+    config file, then overrides, then flags."""
     import dataclasses
 
     from motionkit.config_io import apply_overrides, load_config_file
     from motionkit.retarget import preset_for
 
-    cfg = preset_for(source_name)
+    cfg = preset_for(source_name, fps)
     if options.config_file:
         cfg = load_config_file(options.config_file, cfg)
     if options.overrides:
@@ -122,7 +124,7 @@ def run_job(job: Job) -> JobResult:
         from motionkit.retarget import retarget
 
         motion = load_bvh(job.src, mapping=job.options.mapping)
-        cfg = resolve_config(motion.mapping.name if motion.mapping else None, job.options)
+        cfg = resolve_config(motion.mapping.name if motion.mapping else None, job.options, motion.fps)
         r = retarget(motion, cfg)
         out = Path(job.out)
         notes: list[str] = []
@@ -147,30 +149,51 @@ def _die_with_parent() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
 
 
+T = TypeVar("T")
+R = TypeVar("R")
+
+
 def run_jobs(jobs: list[Job], executor: str = "local", workers: int = 1, address: str | None = None) -> Iterator[JobResult]:
     """Results as they complete (any order)."""
+
+    def lost(j: Job, why: str) -> JobResult:
+        return JobResult(j.src, j.out, False, error=why)
+
+    yield from parallel_map(run_job, jobs, lost, executor, workers, address)
+
+
+def parallel_map(
+    fn: Callable[[T], R],
+    items: list[T],
+    lost: Callable[[T, str], R],
+    executor: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+) -> Iterator[R]:
+    """``fn(item)`` for each item, results as they complete (any order), in this process, a process
+    pool or Ray tasks (one per item, retried on worker loss). ``fn`` must be a module-level function
+    that never raises; ``lost(item, why)`` makes the result of an item whose worker died."""
     if executor not in EXECUTORS:
         raise MotionkitError(f"unknown executor {executor!r}; choose from {', '.join(EXECUTORS)}")
-    if executor == "local" or (executor == "process" and (workers <= 1 or len(jobs) <= 1)):
-        for j in jobs:
-            yield run_job(j)
+    if executor == "local" or (executor == "process" and (workers <= 1 or len(items) <= 1)):
+        for it in items:
+            yield fn(it)
         return
     if executor == "process":
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with ProcessPoolExecutor(min(workers, len(jobs)), initializer=_die_with_parent) as ex:
-            futs = {ex.submit(run_job, j): j for j in jobs}
+        with ProcessPoolExecutor(min(workers, len(items)), initializer=_die_with_parent) as ex:
+            futs = {ex.submit(fn, it): it for it in items}
             for f in as_completed(futs):
                 try:
                     yield f.result()
                 except Exception as exc:  # noqa: BLE001 - a worker killed by the OS (memory, signal)
-                    j = futs[f]
-                    yield JobResult(j.src, j.out, False, error=f"worker lost: {type(exc).__name__}: {exc}")
+                    yield lost(futs[f], f"worker lost: {type(exc).__name__}: {exc}")
         return
-    yield from _run_ray(jobs, workers, address)
+    yield from _run_ray(fn, items, lost, workers, address)
 
 
-def _run_ray(jobs: list[Job], workers: int, address: str | None) -> Iterator[JobResult]:
+def _run_ray(fn: Callable[[T], R], items: list[T], lost: Callable[[T, str], R], workers: int, address: str | None) -> Iterator[R]:
     try:
         import ray
     except ImportError:
@@ -181,16 +204,16 @@ def _run_ray(jobs: list[Job], workers: int, address: str | None) -> Iterator[Job
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kw)
         started = True
     try:
-        remote = ray.remote(num_cpus=1, max_retries=3, retry_exceptions=False)(run_job)
-        pending = {remote.remote(j): j for j in jobs}
+        remote = ray.remote(num_cpus=1, max_retries=3, retry_exceptions=False)(fn)
+        pending = {remote.remote(it): it for it in items}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             ref = done[0]
-            j = pending.pop(ref)
+            it = pending.pop(ref)
             try:
                 yield ray.get(ref)
             except Exception as exc:  # noqa: BLE001 - a task whose worker died past its retries
-                yield JobResult(j.src, j.out, False, error=f"ray task failed: {type(exc).__name__}: {exc}")
+                yield lost(it, f"ray task failed: {type(exc).__name__}: {exc}")
     finally:
         if started:
             ray.shutdown()
@@ -226,6 +249,8 @@ def plan_jobs(srcs: list[Path], out_dir: Path, options: RetargetOptions, force: 
             skipped += 1
             continue
         jobs.append(Job(str(s), str(out), key, options))
+    # longest first: the batch ends when its last file does, so big files must not start last
+    jobs.sort(key=lambda j: -(Path(j.src).stat().st_size if Path(j.src).is_file() else 0))
     return jobs, skipped
 
 

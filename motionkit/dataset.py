@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from motionkit.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo
-from motionkit.errors import DatasetError
+from motionkit.errors import DatasetError, MotionkitError
 from motionkit.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT, TransitionBuffer, normalisation, transitions
 from motionkit.formats import motion_npz_bytes, read_motion
 from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file, umask
@@ -353,3 +353,39 @@ def input_entry(path: str | Path, allow_pickle: bool = False) -> Input:
     """(name, motion, sha256) for a motion file, as :func:`build_dataset` takes them."""
     p = Path(path)
     return p.name, read_motion(p, allow_pickle=allow_pickle), sha256_file(p)
+
+
+@dataclass(frozen=True)
+class InputRead:
+    """One file read for a build: its entry, or why it could not be read."""
+
+    path: str
+    entry: Input | None
+    error: str = ""
+
+
+def read_input(task: tuple[str, bool]) -> InputRead:
+    """``(path, allow_pickle)`` -> :class:`InputRead`; never raises (an executor task)."""
+    path, allow_pickle = task
+    try:
+        return InputRead(path, input_entry(path, allow_pickle=allow_pickle))
+    except MotionkitError as exc:
+        return InputRead(path, None, str(exc))
+    except Exception as exc:  # noqa: BLE001 - one bad file must not end the batch
+        return InputRead(path, None, f"{type(exc).__name__}: {exc}")
+
+
+def read_inputs(
+    files: list[Path], allow_pickle: bool = False, executor: str = "local", workers: int = 1, address: str | None = None
+) -> tuple[list[Input], list[tuple[str, str]]]:
+    """(entries in file order, [(file, why)] of those that failed), read in this process, a process
+    pool or Ray tasks (:func:`motionkit.batch.parallel_map`)."""
+    from motionkit.batch import parallel_map
+
+    def lost(task: tuple[str, bool], why: str) -> InputRead:
+        return InputRead(task[0], None, why)
+
+    tasks = [(str(f), allow_pickle) for f in files]
+    got = {r.path: r for r in parallel_map(read_input, tasks, lost, executor, workers, address)}
+    reads = [got[t[0]] for t in tasks]
+    return [r.entry for r in reads if r.entry is not None], [(r.path, r.error) for r in reads if r.entry is None]

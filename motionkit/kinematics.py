@@ -12,6 +12,7 @@ The result matches ``mj_kinematics`` (``xpos``, ``xquat``) to float64 round-off 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -126,11 +127,18 @@ def ancestors(tree: KinematicTree, bodies: list[int] | tuple[int, ...] | None) -
     return tuple(sorted(need))
 
 
+@functools.lru_cache(maxsize=256)
+def _skew(ax: float, ay: float, az: float) -> tuple[Array, Array]:
+    """(K, K @ K) of the cross-product matrix of an axis."""
+    k = np.array([[0.0, -az, ay], [az, 0.0, -ax], [-ay, ax, 0.0]])
+    return k, k @ k
+
+
 def _hinge_matrix(axis: Array, angle: Array) -> Array:
     """Rotation matrices (..., 3, 3) about a fixed unit axis (3,) by angles (...,) (Rodrigues)."""
     c, s = np.cos(angle)[..., None, None], np.sin(angle)[..., None, None]
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    k, kk = _skew(float(axis[0]), float(axis[1]), float(axis[2]))
+    return np.eye(3) + s * k + (1.0 - c) * kk
 
 
 def forward_kinematics(tree: KinematicTree, qpos: Array, bodies: list[int] | tuple[int, ...] | None = None) -> BodyPoses:

@@ -347,10 +347,13 @@ class FootGeometry:
         return np.min(z - self.radius, axis=-1)
 
 
-def standing_base_height(model: mujoco.MjModel, joint_pos: NDArray[np.float64]) -> NDArray[np.float64]:
+def standing_base_height(
+    model: mujoco.MjModel, joint_pos: NDArray[np.float64], tree: KinematicTree | None = None, feet: FootGeometry | None = None
+) -> NDArray[np.float64]:
     """Pelvis height at which the lowest foot point of ``joint_pos`` (..., 19) touches z = 0 (upright base).
 
     The simulator's reset height and the nominal pelvis-to-sole height of the base-height reward.
+    ``tree`` and ``feet`` (built from ``model`` when None) let a caller that resets often reuse them.
     """
     from motionkit.kinematics import KinematicTree, forward_kinematics
 
@@ -358,8 +361,8 @@ def standing_base_height(model: mujoco.MjModel, joint_pos: NDArray[np.float64]) 
     q = np.zeros((*joint_pos.shape[:-1], model.nq))
     q[..., 3] = 1.0
     q[..., 7 : 7 + NUM_JOINTS] = joint_pos
-    feet = FootGeometry.from_model(model)
-    poses = forward_kinematics(KinematicTree.from_model(model), q, list(feet.bodies))
+    feet = feet or FootGeometry.from_model(model)
+    poses = forward_kinematics(tree or KinematicTree.from_model(model), q, list(feet.bodies))
     return -np.min(feet.sole_heights(poses.pos_w, poses.rot_w), axis=-1)
 
 

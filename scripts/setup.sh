@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Create .venv and install motionkit + gad with everything the demo and the tests need.
+# Create .venv and install motionkit + gad with everything the demo and the tests need
+# (the MJX backend, extra `gpu`, is left out: its parity tests skip without it, see README).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -x .venv/bin/python ]; then
@@ -9,4 +10,4 @@ fi
 python -m pip install -q --upgrade pip
 # CPU torch first: a bare torch requirement would pull a multi-GB CUDA build.
 python -m pip install -q torch==2.13.0
-python -m pip install -q -e ".[viz,dev]"
+python -m pip install -q -e ".[viz,ray,dev]"

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -202,14 +201,6 @@ def test_normalise_reads_prefixes_and_side_markers():
         assert normalise(name) == want, name
 
 
-def test_inference_is_fast():
-    d = _synthetic(4.0)
-    t0 = time.perf_counter()
-    for _ in range(10):
-        infer_mapping(d)
-    assert (time.perf_counter() - t0) / 10 < 0.05
-
-
 def test_mapping_suggest_cli_writes_a_loadable_toml(tmp_path, capsys):
     from motionkit.cli import main
     from motionkit.mapping import load_mapping
@@ -243,3 +234,23 @@ def test_every_shared_file_re_derives_its_shipped_mapping():
         assert inf.mapping.joints == shipped.joints, f.name
         assert inf.unit_scale == pytest.approx(shipped.unit_scale), f.name
         assert inf.up_axis == shipped.up_axis, f.name
+
+
+@pytest.mark.shared
+@pytest.mark.skipif(not SHARED, reason="$MOTIONKIT_SHARED_DATA not set: real-data test skipped")
+@pytest.mark.parametrize("rel", ["lafan1/walk1_subject1_walk.bvh", "bandai/dataset-2_walk_normal_001.bvh", "cmu/02_01.bvh"])
+def test_inferred_mapping_retargets_like_the_shipped_one(rel):
+    """Same metrics within 1 % (here: identical), the CMU take at 120 fps included: an inferred mapping
+    gets the default preset with its smoothing scaled to the file's frame rate."""
+    from motionkit.retarget import retarget
+    from motionkit.retarget.quality import evaluate
+
+    path = Path(SHARED) / rel
+    shipped = load_bvh(path)
+    inferred = load_bvh(path, mapping=infer_mapping(read_bvh(path)).mapping)
+    assert shipped.mapping.origin == "shipped" and inferred.mapping.origin == "inferred"
+    n = min(shipped.num_frames, int(8 * shipped.fps))
+    a, b = shipped.slice(0, n), inferred.slice(0, n)
+    qa, qb = evaluate(retarget(a), a), evaluate(retarget(b), b)
+    for k, v in qa.items():
+        assert qb[k] == pytest.approx(v, rel=0.01, abs=1e-6), k

@@ -133,6 +133,21 @@ def test_ray_executor_matches_the_process_pool(tmp_path):
     for f in sorted((tmp_path / "pool").glob("*.npz")):
         assert (tmp_path / "ray" / f.name).read_bytes() == f.read_bytes()
     assert len(list((tmp_path / "ray").glob("*.npz"))) == 3
+    # dataset build reads its inputs on the same executors: same failure report, byte-identical dataset
+    from motionkit.cli import main
+
+    (tmp_path / "pool" / "broken.npz").write_bytes(b"not an npz")
+    (tmp_path / "seg.toml").write_text("min_duration_s = 0.5\n")
+    roots = {}
+    for ex in ("process", "ray"):
+        roots[ex] = tmp_path / f"ds_{ex}"
+        argv = ["dataset", "build", str(tmp_path / "pool"), "--root", str(roots[ex]), "--executor", ex, "--workers", "2"]
+        argv += ["--config", str(tmp_path / "seg.toml")]
+        assert main(argv) == 1  # broken.npz named, the rest built
+    files = {ex: sorted(p.relative_to(r) for p in r.rglob("*") if p.is_file()) for ex, r in roots.items()}
+    assert files["process"] == files["ray"] and any(f.name == "manifest.json" for f in files["ray"])
+    for f in files["process"]:
+        assert (roots["ray"] / f).read_bytes() == (roots["process"] / f).read_bytes()
 
 
 def test_any_exception_in_a_job_becomes_a_named_failure(tmp_path, monkeypatch):

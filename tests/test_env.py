@@ -237,3 +237,25 @@ def test_balance_aid_holds_the_robot_up_and_is_off_by_default():
         rng = np.random.default_rng(0)
         falls[scale] = sum(int((r.done & ~r.timeout).sum()) for r in (env.step(rng.normal(0, 0.3, (8, 19))) for _ in range(200)))
     assert falls[1.0] == 0 and falls[0.0] > 0
+
+
+def test_env_amp_features_are_the_dataset_features_of_its_own_rollout():
+    """Seam between gad and motionkit: a rollout recorded as a RobotMotion gives the env's features
+    (positions exactly; velocities up to the dataset's central differences)."""
+    from motionkit.features import layout_slices, motion_features
+    from motionkit.robot_motion import RobotMotion
+
+    env = H1Env(EnvConfig(num_envs=1, seed=3, random_start_step=False))
+    qs, feats = [], []
+    for t in range(60):
+        qs.append(env.qpos[0].copy())
+        feats.append(env.amp_features()[0])
+        assert not env.step(0.3 * np.sin(0.2 * t) * np.ones((1, 19))).done.any()
+    q, f_env = np.array(qs), np.array(feats)
+    f_ds = motion_features(RobotMotion(1.0 / env.dt, q[:, :3], q[:, 3:7], q[:, 7:]))
+    for name, sl in layout_slices().items():
+        err = np.abs(f_ds[1:-1, sl] - f_env[1:-1, sl])
+        if name in ("joint_pos", "roll_pitch", "root_height"):
+            assert err.max() < 1e-9, name
+        else:
+            assert np.median(err) < 0.1 * np.abs(f_env[1:-1, sl]).mean(), name

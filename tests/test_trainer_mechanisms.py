@@ -213,7 +213,7 @@ def test_non_finite_update_stops_and_keeps_the_last_good_checkpoint(tmp_path, mo
     [
         (["--method", "nope", "--teacher", "x.pt"], "invalid choice"),
         (["--method", "gad-sd", "--teacher", "missing.pt"], "no such checkpoint"),
-        (["--method", "sd-motion", "--teacher", "TEACHER"], "needs a motionkit dataset"),
+        (["--method", "sd-motion", "--teacher", "TEACHER"], "no dataset under processed/datasets"),
         (["--method", "gad", "--teacher", "TEACHER", "--dataset", "ffff"], "no dataset"),
         (["--method", "gad", "--teacher", "TEACHER", "--dataset", "DATASET", "--clips", "slow,limp"], "unknown style"),
         (["--method", "dagger", "--teacher", "CORRUPT"], "not a readable gad checkpoint"),
@@ -246,3 +246,53 @@ def test_user_errors_are_one_line_and_exit_2(args, needle, tmp_path):
     err = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
     assert needle in p.stderr and "Traceback" not in p.stderr
     assert len([ln for ln in err if ln.startswith("error") or "error:" in ln]) == 1
+
+
+def test_default_dataset_is_the_only_local_one(tmp_path, monkeypatch):
+    from gad.errors import GadError
+    from gad.train import default_dataset
+    from motionkit.dataset import build_dataset, input_entry
+    from motionkit.formats import write_motion
+    from motionkit.robot_motion import RobotMotion
+    from motionkit.rotations import yaw_quat
+    from motionkit.segment import SegmentConfig
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(GadError, match="no dataset under"):
+        default_dataset()
+    t = np.arange(120) / 30.0
+    ids = []
+    for speed in (0.6, 2.8):
+        m = RobotMotion(30.0, np.stack([speed * t, 0 * t, 1 + 0 * t], -1), yaw_quat(0 * t), np.zeros((120, 19)))
+        src = input_entry(write_motion(m, tmp_path / f"m{speed}.npz"))
+        ids.append(build_dataset([src], SegmentConfig(), root=tmp_path / "processed" / "datasets").dataset_id)
+        if len(ids) == 1:
+            assert default_dataset() == ids[0]
+    with pytest.raises(GadError, match="2 datasets"):
+        default_dataset()
+
+
+def test_reference_gait_strides_with_the_command():
+    """At vx = 0 the reference steps in place (humanoid-gym); forward, each stance hip sweeps front -> back
+    (backward: the reverse), the ankle keeps the foot level, and the reference is continuous in phase."""
+    from gad.env.gait import stance_and_reference
+    from motionkit.robot import H1_NOMINAL_POSE, joint_ids, per_joint
+
+    q0 = np.array(per_joint(H1_NOMINAL_POSE, default=0.0))
+    hip, knee, ankle = joint_ids("left_hip_pitch", "left_knee", "left_ankle")
+    phase = np.linspace(0.0, 1.0, 401)[:-1]
+    n = len(phase)
+    still = np.zeros(n, bool)
+    _, in_place = stance_and_reference(phase, still, q0, 0.17)
+    _, zero = stance_and_reference(phase, still, q0, 0.17, np.zeros(n), 0.25)
+    np.testing.assert_array_equal(zero, in_place)
+    for v, sign in ((1.0, 1.0), (-0.8, -1.0)):
+        _, ref = stance_and_reference(phase, still, q0, 0.17, np.full(n, v), 0.25)
+        d = ref - q0
+        stance = phase < 0.5  # left stance half
+        assert sign * (d[stance, hip][-1] - d[stance, hip][0]) > 0.4 * abs(v)  # hip goes back (forward walking)
+        np.testing.assert_allclose((d - (in_place - q0))[:, hip] + (d - (in_place - q0))[:, ankle], 0.0, atol=1e-12)
+        assert np.abs(np.diff(ref - in_place, axis=0)).max() < 0.02  # the stride has no jump, double support included
+        np.testing.assert_array_equal(d[:, knee], (in_place - q0)[:, knee])
+    _, standing = stance_and_reference(phase, np.ones(n, bool), q0, 0.17, np.full(n, 1.5), 0.25)
+    np.testing.assert_array_equal(standing, np.tile(q0, (n, 1)))

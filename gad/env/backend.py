@@ -91,7 +91,8 @@ class MJXBackend:
         leaves = [jax.tree_util.tree_flatten(m)[0] for m in mxs]
         treedef = jax.tree_util.tree_flatten(mx)[1]
         idx = jnp.asarray(variant)
-        batched, axes = [], []
+        batched: list = []
+        axes: list[int | None] = []
         for k, leaf in enumerate(leaves[0]):
             arrs = [np.asarray(lv[k]) for lv in leaves] if hasattr(leaf, "shape") else None
             if arrs is not None and any(a.shape != arrs[0].shape or not np.array_equal(a, arrs[0]) for a in arrs[1:]):

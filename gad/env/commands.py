@@ -68,10 +68,11 @@ class CommandCurriculum:
     """Ranges of the first iterations (clipped into the final ones)."""
     levels: int = 5
     """Widenings from ``start`` to the final ranges, in equal steps."""
-    threshold: float = 0.35
+    threshold: float = 0.5
     """Widen linear (vx, vy) or angular (wz) ranges when that tracking term (episode sum over the episode's
     maximum, so falls and the full-range commands it cannot track yet count against it) reaches this
-    fraction of its maximum."""
+    fraction of its maximum. legged_gym uses 0.8 without full-range commands; at 0.35 the ranges widened
+    while a policy still walked 0.3 m/s at a 1 m/s command, and it never learned to track speed."""
     min_iterations: int = 30
     """Iterations between two widenings of the same group (episodes must come from the current ranges)."""
     full_range_fraction: float = 0.2

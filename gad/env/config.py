@@ -109,6 +109,11 @@ class RewardConfig:
     """Gait cycle of the phase clock (s)."""
     ref_joint_scale: float = 0.17
     """Amplitude of the phase-based reference hip-pitch swing (rad)."""
+    ref_stride_gain: float = 0.25
+    """Hip-pitch sweep of the reference per m/s of commanded forward speed (rad s/m; 0 = step in place as
+    humanoid-gym's reference does). About half the step length over the leg length at a 0.8 s cycle."""
+    ref_stride_max: float = 0.5
+    """Cap of that sweep (rad)."""
     stand_still_threshold: float = 0.1
     """Commands smaller than this (norm) count as 'stand still'."""
     default_joint_deadband: float = 0.1

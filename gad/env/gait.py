@@ -3,6 +3,12 @@
 Left foot in stance while sin(2 pi phase) >= 0, right while < 0, both in the double-support band
 |sin| < 0.1 and whenever the command asks to stand still. The reference joint pose swings the
 swinging leg's hip pitch, knee and ankle (amplitude a, 2a, a) so the foot stays parallel to the pelvis.
+
+humanoid-gym's reference steps in place, and its reward for matching it then pays a robot to walk
+slowly: a policy trained with it walked 0.35 m/s at a 1 m/s command. So the reference also strides
+with the command: each hip pitch sweeps front -> back over its stance and back -> front over its swing
+by +-theta, theta = stride_gain * vx (capped at stride_max), the ankle compensating so the foot stays
+level. At vx = 0 it is humanoid-gym's reference.
 """
 
 from __future__ import annotations
@@ -25,17 +31,32 @@ def gait_phase(step_count: NDArray[np.int64], dt: float, cycle_time: float) -> A
     return np.asarray((step_count * dt / cycle_time) % 1.0, dtype=np.float64)
 
 
-def stance_and_reference(phase: Array, standing: NDArray[np.bool_], q_default: Array, amplitude: float) -> tuple[Array, Array]:
-    """Stance mask (N, 2) (1 = stance, left first) and reference joint positions (N, 19)."""
+def stance_and_reference(
+    phase: Array,
+    standing: NDArray[np.bool_],
+    q_default: Array,
+    amplitude: float,
+    vx: Array | None = None,
+    stride_gain: float = 0.0,
+    stride_max: float = 0.5,
+) -> tuple[Array, Array]:
+    """Stance mask (N, 2) (1 = stance, left first) and reference joint positions (N, 19).
+
+    ``vx`` (N,) the commanded forward speeds (m/s) that set the stride (``stride_gain`` rad per m/s)."""
     s = np.sin(2 * np.pi * phase)
     stance = np.stack([s >= 0, s < 0], -1).astype(float)
     still = (np.abs(s) < DOUBLE_SUPPORT) | standing
     stance[still] = 1.0
-    swing_l = np.minimum(s, 0.0)[:, None]  # <= 0 while the left leg swings
-    swing_r = np.maximum(s, 0.0)[:, None]  # >= 0 while the right leg swings
+    swing_l = np.where(still, 0.0, np.minimum(s, 0.0))[:, None]  # <= 0 while the left leg swings
+    swing_r = np.where(still, 0.0, np.maximum(s, 0.0))[:, None]  # >= 0 while the right leg swings
     shape = amplitude * np.array([1.0, -2.0, 1.0])
     ref = np.tile(q_default, (len(phase), 1))
     ref[:, _LEFT] += swing_l * shape
     ref[:, _RIGHT] -= swing_r * shape
-    ref[still] = q_default
+    if vx is not None and stride_gain > 0:
+        theta = np.clip(stride_gain * np.asarray(vx, dtype=np.float64), -stride_max, stride_max)
+        sweep = np.where(standing, 0.0, theta * np.cos(2 * np.pi * phase))[:, None]  # left hip: front at phase 0
+        stride = sweep * np.array([-1.0, 0.0, 1.0])  # hip pitch (negative = forward), knee, ankle (keeps the foot level)
+        ref[:, _LEFT] += stride
+        ref[:, _RIGHT] -= stride
     return stance, ref

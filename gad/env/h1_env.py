@@ -11,6 +11,7 @@ last physics step. Torch tensors come out of :meth:`H1Env.step` as a :class:`Ste
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, replace
 
 import mujoco
@@ -176,7 +177,11 @@ class H1Env:
         k = len(ids)
         joints = self.q_default + self.rng.uniform(-0.05, 0.05, (k, NUM_JOINTS))
         qpos = np.zeros((k, self.nq))
-        qpos[:, 2] = self.cfg.init_height if self.cfg.init_height is not None else standing_base_height(self.m0, joints)
+        qpos[:, 2] = (
+            self.cfg.init_height
+            if self.cfg.init_height is not None
+            else standing_base_height(self.m0, joints, self.tree, self.feet)
+        )
         qpos[:, 3:7] = yaw_quat(self.rng.uniform(-np.pi, np.pi, k))
         qpos[:, 7:] = joints
         qvel = np.zeros((k, self.nv))
@@ -222,10 +227,16 @@ class H1Env:
     def _gait(self) -> tuple[Array, Array]:
         phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
         standing = np.linalg.norm(self.commands, axis=1) < self.cfg.rewards.stand_still_threshold
-        return stance_and_reference(phase, standing, self.q_default, self.cfg.rewards.ref_joint_scale)
+        rc = self.cfg.rewards
+        return stance_and_reference(
+            phase, standing, self.q_default, rc.ref_joint_scale, self.commands[:, 0], rc.ref_stride_gain, rc.ref_stride_max
+        )
 
-    def _kinematics(self) -> Kinematics:
-        qpos, qvel = self.qpos, self.qvel
+    def _kinematics(self, ids: NDArray[np.int64] | None = None) -> Kinematics:
+        """Kinematics of all envs, or of envs ``ids`` only (rows in that order)."""
+        qpos, qvel = (self.qpos, self.qvel) if ids is None else (self.qpos[ids], self.qvel[ids])
+        sens = self.sens if ids is None else self.sens[ids]
+        n = qpos.shape[0]
         quat = qpos[:, 3:7]
         lin_w, ang_b = qvel[:, 0:3], qvel[:, 3:6]
         hq = yaw_quat(yaw_of(quat))
@@ -241,18 +252,28 @@ class H1Env:
             lin_vel_h=quat_rotate_inv(hq, lin_w),
             ang_vel_b=ang_b,
             ang_vel_w=quat_rotate(quat, ang_b),
-            gravity_b=quat_rotate_inv(quat, np.broadcast_to([0.0, 0.0, -1.0], (self.n, 3))),
+            gravity_b=quat_rotate_inv(quat, np.broadcast_to([0.0, 0.0, -1.0], (n, 3))),
             roll_pitch=roll_pitch_of(quat),
             feet_z=self.feet.sole_heights(poses.pos_w, poses.rot_w),
             sole_vel_w=site_velocities(self.tree, poses, twists, self._soles),
             feet_y_h=rel_h[:, :, 1],
-            contact_force=self.sens[:, sl.touch],
-            tau=self.sens[:, sl.torque],
+            contact_force=sens[:, sl.touch],
+            tau=sens[:, sl.torque],
         )
 
-    def amp_features(self) -> Array:
-        """(N, 47) AMP features of the current state (motionkit's definition)."""
-        qpos, qvel = self.qpos, self.qvel
+    def _refresh(self, k: Kinematics, ids: NDArray[np.int64]) -> Kinematics:
+        """``k`` with the rows of envs ``ids`` recomputed (after their reset)."""
+        fresh = self._kinematics(ids)
+        rows = {}
+        for f in dataclasses.fields(Kinematics):
+            a = getattr(k, f.name).copy()
+            a[ids] = getattr(fresh, f.name)
+            rows[f.name] = a
+        return Kinematics(**rows)
+
+    def amp_features(self, ids: NDArray[np.int64] | None = None) -> Array:
+        """(N, 47) AMP features of the current state (motionkit's definition); of envs ``ids`` only if given."""
+        qpos, qvel = (self.qpos, self.qvel) if ids is None else (self.qpos[ids], self.qvel[ids])
         ang_w = quat_rotate(qpos[:, 3:7], qvel[:, 3:6])
         return amp_features_from_state(qpos[:, 7:], qvel[:, 6:], qvel[:, :3], ang_w, qpos[:, 3:7], qpos[:, 2])
 
@@ -384,9 +405,10 @@ class H1Env:
         if len(ids) == 0:  # state unchanged since the rewards: reuse kinematics and AMP features
             self._obs_cache = self._observe(k, None if len(resampled) else gait)
             self._amp = amp_next
-        else:
-            self._obs_cache = self._observe(self._kinematics())
-            self._amp = self.amp_features()
+        else:  # only the reset envs changed
+            self._obs_cache = self._observe(self._refresh(k, ids))
+            self._amp = amp_next.copy()
+            self._amp[ids] = self.amp_features(ids)
         f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
         return StepResult(
             self._obs_cache, f32(reward), torch.as_tensor(done), torch.as_tensor(timeout), f32(amp_s), f32(amp_next), info

@@ -6,14 +6,18 @@ import argparse
 import sys
 import time
 
-from motionkit.cli._common import expand
+from motionkit.cli._common import expand, positive
 from motionkit.errors import MotionkitError
+
+
+def _ranges(ranges: dict[str, tuple[float, float]]) -> str:
+    return "  ".join(f"{k} [{lo:+.2f}, {hi:+.2f}]" for k, (lo, hi) in ranges.items())
 
 
 def cmd_segment(a: argparse.Namespace) -> int:
     import dataclasses
 
-    from motionkit.dataset import build_dataset, input_entry
+    from motionkit.dataset import build_dataset, read_inputs
     from motionkit.segment import BY_ALIASES, SegmentConfig, load_segment_config
 
     cfg = load_segment_config(a.config) if a.config else SegmentConfig()
@@ -25,12 +29,9 @@ def cmd_segment(a: argparse.Namespace) -> int:
     if not files:
         raise MotionkitError(f"no motion files in {' '.join(a.src)}")
     t0 = time.perf_counter()
-    inputs, failed = [], []
-    for f in files:
-        try:
-            inputs.append(input_entry(f, allow_pickle=a.allow_pickle))
-        except Exception as exc:  # noqa: BLE001 - one bad file must not end the batch
-            failed.append((f, exc if isinstance(exc, MotionkitError) else f"{type(exc).__name__}: {exc}"))
+    workers = positive("--workers", a.workers)
+    executor = a.executor or ("process" if workers > 1 else "local")
+    inputs, failed = read_inputs(files, a.allow_pickle, executor, workers, a.address)
     for f, why in failed:
         print(f"FAILED {f}: {why}", file=sys.stderr)
     if not inputs:
@@ -70,7 +71,7 @@ def cmd_dataset(a: argparse.Namespace) -> int:
         f"features {info.amp_version} ({info.amp_dim} values) at {info.feature_fps:g} Hz; styles binned on {info.channel}; hashes verified"
     )
     for s, v in info.styles.items():
-        print(f"  {s:10s} clips {v.clips:3d}  {v.seconds:7.1f} s  transitions {v.transitions:6d}  ranges {v.ranges}")
+        print(f"  {s:10s} clips {v.clips:3d}  {v.seconds:7.1f} s  transitions {v.transitions:6d}  " + _ranges(v.ranges))
     return 0
 
 
@@ -83,6 +84,9 @@ def seg_args(s) -> None:
     s.add_argument("--root", default="processed/datasets", help="datasets folder")
     s.add_argument("--out", default=None, help="dataset folder (default ROOT/<id>)")
     s.add_argument("--fps", type=float, default=50.0, help="AMP feature rate")
+    s.add_argument("--workers", type=int, default=1, help="parallel readers (process pool, or Ray CPUs)")
+    s.add_argument("--executor", default=None, choices=("local", "process", "ray"), help="default: process if --workers > 1")
+    s.add_argument("--address", default=None, help="Ray cluster address (auto or HOST:PORT); default: a local Ray")
 
 
 def add_parsers(sub) -> None:

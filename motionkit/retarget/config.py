@@ -176,6 +176,19 @@ PRESETS: dict[str, RetargetConfig] = {
 }
 
 
-def preset_for(source_name: str | None) -> RetargetConfig:
-    """The shipped config for a source skeleton name (LaFAN1's for unknown ones)."""
-    return PRESETS.get(source_name or "lafan1", PRESETS["lafan1"])
+PRESET_FPS = 30.0
+"""Frame rate the smoothing widths (in frames) of the default preset are tuned for."""
+
+
+def preset_for(source_name: str | None, fps: float | None = None) -> RetargetConfig:
+    """The shipped config for a source skeleton name; for an unknown one (an inferred mapping),
+    LaFAN1's with its smoothing widths scaled from 30 fps to ``fps`` (the same time span)."""
+    if source_name in PRESETS:
+        return PRESETS[source_name]
+    base = PRESETS["lafan1"]
+    if fps is None or abs(fps - PRESET_FPS) < 1e-6:
+        return base
+    k = fps / PRESET_FPS
+    return dataclasses.replace(
+        base, target_smoothing_sigma=base.target_smoothing_sigma * k, smoothing_sigma=base.smoothing_sigma * k
+    )

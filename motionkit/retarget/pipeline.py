@@ -94,7 +94,7 @@ def ground_offsets(soles: Array, stance: NDArray[np.bool_], sigma: float) -> Arr
 def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | None = None) -> RobotMotion:
     """Retarget ``motion`` (ingested BVH) to the H1. See the package doc for the steps."""
     h1 = h1 or load_h1()
-    cfg = cfg or preset_for(motion.mapping.name if motion.mapping else None)
+    cfg = cfg or preset_for(motion.mapping.name if motion.mapping else None, motion.fps)
     neutral = None
     if motion.num_frames and is_tpose(motion, 0):  # the take's T-pose is the human's neutral stance
         from motionkit.retarget.targets import neutral_correction, source_frames

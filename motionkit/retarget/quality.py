@@ -258,7 +258,9 @@ def evaluate(
     if source is not None:
         start = source_start if source_start is not None else int(motion.meta.get("source_start_frame", 0))
         source = source.slice(start, start + motion.num_frames)
-    cfg = cfg or preset_for(source.mapping.name if source is not None and source.mapping else None)
+    cfg = cfg or preset_for(
+        source.mapping.name if source is not None and source.mapping else None, source.fps if source is not None else None
+    )
     n = motion.num_frames if source is None else min(motion.num_frames, source.num_frames)
     motion = motion.slice(0, n)
     kin = robot_kinematics(motion, h1)
