@@ -2,10 +2,11 @@
 # The paper's six students from one teacher, one after another, each for the same wall time, then both
 # comparison tables (gad.compare) and the plots. Resumable: a method whose run folder has last.pt at its
 # time budget is skipped; kill and rerun at will.
-#   bash scripts/train_students.sh TEACHER.pt DATASET_ID [MINUTES] [RUNS_DIR]
+#   bash scripts/train_students.sh TEACHER.pt DATASET_ID [MINUTES] [RUNS_DIR] [TEACHER_RUN_DIR]
+# TEACHER_RUN_DIR (the teacher's --log-dir, holding its log.csv) adds the teacher to the learning curves.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-teacher="$1"; dataset="$2"; minutes="${3:-30}"; runs="${4:-runs/students}"
+teacher="$1"; dataset="$2"; minutes="${3:-30}"; runs="${4:-runs/students}"; teacher_run="${5:-}"
 . .venv/bin/activate 2>/dev/null || true
 mkdir -p "$runs"
 for m in gad gad-sd dagger sd-motion sd-full dagger-style; do
@@ -17,5 +18,6 @@ for m in gad gad-sd dagger sd-motion sd-full dagger-style; do
   touch "$runs/$m/done"
 done
 python -m gad.compare "$teacher" "$runs"/{dagger,gad-sd,sd-motion,sd-full,dagger-style,gad}/last.pt --json "$runs/compare.json" | tee "$runs/compare.txt"
-python -m gad.plots curves "teacher=$(dirname "$teacher")" "$runs"/{gad,gad-sd,dagger,sd-motion,sd-full,dagger-style} --out "$runs/learning_curves.png"
+curves=(); [ -n "$teacher_run" ] && curves=("teacher=$teacher_run")
+python -m gad.plots curves "${curves[@]}" "$runs"/{gad,gad-sd,dagger,sd-motion,sd-full,dagger-style} --out "$runs/learning_curves.png"
 python -m gad.plots compare "$runs/compare.json" --out "$runs/comparison.png"
