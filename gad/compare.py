@@ -28,6 +28,17 @@ NAMES = {
     "gad": "GAD (ours)",
 }
 
+PAPER_RESULTS: dict[str, dict[str, float]] = {
+    "teacher": {"lin_track": 7.403, "ang_track": 2.824, "survival": 925.9},
+    "dagger": {"lin_track": 3.744, "ang_track": 2.516, "survival": 506.6},
+    "gad-sd": {"lin_track": 5.679, "ang_track": 2.653, "survival": 860.3},
+    "sd-motion": {"lin_track": 4.229, "ang_track": 2.249, "survival": 813.2, "energy": 0.065},
+    "sd-full": {"lin_track": 4.665, "ang_track": 2.413, "survival": 824.1, "energy": 0.093},
+    "dagger-style": {"lin_track": 5.059, "ang_track": 2.384, "survival": 826.9, "energy": 0.079},
+    "gad": {"lin_track": 5.485, "ang_track": 2.644, "survival": 846.5, "energy": 0.081},
+}
+"""The values the paper reports (Tables distill and comparison; the distillation table has no energy)."""
+
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(

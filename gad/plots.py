@@ -103,12 +103,16 @@ def main(argv: list[str] | None = None) -> int:
     b = sub.add_parser("compare", help="bars of a gad.compare --json file")
     b.add_argument("results")
     b.add_argument("--out", required=True)
+    b.add_argument("--no-paper", action="store_true", help="leave out the paper's reported values")
     a = p.parse_args(argv)
     if a.what == "curves":
         runs = dict(r.split("=", 1) if "=" in r else (Path(r).name, r) for r in a.runs)
         print(f"wrote {learning_curves(runs, a.out)}")
     else:
-        print(f"wrote {comparison_bars(json.loads(Path(a.results).read_text()), a.out)}")
+        from gad.compare import PAPER_RESULTS
+
+        paper = None if a.no_paper else PAPER_RESULTS
+        print(f"wrote {comparison_bars(json.loads(Path(a.results).read_text()), a.out, paper)}")
     return 0
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -94,3 +96,20 @@ def test_learning_curves_and_comparison_bars(tmp_path, monkeypatch):
     }
     q = comparison_bars(res, tmp_path / "bars.png", paper={"Teacher": {"lin_track": 7.4}})
     assert _png_size(q)[0] > 800 and all(t for _, t in seen[-1])
+
+
+def test_comparison_cli_marks_the_papers_values(tmp_path, monkeypatch):
+    """``python -m gad.plots compare`` draws the paper's reported numbers beside ours unless --no-paper."""
+    import json
+
+    import gad.plots as gp
+    from gad.compare import PAPER_RESULTS
+
+    given: list = []
+    monkeypatch.setattr(gp, "comparison_bars", lambda res, path, paper=None: given.append(paper) or Path(path))
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps({"gad": {"lin_track": 1.0, "ang_track": 1.0, "survival": 500, "energy": 0.1}}))
+    assert gp.main(["compare", str(f), "--out", str(tmp_path / "b.png")]) == 0
+    assert gp.main(["compare", str(f), "--out", str(tmp_path / "b.png"), "--no-paper"]) == 0
+    assert given == [PAPER_RESULTS, None]
+    assert PAPER_RESULTS["gad"]["lin_track"] == 5.485 and PAPER_RESULTS["teacher"]["survival"] == 925.9
