@@ -62,9 +62,17 @@ def test_toe_off_does_not_drive_the_toe_into_the_floor(walk):
 
 
 def test_trunk_target_from_the_neck_is_upright_where_the_spine_frame_leans(walk):
-    m, r = walk
-    lean = dataclasses.replace(preset_for("lafan1"), trunk_up="spine")
-    assert evaluate(r, m)["trunk_pitch_err_deg"] < evaluate(retarget(m, lean), m)["trunk_pitch_err_deg"]
+    """A spine joint that sways fore and aft under an upright neck (as LaFAN1's spine frames do): the neck-based
+    trunk target keeps the robot's torso with the human trunk (hip centre -> neck); a spine-based one follows the sway."""
+    m, _ = walk
+    pos = m.positions_w.copy()
+    t = np.arange(m.num_frames) / m.fps
+    pos[:, m.index(m.mapping.joints["spine"]), 0] += 0.06 * np.sin(2 * np.pi * t / 1.5)
+    sway = dataclasses.replace(m, positions_w=pos)
+    base = preset_for("lafan1")
+    neck = evaluate(retarget(sway, base), sway)["trunk_pitch_err_deg"]
+    spine = evaluate(retarget(sway, dataclasses.replace(base, trunk_up="spine")), sway)["trunk_pitch_err_deg"]
+    assert neck <= 3.0 and spine > neck + 1.0
 
 
 def test_alignment_facts_and_tpose_switch(walk):
