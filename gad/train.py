@@ -150,7 +150,11 @@ def default_dataset() -> str:
         print(f"dataset: {ids[0]} (the only one under {DEFAULT_ROOT})")
         return ids[0]
     if not ids:
-        raise GadError(f"no dataset under {DEFAULT_ROOT}: make one with `motionkit segment --by velocity ...` or pass --dataset")
+        elsewhere = sorted(str(p.parent) for p in Path(DEFAULT_ROOT).parent.glob("*/datasets/*/manifest.json"))
+        hint = f" (e.g. the demo's: --dataset {elsewhere[0]})" if elsewhere else ""
+        raise GadError(
+            f"no dataset under {DEFAULT_ROOT}: make one with `motionkit segment --by velocity ...` or pass --dataset{hint}"
+        )
     raise GadError(f"{len(ids)} datasets under {DEFAULT_ROOT} ({', '.join(ids)}): pass --dataset ID")
 
 

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -261,6 +262,12 @@ def test_default_dataset_is_the_only_local_one(tmp_path, monkeypatch):
     with pytest.raises(GadError, match="no dataset under"):
         default_dataset()
     t = np.arange(120) / 30.0
+    m = RobotMotion(30.0, np.stack([0.6 * t, 0 * t, 1 + 0 * t], -1), yaw_quat(0 * t), np.zeros((120, 19)))
+    demo = build_dataset(
+        [input_entry(write_motion(m, tmp_path / "d.npz"))], SegmentConfig(), root=Path("processed/demo/datasets")
+    )
+    with pytest.raises(GadError, match=f"--dataset processed/demo/datasets/{demo.dataset_id}"):
+        default_dataset()  # a dataset elsewhere under processed/ (the demo's) is named in the hint
     ids = []
     for speed in (0.6, 2.8):
         m = RobotMotion(30.0, np.stack([speed * t, 0 * t, 1 + 0 * t], -1), yaw_quat(0 * t), np.zeros((120, 19)))
