@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper's six students from one teacher, one after another, each for the same wall time, then both
-# comparison tables (gad.compare) and the plots. Resumable: a method whose run folder has last.pt at its
-# time budget is skipped; kill and rerun at will.
+# comparison tables (gad.compare) and the plots. Resumable: a method whose run folder holds `done` is
+# skipped, an unfinished one resumes from its last.pt (for a full MINUTES again); kill and rerun at will.
 #   bash scripts/train_students.sh TEACHER.pt DATASET_ID [MINUTES] [RUNS_DIR] [TEACHER_RUN_DIR]
 # TEACHER_RUN_DIR (the teacher's --log-dir, holding its log.csv) adds the teacher to the learning curves.
 set -euo pipefail
