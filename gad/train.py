@@ -151,7 +151,7 @@ def default_dataset() -> str:
         return ids[0]
     if not ids:
         elsewhere = sorted(str(p.parent) for p in Path(DEFAULT_ROOT).parent.glob("*/datasets/*/manifest.json"))
-        hint = f" (e.g. the demo's: --dataset {elsewhere[0]})" if elsewhere else ""
+        hint = f" (one elsewhere under {DEFAULT_ROOT.parent}: --dataset {elsewhere[0]})" if elsewhere else ""
         raise GadError(
             f"no dataset under {DEFAULT_ROOT}: make one with `motionkit segment --by velocity ...` or pass --dataset{hint}"
         )
