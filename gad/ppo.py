@@ -122,18 +122,25 @@ class PPO:
         self.ac = ac
         self.cfg = cfg
         self.lr = cfg.lr
+        self._fixed_last = False  # the previous update ran at a fixed rate (a warm start)
         self.actor_params = [p for n, p in ac.named_parameters() if not n.startswith("critic.")]
         self.critic_params = [p for n, p in ac.named_parameters() if n.startswith("critic.")]
         self.opt = torch.optim.Adam(self.actor_params, lr=cfg.lr)
         self.critic_opt = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
 
     def state_dict(self) -> dict:
-        return {"actor": self.opt.state_dict(), "critic": self.critic_opt.state_dict(), "lr": self.lr}
+        return {
+            "actor": self.opt.state_dict(),
+            "critic": self.critic_opt.state_dict(),
+            "lr": self.lr,
+            "fixed_last": self._fixed_last,
+        }
 
     def load_state_dict(self, d: dict) -> None:
         self.opt.load_state_dict(d["actor"])
         self.critic_opt.load_state_dict(d["critic"])
         self.lr = float(d["lr"])
+        self._fixed_last = bool(d.get("fixed_last", False))
         for g in self.opt.param_groups:
             g["lr"] = self.lr
 
@@ -152,6 +159,11 @@ class PPO:
     def update(self, st: Storage, last_values: torch.Tensor, extra_loss=None) -> dict[str, float]:
         """PPO epochs over the storage. ``extra_loss(dist, aux)`` adds an auxiliary actor term (DAgger)."""
         c = self.cfg
+        if not c.adaptive_lr or self._fixed_last:  # a fixed rate, or the adaptive one starting after fixed ones
+            self.lr = c.lr
+            for g in self.opt.param_groups:
+                g["lr"] = self.lr
+        self._fixed_last = not c.adaptive_lr
         adv, ret = compute_gae(st.rewards, st.values, st.dones, last_values, c.gamma, c.lam)
         t, n = st.rewards.shape
         flat = lambda x: x.reshape(t * n, *x.shape[2:])

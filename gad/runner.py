@@ -113,6 +113,10 @@ class Method:
     def before_collect(self, it: int) -> None:
         """Called before each collection (e.g. refresh online teacher data)."""
 
+    def ppo_config(self, it: int, base: PPOConfig) -> PPOConfig:
+        """The PPO settings of iteration ``it`` (e.g. an imitation-only warm start); ``base`` by default."""
+        return base
+
     def after_update(self, it: int) -> dict[str, float]:
         return {}
 
@@ -318,6 +322,7 @@ class OnPolicyRunner:
                 t0 = time.perf_counter()
                 st, last_v, stats = self.collect()
                 t1 = time.perf_counter()
+                self.ppo.cfg = self.method.ppo_config(self.it, self.ppo_cfg)
                 logs = self.ppo.update(st, last_v, self.method.extra_loss())
                 with torch.no_grad():  # after the update, so stored and recomputed means share one normaliser
                     flat = lambda x: distributed.gather_rows(x.reshape(-1, x.shape[-1]))

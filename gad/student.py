@@ -53,7 +53,9 @@ class StudentConfig:
     """One of :data:`METHODS`."""
     env: EnvConfig = field(default_factory=lambda: EnvConfig(curriculum=replace(CommandCurriculum(), enabled=False)))
     """The student's env (distillation command ranges, no command curriculum: the teacher covers them)."""
-    ppo: PPOConfig = field(default_factory=PPOConfig)
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(lr=1e-4, lr_bounds=(1e-5, 1e-2)))
+    """PPO of the RL methods. A lower rate floor than the teacher's: a student's small action std makes a
+    step of the teacher's floor rate several times the target KL (measured: 0.06-0.07 at 1e-4, std 0.2)."""
     run: RunConfig = field(default_factory=lambda: RunConfig(log_dir="runs/gad", stage2="never"))
     disc: DiscConfig = field(default_factory=DiscConfig)
     teacher_data: TeacherDataConfig = field(default_factory=TeacherDataConfig)
@@ -69,8 +71,17 @@ class StudentConfig:
     bc_coef: float = 1.0
     """Weight of the action-imitation loss (DAgger variants, and the warm start of the others)."""
     warmstart_iters: int = 0
-    """Iterations at the start of a non-DAgger method with the action-imitation loss, fading linearly to 0
-    (a short DAgger warm start; 0 = none, the paper's plain adversarial distillation)."""
+    """DAgger warm start of a non-DAgger method (0 = none, the paper's plain adversarial distillation): for
+    this many iterations the student only imitates the teacher's actions (no surrogate, no entropy bonus,
+    fixed rate ``warmstart_lr``, action std ``dagger_std``) while the critic and the discriminators already
+    learn on its rollouts; then the RL objective starts with action std ``handover_std`` and the imitation
+    loss fades linearly to 0 over ``warmstart_fade`` iterations."""
+    warmstart_fade: int = 200
+    """Iterations over which the imitation loss fades to 0 after the warm start."""
+    warmstart_lr: float = 1e-3
+    """Fixed actor learning rate of the warm start."""
+    handover_std: float = 0.15
+    """Action std (every joint) when the RL objective takes over from the warm start."""
     match_teacher_noise: bool = True
     """Teacher rollouts for D_teacher carry the student's current action noise."""
     style_command_prob: float = 0.5
@@ -169,12 +180,23 @@ class StudentMethod(Method):
             r = torch.zeros_like(r)  # no RL signal: pure imitation (the critic is unused)
         return r, logs
 
+    def imitating(self, it: int) -> bool:
+        """Inside the DAgger warm start of a non-DAgger method."""
+        return self.cfg.method not in USES_BC and it < self.cfg.warmstart_iters
+
     def _bc_weight(self) -> float:
-        if self.cfg.method in USES_BC:
-            return self.cfg.bc_coef
-        if self.it < self.cfg.warmstart_iters:
-            return self.cfg.bc_coef * (1.0 - self.it / self.cfg.warmstart_iters)
+        c = self.cfg
+        if c.method in USES_BC or self.imitating(self.it):
+            return c.bc_coef
+        since = self.it - c.warmstart_iters
+        if c.warmstart_iters > 0 and since < c.warmstart_fade:
+            return c.bc_coef * (1.0 - since / c.warmstart_fade)
         return 0.0
+
+    def ppo_config(self, it: int, base: PPOConfig) -> PPOConfig:
+        if self.imitating(it):
+            return replace(base, policy_coef=0.0, entropy_coef=0.0, adaptive_lr=False, lr=self.cfg.warmstart_lr)
+        return base
 
     def aux_target(self, obs):
         """The teacher's action in the student's convention (around the default pose)."""
@@ -194,6 +216,11 @@ class StudentMethod(Method):
 
     def before_collect(self, it):
         self.it = it
+        c = self.cfg
+        if self.imitating(it):
+            self.student.log_std.data.fill_(float(np.log(c.dagger_std)))
+        elif c.warmstart_iters > 0 and it == c.warmstart_iters and c.method not in USES_BC:
+            self.student.log_std.data.fill_(float(np.log(c.handover_std)))  # the handover to the RL objective
         if self.stream is not None:
             if self.cfg.match_teacher_noise and self.cfg.method != "dagger":
                 self.stream.noise_std = self.student.log_std.detach().exp().cpu()
@@ -296,6 +323,7 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
         "w_teacher": cfg.w_teacher,
         "w_dataset": cfg.w_dataset,
         "warmstart_iters": cfg.warmstart_iters,
+        "warmstart_fade": cfg.warmstart_fade,
     }
     runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=meta)
     if resume:

@@ -4,20 +4,25 @@
 # skipped, an unfinished one resumes from its last.pt (for a full MINUTES again); kill and rerun at will.
 #   bash scripts/train_students.sh TEACHER.pt DATASET_ID [MINUTES] [RUNS_DIR] [TEACHER_RUN_DIR]
 # TEACHER_RUN_DIR (the teacher's --log-dir, holding its log.csv) adds the teacher to the learning curves.
+# Environment: METHODS (default: all six, in this order), WARMSTART=N (a DAgger warm start of N iterations,
+# fading over N more, for the RL methods gad, gad-sd, sd-motion, sd-full; default 0 = the paper's form).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 teacher="$1"; dataset="$2"; minutes="${3:-30}"; runs="${4:-runs/students}"; teacher_run="${5:-}"
+methods=(${METHODS:-gad gad-sd dagger sd-motion sd-full dagger-style}); warm="${WARMSTART:-0}"
 . .venv/bin/activate 2>/dev/null || true
 mkdir -p "$runs"
-for m in gad gad-sd dagger sd-motion sd-full dagger-style; do
+for m in "${methods[@]}"; do
   if [ -f "$runs/$m/done" ]; then echo "skip $m (done)"; continue; fi
   resume=(); [ -f "$runs/$m/last.pt" ] && resume=(--resume "$runs/$m/last.pt")
+  extra=(); case "$m" in dagger|dagger-style) ;; *) [ "$warm" -gt 0 ] && extra=(--warmstart "$warm" --set "warmstart_fade=$warm");; esac
   echo "== $m ($minutes min)"
   nice -n 5 python -m gad.train --method "$m" --teacher "$teacher" --dataset "$dataset" --envs 128 \
-    --time-limit "$((minutes * 60))" --log-dir "$runs/$m" "${resume[@]}" > "$runs/$m.log" 2>&1
+    --time-limit "$((minutes * 60))" --log-dir "$runs/$m" "${resume[@]}" "${extra[@]}" > "$runs/$m.log" 2>&1
   touch "$runs/$m/done"
 done
-python -m gad.compare "$teacher" "$runs"/{dagger,gad-sd,sd-motion,sd-full,dagger-style,gad}/last.pt --json "$runs/compare.json" | tee "$runs/compare.txt"
+done_runs=(); for m in dagger gad-sd sd-motion sd-full dagger-style gad; do [ -f "$runs/$m/last.pt" ] && done_runs+=("$runs/$m"); done
+python -m gad.compare "$teacher" "${done_runs[@]/%//last.pt}" --json "$runs/compare.json" | tee "$runs/compare.txt"
 curves=(); [ -n "$teacher_run" ] && curves=("teacher=$teacher_run")
-python -m gad.plots curves "${curves[@]}" "$runs"/{gad,gad-sd,dagger,sd-motion,sd-full,dagger-style} --out "$runs/learning_curves.png"
+python -m gad.plots curves "${curves[@]}" "${done_runs[@]}" --out "$runs/learning_curves.png"
 python -m gad.plots compare "$runs/compare.json" --out "$runs/comparison.png"

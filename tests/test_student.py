@@ -116,3 +116,43 @@ def test_evaluation_metrics_shape(tiny_assets):
     r, rec = evaluate_policy(load_policy(str(teacher)), episodes=2, max_steps=20, record_env=0)
     assert 0 <= r.lin_track <= 10 and 0 <= r.ang_track <= 10 and 1 <= r.survival <= 20
     assert rec is not None and rec["qpos"].shape[1] == 26
+
+
+def test_dagger_warm_start_imitates_then_hands_over_to_rl_with_a_fading_imitation_loss(tiny_assets, tmp_path):
+    import csv
+    import dataclasses
+
+    from gad.env import EnvConfig
+    from gad.ppo import PPOConfig
+    from gad.runner import RunConfig
+    from gad.student import StudentConfig, train_student
+    from gad.teacher_data import TeacherDataConfig
+
+    teacher, ds = tiny_assets
+    cfg = StudentConfig(
+        method="gad",
+        env=EnvConfig(num_envs=4),
+        run=RunConfig(iterations=6, steps_per_env=8, log_dir=str(tmp_path), stage2="never"),
+        teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
+        clips=("slow", "fast"),
+        warmstart_iters=2,
+        warmstart_fade=2,
+        warmstart_lr=7e-4,
+        dagger_std=0.05,
+        handover_std=0.2,
+        ppo=PPOConfig(lr=1e-6, lr_bounds=(1e-8, 1e-2)),
+    )
+    cfg = dataclasses.replace(cfg, disc=dataclasses.replace(cfg.disc, batch_size=16, hidden=(32,)))
+    train_student(cfg, teacher=str(teacher), dataset=str(ds))
+    rows = list(csv.DictReader((tmp_path / "log.csv").open()))
+    bc = [float(r["bc_coef"]) for r in rows]
+    assert bc == [1.0, 1.0, 1.0, 0.5, 0.0, 0.0]
+    std = [float(r["action_std"]) for r in rows]
+    lr = [float(r["lr"]) for r in rows]
+    # warm start: fixed rate, the DAgger std untouched by the (imitation-only) update
+    assert lr[:2] == [7e-4, 7e-4] and std[:2] == pytest.approx([0.05, 0.05], abs=1e-7)
+    # handover: the RL std, then learned (the surrogate and entropy terms move it)
+    assert std[2] == pytest.approx(0.2, rel=0.05) and std[2] != 0.2
+    # the adaptive rate restarts from the RL config's rate (1e-6, at most x1.5 per epoch, x7.6 in 5), not the warm start's
+    assert lr[2] <= 1e-5  # (logged to 6 decimals; from 7e-4 it would be >= 9e-5)
+    assert float(rows[0]["entropy"]) < float(rows[2]["entropy"])
