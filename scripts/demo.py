@@ -124,7 +124,7 @@ def teacher_and_student(ds, out: Path, minutes: float, envs: int) -> tuple[Path,
             save_every=20,
             stage2="never",
         ),
-        warmstart_iters=80,  # a DAgger warm start, then GAD: a one-minute student that walks
+        warmstart_iters=80,  # a DAgger warm start (most of the default minute), then GAD
         warmstart_fade=20,
     )
     train_student(scfg, teacher=str(teacher), dataset=str(ds.path))
