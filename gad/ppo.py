@@ -139,10 +139,13 @@ class PPO:
     def load_state_dict(self, d: dict) -> None:
         self.opt.load_state_dict(d["actor"])
         self.critic_opt.load_state_dict(d["critic"])
-        self.lr = float(d["lr"])
         self._fixed_last = bool(d.get("fixed_last", False))
+        self._set_lr(float(d["lr"]))
+
+    def _set_lr(self, lr: float) -> None:
+        self.lr = lr
         for g in self.opt.param_groups:
-            g["lr"] = self.lr
+            g["lr"] = lr
 
     def _adapt_lr(self, kl: float) -> None:
         c = self.cfg
@@ -150,19 +153,15 @@ class PPO:
             return
         lo, hi = c.lr_bounds
         if kl > 2 * c.desired_kl:
-            self.lr = max(lo, self.lr / 1.5)
+            self._set_lr(max(lo, self.lr / 1.5))
         elif kl < c.desired_kl / 2:
-            self.lr = min(hi, self.lr * 1.5)
-        for g in self.opt.param_groups:
-            g["lr"] = self.lr
+            self._set_lr(min(hi, self.lr * 1.5))
 
     def update(self, st: Storage, last_values: torch.Tensor, extra_loss=None) -> dict[str, float]:
         """PPO epochs over the storage. ``extra_loss(dist, aux)`` adds an auxiliary actor term (DAgger)."""
         c = self.cfg
         if not c.adaptive_lr or self._fixed_last:  # a fixed rate, or the adaptive one starting after fixed ones
-            self.lr = c.lr
-            for g in self.opt.param_groups:
-                g["lr"] = self.lr
+            self._set_lr(c.lr)
         self._fixed_last = not c.adaptive_lr
         adv, ret = compute_gae(st.rewards, st.values, st.dones, last_values, c.gamma, c.lam)
         t, n = st.rewards.shape
