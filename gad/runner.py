@@ -41,6 +41,9 @@ class RunConfig:
     """Rollout length per iteration."""
     save_every: int = 50
     """Checkpoint period (iterations); the last one is always saved."""
+    keep_every: int = 0
+    """Also keep a copy of the checkpoint every this many iterations as ``model_<iteration>.pt`` (rsl_rl's
+    naming), so a run's evaluation can be followed over training; 0 keeps only ``last.pt``."""
     log_dir: str = "runs/teacher"
     """Where checkpoints and logs go."""
     seed: int = 0
@@ -340,6 +343,8 @@ class OnPolicyRunner:
                     _print_row(row)
                 if self.it % self.run.save_every == 0:
                     self.save()
+                if self.run.keep_every and self.it % self.run.keep_every == 0:
+                    self.save(f"model_{self.it}.pt")
                 if self.run.time_limit_s and time.perf_counter() - t_start > self.run.time_limit_s:
                     print(f"time limit reached at iteration {self.it}", flush=True)
                     break

@@ -39,6 +39,7 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     p.add_argument("--stage2", default=None, choices=("auto", "iteration", "never"), help="reward-stage switch")
     p.add_argument("--stage2-iter", type=int, default=None, help="switch iteration (or the earliest, with auto)")
     p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds of wall time")
+    p.add_argument("--keep-every", type=int, default=0, help="also keep model_<iteration>.pt every this many iterations")
     p.add_argument("--torch-threads", type=positive, default=1, help="torch threads")
     p.add_argument(
         "--set",
@@ -109,6 +110,7 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
         seed=a.seed,
         time_limit_s=a.time_limit,
         torch_threads=a.torch_threads,
+        keep_every=a.keep_every,
         log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"),
         stage2="auto" if kind == "teacher" else "never",
     )

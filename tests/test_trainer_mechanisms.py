@@ -303,3 +303,17 @@ def test_reference_gait_strides_with_the_command():
         np.testing.assert_array_equal(d[:, knee], (in_place - q0)[:, knee])
     _, standing = stance_and_reference(phase, np.ones(n, bool), q0, 0.17, np.full(n, 1.5), 0.25)
     np.testing.assert_array_equal(standing, np.tile(q0, (n, 1)))
+
+
+def test_keep_every_keeps_a_loadable_checkpoint_per_period(tmp_path):
+    from dataclasses import replace
+
+    from gad.checkpoint import load_checkpoint
+    from gad.teacher import smoke_config, train_teacher
+
+    cfg = smoke_config(str(tmp_path / "t"), envs=4, iterations=5)
+    train_teacher(replace(cfg, run=replace(cfg.run, keep_every=2)))
+    kept = sorted(p.name for p in (tmp_path / "t").glob("model_*.pt"))
+    assert kept == ["model_2.pt", "model_4.pt"]
+    assert [int(load_checkpoint(tmp_path / "t" / k)["iteration"]) for k in kept] == [2, 4]
+    assert int(load_checkpoint(tmp_path / "t" / "last.pt")["iteration"]) == 5
