@@ -5,11 +5,12 @@
 #   bash scripts/train_students.sh TEACHER.pt DATASET_ID [MINUTES] [RUNS_DIR] [TEACHER_RUN_DIR]
 # TEACHER_RUN_DIR (the teacher's --log-dir, holding its log.csv) adds the teacher to the learning curves.
 # Environment: METHODS (default: all six, in this order), WARMSTART=N (a DAgger warm start of N iterations,
-# fading over N more, for the RL methods gad, gad-sd, sd-motion, sd-full; default 0 = the paper's form).
+# fading over N more, for the RL methods gad, gad-sd, sd-motion, sd-full; default 0 = the paper's form),
+# KEEP_EVERY=N (also keep model_<iteration>.pt every N iterations, to evaluate a run over its training).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 teacher="$1"; dataset="$2"; minutes="${3:-30}"; runs="${4:-runs/students}"; teacher_run="${5:-}"
-methods=(${METHODS:-gad gad-sd dagger sd-motion sd-full dagger-style}); warm="${WARMSTART:-0}"
+methods=(${METHODS:-gad gad-sd dagger sd-motion sd-full dagger-style}); warm="${WARMSTART:-0}"; keep="${KEEP_EVERY:-0}"
 . .venv/bin/activate 2>/dev/null || true
 mkdir -p "$runs"
 for m in "${methods[@]}"; do
@@ -18,7 +19,7 @@ for m in "${methods[@]}"; do
   extra=(); case "$m" in dagger|dagger-style) ;; *) [ "$warm" -gt 0 ] && extra=(--warmstart "$warm" --set "warmstart_fade=$warm");; esac
   echo "== $m ($minutes min)"
   nice -n 5 python -m gad.train --method "$m" --teacher "$teacher" --dataset "$dataset" --envs 128 \
-    --time-limit "$((minutes * 60))" --log-dir "$runs/$m" "${resume[@]}" "${extra[@]}" > "$runs/$m.log" 2>&1
+    --time-limit "$((minutes * 60))" --log-dir "$runs/$m" --keep-every "$keep" "${resume[@]}" "${extra[@]}" > "$runs/$m.log" 2>&1
   touch "$runs/$m/done"
 done
 done_runs=(); for m in dagger gad-sd sd-motion sd-full dagger-style gad; do [ -f "$runs/$m/last.pt" ] && done_runs+=("$runs/$m"); done
