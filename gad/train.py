@@ -39,7 +39,9 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     p.add_argument("--stage2", default=None, choices=("auto", "iteration", "never"), help="reward-stage switch")
     p.add_argument("--stage2-iter", type=int, default=None, help="switch iteration (or the earliest, with auto)")
     p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds of wall time")
-    p.add_argument("--keep-every", type=int, default=0, help="also keep model_<iteration>.pt every this many iterations")
+    p.add_argument(
+        "--keep-every", type=_non_negative_int, default=0, help="also keep model_<iteration>.pt every this many iterations"
+    )
     p.add_argument("--torch-threads", type=positive, default=1, help="torch threads")
     p.add_argument(
         "--set",
@@ -65,14 +67,22 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     return p
 
 
-def _positive_int(text: str) -> int:
+def _int(text: str, lo: int, what: str) -> int:
     try:
         v = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive, not {v}")
+    if v < lo:
+        raise argparse.ArgumentTypeError(f"must be {what}, not {v}")
     return v
+
+
+def _positive_int(text: str) -> int:
+    return _int(text, 1, "positive")
+
+
+def _non_negative_int(text: str) -> int:
+    return _int(text, 0, "0 or more")
 
 
 PRETRAINED_TEACHER = Path("checkpoints/teacher_h1.pt")

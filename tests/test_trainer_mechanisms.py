@@ -219,6 +219,7 @@ def test_non_finite_update_stops_and_keeps_the_last_good_checkpoint(tmp_path, mo
         (["--method", "gad", "--teacher", "TEACHER", "--dataset", "DATASET", "--clips", "slow,limp"], "unknown style"),
         (["--method", "dagger", "--teacher", "CORRUPT"], "not a readable gad checkpoint"),
         (["teacher", "--steps", "0"], "must be positive"),
+        (["teacher", "--keep-every", "-1"], "must be 0 or more"),
     ],
 )
 def test_user_errors_are_one_line_and_exit_2(args, needle, tmp_path):
