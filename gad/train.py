@@ -63,7 +63,9 @@ def _parser(kind: str) -> argparse.ArgumentParser:
         p.add_argument("--clips", default="slow,medium,fast,back", help="styles to use from the dataset")
         p.add_argument("--w-teacher", type=float, default=None)
         p.add_argument("--w-dataset", type=float, default=None)
-        p.add_argument("--warmstart", type=int, default=None, help="DAgger warm-start iterations before the RL objective")
+        p.add_argument(
+            "--warmstart", type=_non_negative_int, default=None, help="DAgger warm-start iterations before the RL objective"
+        )
     return p
 
 
