@@ -30,6 +30,7 @@ def _worker(rank: int, world: int, port: int, out: str) -> None:
     ppo = PPO(ac, PPOConfig(epochs=1, minibatches=1, adaptive_lr=False))
     ppo.update(st, torch.zeros(3))
     torch.save({"params": [p.detach().clone() for p in ac.parameters()], "rank": rank}, f"{out}/rank{rank}.pt")
+    dist.barrier()  # both done before either tears down: gloo can abort a peer whose connection closes mid-exit
     dist.destroy_process_group()
 
 
