@@ -17,6 +17,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from gad.argtypes import non_negative_int, positive_int
 from gad.methods import METHODS
 
 
@@ -26,7 +27,7 @@ def _parser(kind: str) -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    positive = _positive_int
+    positive = positive_int
     p.add_argument("--envs", type=positive, default=256 if kind == "teacher" else 128, help="parallel environments")
     p.add_argument("--iterations", type=positive, default=100_000, help="PPO iterations (see also --time-limit)")
     p.add_argument("--steps", type=positive, default=24, help="steps per env per iteration")
@@ -40,7 +41,7 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     p.add_argument("--stage2-iter", type=int, default=None, help="switch iteration (or the earliest, with auto)")
     p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds of wall time")
     p.add_argument(
-        "--keep-every", type=_non_negative_int, default=0, help="also keep model_<iteration>.pt every this many iterations"
+        "--keep-every", type=non_negative_int, default=0, help="also keep model_<iteration>.pt every this many iterations"
     )
     p.add_argument("--torch-threads", type=positive, default=1, help="torch threads")
     p.add_argument(
@@ -64,27 +65,9 @@ def _parser(kind: str) -> argparse.ArgumentParser:
         p.add_argument("--w-teacher", type=float, default=None)
         p.add_argument("--w-dataset", type=float, default=None)
         p.add_argument(
-            "--warmstart", type=_non_negative_int, default=None, help="DAgger warm-start iterations before the RL objective"
+            "--warmstart", type=non_negative_int, default=None, help="DAgger warm-start iterations before the RL objective"
         )
     return p
-
-
-def _int(text: str, lo: int, what: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < lo:
-        raise argparse.ArgumentTypeError(f"must be {what}, not {v}")
-    return v
-
-
-def _positive_int(text: str) -> int:
-    return _int(text, 1, "positive")
-
-
-def _non_negative_int(text: str) -> int:
-    return _int(text, 0, "0 or more")
 
 
 PRETRAINED_TEACHER = Path("checkpoints/teacher_h1.pt")

@@ -30,3 +30,25 @@ def shared() -> Path:
 @pytest.fixture(autouse=True)
 def _cache_dir(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("MOTIONKIT_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+@pytest.fixture(scope="session")
+def two_style_dataset(tmp_path_factory) -> Path:
+    """A tiny synthetic motionkit dataset with styles ``slow`` (0.6 m/s) and ``fast`` (3 m/s)."""
+    import numpy as np
+
+    from motionkit.dataset import build_dataset, input_entry
+    from motionkit.formats import write_motion
+    from motionkit.robot_motion import RobotMotion
+    from motionkit.rotations import yaw_quat
+    from motionkit.segment import SegmentConfig
+
+    root = tmp_path_factory.mktemp("two_style")
+    inputs = []
+    for name, v in (("slow", 0.6), ("fast", 3.0)):
+        n = 120
+        t = np.arange(n) / 30.0
+        pos = np.stack([v * t, np.zeros(n), np.full(n, 1.0)], -1)
+        m = RobotMotion(30.0, pos, yaw_quat(np.zeros(n)), 0.2 * np.sin(t)[:, None] * np.ones(19))
+        inputs.append(input_entry(write_motion(m, root / f"{name}.npz")))
+    return build_dataset(inputs, SegmentConfig(), root=root / "ds").path

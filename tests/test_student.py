@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 import torch
 
@@ -58,26 +57,13 @@ def test_discriminator_separates_two_distributions():
 
 
 @pytest.fixture(scope="module")
-def tiny_assets(tmp_path_factory):
+def tiny_assets(tmp_path_factory, two_style_dataset):
     """A 2-iteration teacher and a tiny synthetic dataset."""
     from gad.teacher import smoke_config, train_teacher
-    from motionkit.dataset import build_dataset, input_entry
-    from motionkit.formats import write_motion
-    from motionkit.robot_motion import RobotMotion
-    from motionkit.rotations import yaw_quat
-    from motionkit.segment import SegmentConfig
 
     root = tmp_path_factory.mktemp("assets")
     train_teacher(smoke_config(str(root / "teacher"), envs=4, iterations=1))
-    inputs = []
-    for name, v in (("slow", 0.6), ("fast", 3.0)):
-        n = 120
-        t = np.arange(n) / 30.0
-        pos = np.stack([v * t, np.zeros(n), np.full(n, 1.0)], -1)
-        m = RobotMotion(30.0, pos, yaw_quat(np.zeros(n)), 0.2 * np.sin(t)[:, None] * np.ones(19))
-        inputs.append(input_entry(write_motion(m, root / f"{name}.npz")))
-    ds = build_dataset(inputs, SegmentConfig(), root=root / "ds")
-    return root / "teacher" / "last.pt", ds.path
+    return root / "teacher" / "last.pt", two_style_dataset
 
 
 @pytest.mark.parametrize("method", ["gad", "gad-sd", "dagger", "sd-motion", "sd-full", "dagger-style"])

@@ -1,0 +1,25 @@
+"""argparse value types shared by gad's command lines: a bad count is refused in one line."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _int(text: str, lo: int, what: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < lo:
+        raise argparse.ArgumentTypeError(f"must be {what}, not {v}")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1."""
+    return _int(text, 1, "positive")
+
+
+def non_negative_int(text: str) -> int:
+    """An integer >= 0."""
+    return _int(text, 0, "0 or more")

@@ -1,0 +1,72 @@
+"""gad.style_gap: per-feature gaps and linear separability between mocap and policy AMP states."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gad.style_gap import feature_gaps, feature_names, main, separability
+from motionkit.features import AMP_DIM, layout_slices
+
+
+def _states(seed: int, n: int = 4000) -> np.ndarray:
+    return np.random.default_rng(seed).standard_normal((n, AMP_DIM))
+
+
+def test_feature_names_follow_the_layout():
+    names = feature_names()
+    assert len(names) == AMP_DIM
+    sl = layout_slices()
+    assert names[sl["joint_pos"].start + 12] == "joint_pos[left_shoulder_roll]"
+    assert names[sl["root_height"].start] == "root_height[0]"
+
+
+def test_a_shifted_feature_has_the_analytic_effect_and_comes_first():
+    real = _states(0)
+    fake = real.copy()
+    i = layout_slices()["joint_pos"].start + 16  # right_shoulder_roll
+    fake[:, i] += 2.0 * real[:, i].std()  # same spread, mean moved by 2 std: Cohen's d = 2
+    gaps = feature_gaps(real, fake)
+    assert gaps[0].name == "joint_pos[right_shoulder_roll]"
+    assert gaps[0].effect == pytest.approx(2.0, rel=1e-9)
+    assert all(abs(g.effect) < 1e-9 for g in gaps[1:])
+
+
+def test_separability_is_chance_for_one_distribution_and_names_the_separating_group():
+    real, same = _states(1), _states(2)
+    assert all(abs(v - 0.5) < 0.05 for v in separability(real, same).values())
+    fake = _states(3)
+    fake[:, layout_slices()["root_height"]] += 6.0  # disjoint in root height only
+    sep = separability(real, fake)
+    assert sep["root_height"] > 0.99 and sep["all"] > 0.99
+    assert abs(sep["joint_vel"] - 0.5) < 0.05
+
+
+def test_separability_balances_unequal_class_sizes():
+    real, fake = _states(4, 6000), _states(5, 300)  # same distribution, 20:1
+    assert abs(separability(real, fake)["all"] - 0.5) < 0.08
+    fake[:, 0] += 4.0  # a gap in one feature: found although the policy class is 20 times smaller
+    assert separability(real, fake)["joint_pos"] > 0.95
+
+
+def test_bad_shapes_are_refused():
+    with pytest.raises(ValueError, match="AMP states"):
+        feature_gaps(np.zeros((10, 3)), np.zeros((10, AMP_DIM)))
+
+
+def test_cli_rolls_a_policy_against_a_dataset(two_style_dataset, tmp_path):
+    out = tmp_path / "gap.json"
+    args = ["checkpoints/teacher_h1.pt", "--dataset", str(two_style_dataset), "--clips", "slow,fast"]
+    assert main([*args, "--envs", "4", "--steps", "12", "--skip", "2", "--json", str(out)]) == 0
+    rep = json.loads(out.read_text())
+    assert len(rep["gaps"]) == AMP_DIM and set(rep["separability"]) == {"all", *layout_slices()}
+    assert main([*args, "--clips", "slow,nosuch", "--steps", "12", "--skip", "2"]) == 2
+
+
+@pytest.mark.parametrize("bad", [["--steps", "10", "--skip", "20"], ["--envs", "0"], ["--skip", "-1"]])
+def test_cli_refuses_bad_counts(bad):
+    with pytest.raises(SystemExit) as e:
+        main(["checkpoints/teacher_h1.pt", "--dataset", "x", *bad])
+    assert e.value.code == 2
