@@ -6,18 +6,20 @@
 # TEACHER_RUN_DIR (the teacher's --log-dir, holding its log.csv) adds the teacher to the learning curves.
 # Environment: METHODS (default: all six, in this order), WARMSTART=N (a DAgger warm start of N iterations
 # for the RL methods gad, gad-sd, sd-motion, sd-full; default 0 = the paper's form), FADE=M (its imitation
-# loss then fades to 0 over M iterations; default N),
+# loss then fades to 0 over M iterations; default N), W_TEACHER=W (weight of the teacher discriminator's
+# reward for gad, gad-sd and sd-full; default: the config's, 1.0),
 # KEEP_EVERY=N (also keep model_<iteration>.pt every N iterations, to evaluate a run over its training).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 teacher="$1"; dataset="$2"; minutes="${3:-30}"; runs="${4:-runs/students}"; teacher_run="${5:-}"
-methods=(${METHODS:-gad gad-sd dagger sd-motion sd-full dagger-style}); warm="${WARMSTART:-0}"; fade="${FADE:-$warm}"; keep="${KEEP_EVERY:-0}"
+methods=(${METHODS:-gad gad-sd dagger sd-motion sd-full dagger-style}); warm="${WARMSTART:-0}"; fade="${FADE:-$warm}"; wt="${W_TEACHER:-}"; keep="${KEEP_EVERY:-0}"
 . .venv/bin/activate 2>/dev/null || true
 mkdir -p "$runs"
 for m in "${methods[@]}"; do
   if [ -f "$runs/$m/done" ]; then echo "skip $m (done)"; continue; fi
   resume=(); [ -f "$runs/$m/last.pt" ] && resume=(--resume "$runs/$m/last.pt")
   extra=(); case "$m" in dagger|dagger-style) ;; *) [ "$warm" -gt 0 ] && extra=(--warmstart "$warm" --set "warmstart_fade=$fade");; esac
+  case "$m" in gad|gad-sd|sd-full) [ -n "$wt" ] && extra+=(--set "w_teacher=$wt");; esac
   echo "== $m ($minutes min)"
   nice -n 5 python -m gad.train --method "$m" --teacher "$teacher" --dataset "$dataset" --envs 128 \
     --time-limit "$((minutes * 60))" --log-dir "$runs/$m" --keep-every "$keep" "${resume[@]}" "${extra[@]}" > "$runs/$m.log" 2>&1
