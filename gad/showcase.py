@@ -25,7 +25,7 @@ class Showcase:
     style: str
     command_vx: float
     survival: float
-    mean_vx: float  # achieved forward speed over the episode (m/s)
+    mean_vx: float  # achieved forward speed over the episode (m/s, heading frame, negative = backwards)
     rrd: Path
     png: Path
 
@@ -75,9 +75,17 @@ def style_showcase(policy: Policy, dataset, style: str, out_dir: str | Path, ste
     viz.record(rrd, retargeted=clip, rollout=roll, rollout_command=cmd)
     strip = np.concatenate([render.filmstrip(clip, 6), render.filmstrip(roll, 6)], axis=0)  # clip above, policy below
     png = atomic_write_bytes(out / f"{policy.name}_{style}.png", render.png_bytes(strip))
-    d = roll.root_pos_w[-1, :2] - roll.root_pos_w[0, :2]
-    mean_vx = float(np.linalg.norm(d) / max(roll.duration, 1e-9))
-    return Showcase(style, vx, survival, mean_vx, rrd, png)
+    return Showcase(style, vx, survival, mean_forward_speed(roll), rrd, png)
+
+
+def mean_forward_speed(motion: RobotMotion) -> float:
+    """Mean forward velocity in the heading frame (m/s; negative when walking backwards), the channel the
+    styles are binned on (:func:`motionkit.segment.velocity_profile`, unsmoothed)."""
+    from motionkit.segment import velocity_profile
+
+    if motion.num_frames < 2:
+        return 0.0
+    return float(velocity_profile(motion, 0.0)[:, 0].mean())
 
 
 def main(argv: list[str] | None = None) -> int:
