@@ -19,7 +19,7 @@ for m in "${methods[@]}"; do
   if [ -f "$runs/$m/done" ]; then echo "skip $m (done)"; continue; fi
   resume=(); [ -f "$runs/$m/last.pt" ] && resume=(--resume "$runs/$m/last.pt")
   extra=(); case "$m" in dagger|dagger-style) ;; *) [ "$warm" -gt 0 ] && extra=(--warmstart "$warm" --set "warmstart_fade=$fade");; esac
-  case "$m" in gad|gad-sd|sd-full) [ -n "$wt" ] && extra+=(--set "w_teacher=$wt");; esac
+  case "$m" in gad|gad-sd|sd-full) [ -n "$wt" ] && extra+=(--w-teacher "$wt");; esac
   echo "== $m ($minutes min)"
   nice -n 5 python -m gad.train --method "$m" --teacher "$teacher" --dataset "$dataset" --envs 128 \
     --time-limit "$((minutes * 60))" --log-dir "$runs/$m" --keep-every "$keep" "${resume[@]}" "${extra[@]}" > "$runs/$m.log" 2>&1
