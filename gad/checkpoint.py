@@ -6,6 +6,8 @@ lists and dicts only, so they load without unpickling arbitrary objects.
 
 from __future__ import annotations
 
+import pickle
+import zipfile
 from pathlib import Path
 
 import torch
@@ -18,14 +20,22 @@ def load_checkpoint(path: str | Path) -> dict:
     p = Path(path)
     if not p.is_file():
         raise CheckpointError(f"{p}: no such checkpoint")
+    if not zipfile.is_zipfile(p):
+        raise CheckpointError(f"{p}: not a readable gad checkpoint (not a PyTorch zip archive)")
     try:
         ck = torch.load(p, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:
+        raise CheckpointError(
+            f"{p}: not a readable gad checkpoint (it holds objects other than tensors and plain values)"
+        ) from None
     except Exception as e:  # torch raises several types for truncated, foreign or unsafe files
         raise CheckpointError(
-            f"{p}: not a readable gad checkpoint ({type(e).__name__}: {str(e).splitlines()[0][:200]})"
+            f"{p}: not a readable gad checkpoint ({type(e).__name__}: {(str(e).splitlines() or [''])[0][:200]})"
         ) from None
     if not isinstance(ck, dict) or "model" not in ck or "meta" not in ck:
         raise CheckpointError(f"{p}: not a gad checkpoint (no model/meta entries)")
+    if not isinstance(ck["model"], dict) or not isinstance(ck["meta"], dict):
+        raise CheckpointError(f"{p}: not a gad checkpoint (model and meta are not dicts)")
     return ck
 
 

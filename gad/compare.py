@@ -3,7 +3,10 @@
     python -m gad.compare runs/teacher/last.pt runs/dagger/last.pt runs/gad-sd/last.pt runs/gad/last.pt
 
 Prints the distillation table (Teacher, DAgger, GAD-SD) and the comparison table
-(SD-Motion, SD-Full, DAgger+Style, GAD) for whichever methods are given.
+(SD-Motion, SD-Full, DAgger+Style, GAD) for whichever methods are given. With ``--dataset ID`` the
+tables get style columns (:mod:`gad.style_metric`, which the paper does not have): the Frechet
+distance to each style's clips at that style's command, mean over styles, and the gap closed G
+against the teacher (the teacher given, else the students' own).
 """
 
 from __future__ import annotations
@@ -48,13 +51,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=32)
     p.add_argument("--seed", type=int, default=12345)
     p.add_argument("--json", default=None)
+    p.add_argument("--dataset", default=None, help="add style columns against this motionkit dataset's clips")
+    p.add_argument("--clips", default="slow,medium,fast,back", help="styles of the style columns")
     a = p.parse_args(argv)
     results = {}
+    paths = {}
     for c in a.checkpoints:
         pol = load_policy(c)
         key = pol.name
         r, _ = evaluate_policy(pol, a.episodes, a.seed, LOCO_COMMANDS)
         results[key] = r
+        paths[key] = c
+    style = style_columns(paths, a.dataset, tuple(a.clips.split(","))) if a.dataset else {}
     for title, rows in (
         ("Distillation (paper Table distill)", DISTILL_ROWS),
         ("Comparison (paper Table comparison)", COMPARE_ROWS),
@@ -63,12 +71,32 @@ def main(argv: list[str] | None = None) -> int:
         if not have:
             continue
         print(f"\n{title}: {a.episodes} episodes, seed {a.seed}")
-        print(HEADER)
+        print(HEADER + (f" {'StyleFD':>8s} {'StyleG':>7s}" if style else ""))
         for k in have:
-            print(results[k].row(NAMES[k]))
+            extra = f" {style[k]['fd']:8.2f} {style[k]['g']:+7.2f}" if k in style else ""
+            print(results[k].row(NAMES[k]) + extra)
     if a.json:
-        Path(a.json).write_text(json.dumps({k: r.__dict__ for k, r in results.items()}, indent=1))
+        Path(a.json).write_text(json.dumps({k: {**r.__dict__, **style.get(k, {})} for k, r in results.items()}, indent=1))
     return 0
+
+
+def style_columns(paths: dict[str, str], dataset: str, clips: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    """Method -> mean style FD and mean G over ``clips`` (3 seeds x 8 envs x 300 steps per style)."""
+    import numpy as np
+
+    from gad.style_gap import report_rows, style_reports
+
+    pols = dict(paths)
+    if "teacher" not in pols:
+        first = next(iter(pols.values()))
+        pols["teacher"] = str(load_policy(first).meta.get("teacher", "checkpoints/teacher_h1.pt"))
+    reports, _, _ = style_reports(pols, dataset, clips, (12345, 1, 2), 8, 300, 50)
+    rows = report_rows(reports, "teacher")
+    out = {}
+    for k in paths:
+        mine = [r for r in rows if r["policy"] == k]
+        out[k] = {"fd": float(np.mean([r["fd"] for r in mine])), "g": float(np.mean([r["g"] for r in mine]))}
+    return out
 
 
 if __name__ == "__main__":

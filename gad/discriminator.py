@@ -1,7 +1,17 @@
-"""AMP-style least-squares discriminators on transitions (s, s') of the 47-value feature.
+"""AMP-style discriminators on transitions (s, s') of the 47-value feature (or a subset of it).
 
-Paper (GAD):  min_D  E_real[(D - 1)^2] + E_student[(D + 1)^2] + lambda E_real[||grad D||^2]
-reward:       r_D = max(0, 1 - 0.25 (D - 1)^2)
+Two forms (``DiscConfig.form``):
+
+- ``lsq``, the paper's (GAD): min_D E_real[(D - 1)^2] + E_student[(D + 1)^2] + lambda E_real[||grad D||^2],
+  reward r = max(0, 1 - 0.25 (D - 1)^2). Where real and student samples do not overlap, every student
+  sample sits at D = -1 and the reward is exactly 0: it ranks nothing.
+- ``wasserstein``, a critic with a soft boundary (HumanMimic): c = tanh(eta D),
+  min_D E_student[c] - E_real[c] + lambda E_interp[(||grad D|| - 1)^2] on random interpolates of real and
+  student samples, reward r = (1 + c) / 2 in (0, 1). The critic's slope is held near 1, so a student far
+  from the mocap still reads a critic value that grows as it comes closer.
+
+``features`` restricts the inputs to some of the 47 values (e.g. a teacher discriminator that does not
+see the upper body whose posture comes from the mocap).
 """
 
 from __future__ import annotations
@@ -34,6 +44,17 @@ class DiscConfig:
     """Capacity of the student-transition replay buffer."""
     logit_reg: float = 0.01
     """L2 penalty on the output layer weights (AMP practice)."""
+    form: str = "lsq"
+    """``lsq`` (the paper's least-squares form) or ``wasserstein`` (bounded critic, see the module doc)."""
+    eta: float = 0.3
+    """Soft boundary of the ``wasserstein`` critic, c = tanh(eta D)."""
+
+    def __post_init__(self) -> None:
+        if self.form not in DISC_FORMS:
+            raise ValueError(f"discriminator form {self.form!r} is not one of {DISC_FORMS}")
+
+
+DISC_FORMS = ("lsq", "wasserstein")
 
 
 def lsq_loss(d_real: torch.Tensor, d_fake: torch.Tensor) -> torch.Tensor:
@@ -46,46 +67,76 @@ def style_reward(d: torch.Tensor) -> torch.Tensor:
     return torch.clamp(1.0 - 0.25 * (d - 1.0) ** 2, min=0.0)
 
 
-class Discriminator(nn.Module):
-    """D(s, s' [, condition]) -> scalar. Inputs are normalised by running statistics of raw features."""
+def critic_reward(d: torch.Tensor, eta: float) -> torch.Tensor:
+    """r = (1 + tanh(eta D)) / 2 of the ``wasserstein`` form."""
+    return 0.5 * (1.0 + torch.tanh(eta * d))
 
-    def __init__(self, cfg: DiscConfig = DiscConfig(), cond_dim: int = 0) -> None:
+
+class Discriminator(nn.Module):
+    """D(s, s' [, condition]) -> scalar. Inputs are normalised by running statistics of raw features.
+
+    ``features`` (indices into the 47 AMP values) selects what it sees; all of them by default."""
+
+    def __init__(self, cfg: DiscConfig = DiscConfig(), cond_dim: int = 0, features: tuple[int, ...] | None = None) -> None:
         super().__init__()
         self.cfg = cfg
         self.cond_dim = cond_dim
-        self.norm = RunningNorm(AMP_DIM)
-        self.trunk = mlp([2 * AMP_DIM + cond_dim, *cfg.hidden], out_act=True)
+        self.features = tuple(range(AMP_DIM)) if features is None else tuple(int(i) for i in features)
+        self._all = self.features == tuple(range(AMP_DIM))
+        dim = len(self.features)
+        self.norm = RunningNorm(dim)
+        self.trunk = mlp([2 * dim + cond_dim, *cfg.hidden], out_act=True)
         self.out = nn.Linear(cfg.hidden[-1], 1)
         self.opt = torch.optim.Adam(self.parameters(), lr=cfg.lr)
 
-    def forward(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
-        x = torch.cat([self.norm(s), self.norm(s_next)] + ([cond] if self.cond_dim else []), dim=-1)
+    def _pick(self, s: torch.Tensor) -> torch.Tensor:
+        return s if self._all else s[..., list(self.features)]
+
+    def _head(self, a: torch.Tensor, b: torch.Tensor, cond: torch.Tensor | None) -> torch.Tensor:
+        x = torch.cat([a, b] + ([cond] if cond is not None and self.cond_dim else []), dim=-1)
         return self.out(self.trunk(x)).squeeze(-1)
+
+    def forward(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
+        return self._head(self.norm(self._pick(s)), self.norm(self._pick(s_next)), cond)
 
     def gradient_penalty(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
         """E ||d D / d(s, s')||^2 on the given (real) samples, w.r.t. the normalised inputs."""
-        a = self.norm(s).detach().requires_grad_(True)
-        b = self.norm(s_next).detach().requires_grad_(True)
-        x = torch.cat([a, b] + ([cond] if self.cond_dim else []), dim=-1)
-        d = self.out(self.trunk(x)).squeeze(-1)
-        (ga, gb) = torch.autograd.grad(d.sum(), (a, b), create_graph=True)
+        a = self.norm(self._pick(s)).detach().requires_grad_(True)
+        b = self.norm(self._pick(s_next)).detach().requires_grad_(True)
+        (ga, gb) = torch.autograd.grad(self._head(a, b, cond).sum(), (a, b), create_graph=True)
         return (ga.pow(2).sum(-1) + gb.pow(2).sum(-1)).mean()
+
+    def interpolate_penalty(self, real: tuple, fake: tuple, gen: torch.Generator | None = None) -> torch.Tensor:
+        """E (||d D / d(s, s')|| - 1)^2 on random interpolates of real and fake samples (WGAN-GP)."""
+        ra, rb = self.norm(self._pick(real[0])), self.norm(self._pick(real[1]))
+        fa, fb = self.norm(self._pick(fake[0])), self.norm(self._pick(fake[1]))
+        u = torch.rand(ra.shape[0], 1, generator=gen).to(ra.device)
+        a = (u * ra + (1 - u) * fa).detach().requires_grad_(True)
+        b = (u * rb + (1 - u) * fb).detach().requires_grad_(True)
+        cond = real[2] if self.cond_dim else None
+        (ga, gb) = torch.autograd.grad(self._head(a, b, cond).sum(), (a, b), create_graph=True)
+        return ((ga.pow(2).sum(-1) + gb.pow(2).sum(-1) + 1e-12).sqrt() - 1.0).pow(2).mean()
 
     def loss(self, real: tuple, fake: tuple) -> dict[str, torch.Tensor]:
         d_real = self(*real)
         d_fake = self(*fake)
-        gp = self.gradient_penalty(*real)
-        lsq = lsq_loss(d_real, d_fake)
         reg = self.out.weight.pow(2).sum()
-        total = lsq + self.cfg.grad_penalty * gp + self.cfg.logit_reg * reg
-        return {"total": total, "lsq": lsq, "gp": gp, "d_real": d_real.mean(), "d_fake": d_fake.mean()}
+        if self.cfg.form == "wasserstein":
+            eta = self.cfg.eta
+            gp = self.interpolate_penalty(real, fake)
+            main = torch.tanh(eta * d_fake).mean() - torch.tanh(eta * d_real).mean()
+        else:
+            gp = self.gradient_penalty(*real)
+            main = lsq_loss(d_real, d_fake)
+        total = main + self.cfg.grad_penalty * gp + self.cfg.logit_reg * reg
+        return {"total": total, "lsq": main, "gp": gp, "d_real": d_real.mean(), "d_fake": d_fake.mean()}
 
     def update(self, real: tuple, fake: tuple) -> dict[str, float]:
         """One optimiser step; the normaliser is fed the raw features of both batches first."""
         from gad import distributed
 
         with torch.no_grad():
-            self.norm.update(distributed.gather_rows(torch.cat([real[0], fake[0]])))
+            self.norm.update(distributed.gather_rows(self._pick(torch.cat([real[0], fake[0]]))))
         losses = self.loss(real, fake)
         self.opt.zero_grad()
         losses["total"].backward()
@@ -95,14 +146,16 @@ class Discriminator(nn.Module):
 
     @torch.no_grad()
     def init_normaliser(self, mean: np.ndarray, std: np.ndarray, count: int) -> None:
-        """Start the input normaliser from known statistics (e.g. a dataset's stored AMP mean/std)."""
-        self.norm.mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
-        self.norm.var.copy_(torch.as_tensor(std, dtype=torch.float32) ** 2)
+        """Start the input normaliser from known statistics (e.g. a dataset's stored AMP mean/std, (47,))."""
+        idx = list(self.features)
+        self.norm.mean.copy_(torch.as_tensor(np.asarray(mean)[idx], dtype=torch.float32))
+        self.norm.var.copy_(torch.as_tensor(np.asarray(std)[idx], dtype=torch.float32) ** 2)
         self.norm.count.fill_(float(count))
 
     @torch.no_grad()
     def reward(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
-        return style_reward(self(s, s_next, cond))
+        d = self(s, s_next, cond)
+        return critic_reward(d, self.cfg.eta) if self.cfg.form == "wasserstein" else style_reward(d)
 
 
 class ReplayBuffer:

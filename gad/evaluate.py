@@ -16,16 +16,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 
+from gad.argtypes import add_version, positive_int
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import LOCO_COMMANDS, CommandRanges, final_ranges_sampler, fixed_sampler
 from gad.env.config import EVAL_TRACKING_SIGMA, RewardConfig
 from gad.env.rewards import leg_energy, track_exp, velocity_errors
+from gad.errors import GadError
 from gad.policy import Policy, load_policy
+from motionkit.errors import MotionkitError
 
 _W = RewardConfig().stage1
 TRACK_W = _W["tracking_lin_vel"]
@@ -62,7 +67,7 @@ def evaluate_policy(
         action_reference=policy.action_reference,
     )  # fmt: skip
     source = fixed_sampler(fixed_command) if fixed_command is not None else final_ranges_sampler(commands, cfg.standing_fraction)
-    env = H1Env(cfg, source)
+    env = H1Env(cfg, source, posture=policy.posture)
     dt = env.dt
     alive = np.ones(episodes, bool)
     length = np.zeros(episodes)
@@ -102,28 +107,37 @@ HEADER = f"{'Method':16s} {'LinTrack':>8s} {'AngTrack':>8s} {'Survival':>9s} {'E
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m gad.evaluate", description="Evaluate checkpoints with the paper's metrics.")
+    add_version(p)
     p.add_argument("checkpoints", nargs="+")
-    p.add_argument("--episodes", type=int, default=32)
+    p.add_argument("--episodes", type=positive_int, default=32)
     p.add_argument("--seed", type=int, default=12345)
     p.add_argument("--commands", default="distill", choices=("teacher", "distill", "styleloco"))
     p.add_argument("--json", default=None, help="write results here")
     a = p.parse_args(argv)
+    try:
+        run(a)
+    except (GadError, MotionkitError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def run(a: argparse.Namespace) -> None:
     from gad.env.commands import PAPER_COMMANDS
 
     rng = PAPER_COMMANDS[a.commands]
+    policies = [(c, load_policy(c)) for c in a.checkpoints]  # every checkpoint checked before the first evaluation
     print(HEADER)
     out = {}
-    for c in a.checkpoints:
-        pol = load_policy(c)
+    for c, pol in policies:
         r, _ = evaluate_policy(pol, a.episodes, a.seed, rng)
         name = pol.name if pol.kind == "student" else "Teacher"
         print(r.row(name), flush=True)
         out[c] = {"name": name, **r.__dict__}
     if a.json:
-        from pathlib import Path
+        from motionkit.io_utils import atomic_write_text
 
-        Path(a.json).write_text(json.dumps(out, indent=1))
-    return 0
+        atomic_write_text(Path(a.json), json.dumps(out, indent=1))
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ import os
 from pathlib import Path
 from typing import IO
 
+from gad.env.rewards import TERMS
+
 
 class RunLogger:
     """Appends rows to ``log_dir/log.csv`` (a resumed run continues the file) and to TensorBoard events.
@@ -109,3 +111,24 @@ def read_log(path: str | Path) -> dict[str, list[float]]:
         for k, v in r.items():
             cols.setdefault(k, []).append(float(v) if v not in ("", None) else math.nan)
     return cols
+
+
+RUN_COLUMNS: tuple[str, ...] = (
+    tuple(f"ep_rew_{k}" for k in TERMS)
+    + ("episodes", "ep_length", "ep_return", "track_lin_frac", "track_ang_frac", "stage", "stage2_scale")
+    + ("ep_frac_ema", "assist", "falls_per_1000", "cmd_vx_lo", "cmd_vx_hi", "cmd_vy_hi", "cmd_wz_hi", "lr", "action_std")
+)
+"""The runner's own log columns (a method adds its shaping and update columns)."""
+
+
+def print_row(row: dict) -> None:
+    """One console line of an iteration's log row (fields a run does not log are left out)."""
+    parts = [f"it {row['iteration']:5d}", f"steps/s {row['steps_per_s']:7.0f}", f"reward {row['mean_reward']:+.4f}"]
+    named: list[tuple[str, str, str]] = [("ep_length", "ep_len", "6.1f"), ("ep_rew_tracking_lin_vel", "lin", ".3f")]
+    named += [("ep_rew_tracking_ang_vel", "ang", ".3f"), ("cmd_vx_hi", "vx<=", ".2f"), ("stage", "stage", ".0f")]
+    named += [("lr", "lr", ".1e")]
+    parts += [f"{label} {row[k]:{fmt}}" for k, label, fmt in named if k in row and row[k] == row[k]]
+    if "eta_s" in row:
+        eta = int(row["eta_s"])
+        parts.append(f"eta {eta // 3600:d}:{eta // 60 % 60:02d}:{eta % 60:02d}")
+    print("  ".join(parts), flush=True)

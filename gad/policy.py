@@ -1,4 +1,8 @@
-"""A trained policy as evaluation, recording and distillation use it: network, kind and action convention."""
+"""A trained policy as evaluation, recording and distillation use it: networks, their inputs, loading.
+
+The teacher's and the student's networks are built and loaded here (one place for each architecture);
+:mod:`gad.teacher` and :mod:`gad.student` train them.
+"""
 
 from __future__ import annotations
 
@@ -8,8 +12,57 @@ import numpy as np
 import torch
 
 from gad.checkpoint import checkpoint_kind, load_checkpoint
-from gad.env.observations import Observation
-from gad.networks import ActorCritic
+from gad.env.observations import PRIVILEGED_DIM, STUDENT_DIM, Observation
+from gad.errors import CheckpointError
+from gad.networks import ActorCritic, StudentActor, mlp_actor_critic
+from gad.posture import StylePosture
+from motionkit.robot import NUM_JOINTS
+
+TEACHER_HIDDEN = (256, 128, 64)
+"""Hidden sizes of the teacher's actor and critic (a checkpoint's meta may name others)."""
+
+
+def actor_input(obs: Observation) -> torch.Tensor:
+    """The student's actor input: history, current observation, command."""
+    return torch.cat([obs.student_history, obs.student, obs.command], dim=-1)
+
+
+def student_network(history: int, init_std: float | tuple[float, ...] = 1.0) -> ActorCritic:
+    """The student: history encoder + actor on deployable observations, critic on privileged ones."""
+    actor = StudentActor(STUDENT_DIM, history, NUM_JOINTS)
+    return ActorCritic(actor, STUDENT_DIM * (history + 1) + 3, PRIVILEGED_DIM, NUM_JOINTS, init_std=init_std)
+
+
+def teacher_network(hidden: tuple[int, ...] = TEACHER_HIDDEN, init_std: float | tuple[float, ...] = 1.0) -> ActorCritic:
+    """The teacher: MLP actor and critic on privileged observations."""
+    return mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, NUM_JOINTS, hidden, init_std)
+
+
+def _load_weights(path: str, kind: str) -> tuple[ActorCritic, dict]:
+    ck = load_checkpoint(path)
+    if checkpoint_kind(ck) != kind:
+        raise CheckpointError(f"{path}: a {ck['meta'].get('kind')} checkpoint, not a {kind}")
+    meta = ck["meta"]
+    if kind == "student":
+        ac = student_network(int(meta.get("history", 5)))
+    else:
+        ac = teacher_network(tuple(int(h) for h in meta.get("hidden", TEACHER_HIDDEN)))
+    try:
+        ac.load_state_dict(ck["model"])
+    except RuntimeError as e:
+        raise CheckpointError(f"{path}: weights do not fit the {kind} network ({str(e).splitlines()[0]})") from None
+    ac.eval()
+    return ac, meta
+
+
+def load_student(path: str) -> tuple[ActorCritic, dict]:
+    """A trained student's actor-critic (normalisers restored) and its meta."""
+    return _load_weights(path, "student")
+
+
+def load_teacher(path: str) -> ActorCritic:
+    """A trained teacher's actor-critic (normalisers restored) for distillation and evaluation."""
+    return _load_weights(path, "teacher")[0]
 
 
 @dataclass(frozen=True)
@@ -26,15 +79,17 @@ class Policy:
         return self.kind == "teacher" and bool(self.meta.get("action_reference", False))
 
     @property
+    def posture(self) -> StylePosture | None:
+        """The per-style pose offsets its actions are taken around (a student trained with style posture)."""
+        d = self.meta.get("posture") if self.kind == "student" else None
+        return StylePosture.from_meta(d) if d else None
+
+    @property
     def name(self) -> str:
         return str(self.meta.get("method", "student")) if self.kind == "student" else "teacher"
 
     def inputs(self, obs: Observation) -> torch.Tensor:
-        if self.kind == "student":
-            from gad.student import actor_input
-
-            return actor_input(obs)
-        return obs.privileged
+        return actor_input(obs) if self.kind == "student" else obs.privileged
 
     @torch.no_grad()
     def act(self, obs: Observation) -> np.ndarray:
@@ -44,12 +99,6 @@ class Policy:
 
 def load_policy(path: str) -> Policy:
     """A teacher or student checkpoint (raises CheckpointError with the reason)."""
-    ck = load_checkpoint(path)
-    if checkpoint_kind(ck) == "student":
-        from gad.student import load_student
-
-        ac, meta = load_student(path)
-        return Policy(ac, "student", meta)
-    from gad.teacher import load_teacher
-
-    return Policy(load_teacher(path), "teacher", ck["meta"])
+    kind = checkpoint_kind(load_checkpoint(path))
+    ac, meta = _load_weights(path, kind)
+    return Policy(ac, kind, meta)

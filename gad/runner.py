@@ -22,10 +22,10 @@ import torch
 
 from gad import distributed
 from gad.env.commands import CurriculumSampler
-from gad.env.h1_env import H1Env, StepResult
-from gad.env.observations import Observation
+from gad.env.h1_env import H1Env
 from gad.errors import TrainingError
-from gad.logger import RunLogger
+from gad.logger import RUN_COLUMNS, RunLogger, print_row
+from gad.method import Method
 from gad.networks import ActorCritic
 from gad.ppo import PPO, PPOConfig, Storage
 from motionkit.robot import NUM_JOINTS
@@ -92,46 +92,6 @@ class IterationStats:
     negative_fraction: float = 0.0
     saturated_fraction: float = 0.0
     falls: int = 0
-
-
-class Method:
-    """Hooks a training method plugs into the runner; the default is plain PPO on env rewards."""
-
-    def actor_obs(self, obs: Observation) -> torch.Tensor:
-        return obs.privileged
-
-    def critic_obs(self, obs: Observation) -> torch.Tensor:
-        return obs.privileged
-
-    def reward(self, res: StepResult) -> tuple[torch.Tensor, dict[str, float]]:
-        """Training reward of a step (N,) and shaping means to log."""
-        return res.reward, {}
-
-    def aux_target(self, obs: Observation) -> torch.Tensor | None:
-        return None
-
-    def extra_loss(self):
-        return None
-
-    def before_collect(self, it: int) -> None:
-        """Called before each collection (e.g. refresh online teacher data)."""
-
-    def ppo_config(self, it: int, base: PPOConfig) -> PPOConfig:
-        """The PPO settings of iteration ``it`` (e.g. an imitation-only warm start); ``base`` by default."""
-        return base
-
-    def after_update(self, it: int) -> dict[str, float]:
-        return {}
-
-    def log_columns(self) -> tuple[str, ...]:
-        """Names of the shaping (``shape_*``) and update logs this method writes, for the CSV header."""
-        return ()
-
-    def state_dict(self) -> dict:
-        return {}
-
-    def load_state_dict(self, d: dict) -> None:
-        pass
 
 
 def _tracking_weights(env: H1Env) -> tuple[float, float]:
@@ -309,16 +269,18 @@ class OnPolicyRunner:
         self._stop_signal = signum
 
     def learn(self) -> None:
-        logger = RunLogger(self.dir, columns=_log_columns() + self.method.log_columns()) if distributed.rank() == 0 else None
+        logger = RunLogger(self.dir, columns=RUN_COLUMNS + self.method.log_columns()) if distributed.rank() == 0 else None
         t_start = time.perf_counter()
         (self.dir / "config.json").write_text(
             json.dumps({"run": asdict(self.run), "ppo": asdict(self.ppo_cfg), **self.meta}, indent=1, default=str)
         )
         previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         torch.set_num_threads(self.run.torch_threads)
+        if distributed.rank() == 0:
+            print(self.summary(), flush=True)
         if self.run.assist != "off" and self.it == 0:
             self.env.set_assist(1.0)
-        ok = False
+        ok, it0 = False, self.it
         try:
             while self.it < self.run.iterations and self._stop_signal is None:
                 self.method.before_collect(self.it)
@@ -340,7 +302,7 @@ class OnPolicyRunner:
                 if logger is not None:
                     logger.write(row, step=int(row["steps"]) * distributed.world_size())
                 if (self.it % 10 == 0 or self.it == 1) and distributed.rank() == 0:
-                    _print_row(row)
+                    print_row({**row, "eta_s": self._eta(time.perf_counter() - t_start, it0)})
                 if self.it % self.run.save_every == 0:
                     self.save()
                 if self.run.keep_every and self.it % self.run.keep_every == 0:
@@ -355,11 +317,29 @@ class OnPolicyRunner:
             for s, h in previous.items():
                 signal.signal(s, h)
             if ok:
-                self.save()
+                print(f"saved {self.save()} (iteration {self.it})", flush=True)
         if self._stop_signal is not None:
             print(
                 f"stopped by signal {self._stop_signal} at iteration {self.it}; resumable from {self.dir / 'last.pt'}", flush=True
             )
+
+    def summary(self) -> str:
+        """One line of what this run is: kind, method, teacher, dataset, styles, envs, length, log folder."""
+        m = self.meta
+        what = m.get("kind", "run") + (f" {m['method']}" if m.get("method") else "")
+        parts = [what] + [f"{k} {m[k]}" for k in ("teacher", "dataset") if m.get(k)]
+        if m.get("clips"):
+            parts.append("styles " + ",".join(m["clips"]))
+        r = self.run
+        length = f"{r.time_limit_s / 60:g} min" if r.time_limit_s else f"{r.iterations} iterations"
+        parts += [f"{self.env.n} envs x {r.steps_per_env} steps per iteration", f"for {length} from iteration {self.it}"]
+        return "start: " + "; ".join(parts) + f"; logs and checkpoints in {self.dir}"
+
+    def _eta(self, elapsed: float, it0: int) -> float:
+        """Seconds left: to the time limit, or to the last iteration at the pace so far."""
+        done = max(self.it - it0, 1)
+        by_iterations = (self.run.iterations - self.it) * elapsed / done
+        return max(min(self.run.time_limit_s - elapsed, by_iterations), 0.0) if self.run.time_limit_s else by_iterations
 
     def _row(self, st: Storage, stats: IterationStats, logs: dict[str, float], t_collect: float, t_update: float) -> dict:
         steps = st.rewards.numel()
@@ -383,22 +363,3 @@ class OnPolicyRunner:
             for k, vals in stats.episodes.items():
                 row[f"ep_{k}"] = round(float(np.mean(vals)), 4)
         return row
-
-
-def _print_row(row: dict) -> None:
-    nan = float("nan")
-    print(
-        f"it {row['iteration']:5d}  steps/s {row['steps_per_s']:7.0f}  reward {row['mean_reward']:+.4f}  "
-        f"ep_len {row.get('ep_length', nan):6.1f}  lin {row.get('ep_rew_tracking_lin_vel', nan):.3f}  "
-        f"ang {row.get('ep_rew_tracking_ang_vel', nan):.3f}  vx<= {row.get('cmd_vx_hi', nan):.2f}  "
-        f"stage {row.get('stage', nan):.0f}  lr {row.get('lr', nan):.1e}",
-        flush=True,
-    )
-
-
-def _log_columns() -> tuple[str, ...]:
-    from gad.env.rewards import TERMS
-
-    extra = ("episodes", "ep_length", "ep_return", "track_lin_frac", "track_ang_frac", "stage", "stage2_scale")
-    extra2 = ("ep_frac_ema", "assist", "falls_per_1000", "cmd_vx_lo", "cmd_vx_hi", "cmd_vy_hi", "cmd_wz_hi", "lr", "action_std")
-    return tuple(f"ep_rew_{k}" for k in TERMS) + extra + extra2

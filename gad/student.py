@@ -15,93 +15,32 @@ r_task = (exp(-|e_v|^2/s) + exp(-e_w^2/s)) / 2 with the env's training sigma s.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
 
-from gad.checkpoint import checkpoint_kind, load_checkpoint
 from gad.discriminator import DiscConfig, Discriminator, ExpertSet, ReplayBuffer
-from gad.env import EnvConfig, H1Env
-from gad.env.commands import CommandCurriculum, CurriculumSampler
+from gad.env import H1Env
+from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import StepResult
-from gad.env.observations import PRIVILEGED_DIM, STUDENT_DIM, Observation
+from gad.env.reference_init import ReferenceStates
 from gad.env.rewards import track_exp, velocity_errors
-from gad.errors import CheckpointError, GadError
-from gad.methods import METHODS
-from gad.networks import ActorCritic, StudentActor
-from gad.policy import load_policy
+from gad.errors import GadError
+from gad.method import Method
+from gad.methods import SPECS
+from gad.networks import ActorCritic
+from gad.policy import actor_input, load_policy, student_network
+from gad.posture import StylePosture, joint_indices
 from gad.ppo import PPOConfig
-from gad.runner import Method, OnPolicyRunner, RunConfig
+from gad.runner import OnPolicyRunner
+from gad.student_config import StudentConfig
 from gad.styles import StyleSampler, StyleTable, check_dataset, mocap_set
-from gad.teacher_data import TeacherDataConfig, TeacherStream
+from gad.teacher_data import TeacherStream
+from motionkit.features import AMP_DIM, layout_slices
 from motionkit.robot import NUM_JOINTS, per_joint
 
-USES_TEACHER_D = {"gad", "gad-sd"}
-USES_DATASET_D = {"gad", "sd-motion", "dagger-style"}
-USES_TEACHER_DATA = USES_TEACHER_D | {"sd-full"}
-USES_MOCAP = USES_DATASET_D | {"sd-full"}
-USES_BC = {"dagger", "dagger-style"}
 DISC_LOGS = ("total", "lsq", "gp", "d_real", "d_fake")
-
-
-@dataclass(frozen=True)
-class StudentConfig:
-    """A student run. Defaults are small enough for CPU."""
-
-    method: str = "gad"
-    """One of :data:`METHODS`."""
-    env: EnvConfig = field(default_factory=lambda: EnvConfig(curriculum=replace(CommandCurriculum(), enabled=False)))
-    """The student's env (distillation command ranges, no command curriculum: the teacher covers them)."""
-    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(lr=1e-4, lr_bounds=(1e-5, 1e-2)))
-    """PPO of the RL methods. A lower rate floor than the teacher's: a student's small action std makes a
-    step of the teacher's floor rate several times the target KL (measured: 0.06-0.07 at 1e-4, std 0.2)."""
-    run: RunConfig = field(default_factory=lambda: RunConfig(log_dir="runs/gad", stage2="never"))
-    disc: DiscConfig = field(default_factory=DiscConfig)
-    teacher_data: TeacherDataConfig = field(default_factory=TeacherDataConfig)
-    """The online teacher stream of D_teacher (and of SD-Full)."""
-    clips: tuple[str, ...] = ("slow", "medium", "fast", "back")
-    """Dataset styles used by the dataset discriminator."""
-    w_task: float = 1.0
-    """Weight of r_task."""
-    w_teacher: float = 1.0
-    """Weight of the teacher-discriminator reward (and of SD-Full's single one)."""
-    w_dataset: float = 0.5
-    """Weight of the dataset-discriminator reward."""
-    bc_coef: float = 1.0
-    """Weight of the action-imitation loss (DAgger variants, and the warm start of the others)."""
-    warmstart_iters: int = 0
-    """DAgger warm start of a non-DAgger method (0 = none, the paper's plain adversarial distillation): for
-    this many iterations the student only imitates the teacher's actions (no surrogate, no entropy bonus,
-    fixed rate ``warmstart_lr``, action std ``dagger_std``) while the critic and the discriminators already
-    learn on its rollouts; then the RL objective starts with action std ``handover_std`` and the imitation
-    loss fades linearly to 0 over ``warmstart_fade`` iterations."""
-    warmstart_fade: int = 200
-    """Iterations over which the imitation loss fades to 0 after the warm start."""
-    warmstart_lr: float = 1e-3
-    """Fixed actor learning rate of the warm start."""
-    handover_std: float = 0.15
-    """Action std (every joint) when the RL objective takes over from the warm start."""
-    match_teacher_noise: bool = True
-    """Teacher rollouts for D_teacher carry the student's current action noise."""
-    style_command_prob: float = 0.5
-    """Fraction of commands drawn inside a style's measured velocity ranges (when a dataset is given)."""
-    init_std: dict[str, float] = field(
-        default_factory=lambda: {"hip": 0.5, "knee": 0.5, "ankle": 0.4, "torso": 0.2, "shoulder": 0.3, "elbow": 0.3}
-    )
-    """Initial action std per joint kind (RL methods)."""
-    dagger_std: float = 0.05
-    """Exploration std of the DAgger student (fixed)."""
-
-
-def actor_input(obs: Observation) -> torch.Tensor:
-    """The student's actor input: history, current observation, command."""
-    return torch.cat([obs.student_history, obs.student, obs.command], dim=-1)
-
-
-def build_student(history: int, init_std: float | tuple[float, ...] = 1.0) -> ActorCritic:
-    actor = StudentActor(STUDENT_DIM, history, NUM_JOINTS)
-    return ActorCritic(actor, STUDENT_DIM * (history + 1) + 3, PRIVILEGED_DIM, NUM_JOINTS, init_std=init_std)
 
 
 def r_task(res: StepResult, sigma: float) -> torch.Tensor:
@@ -136,29 +75,36 @@ class StudentMethod(Method):
         styles: StyleTable | None,
         mocap_stats: tuple[np.ndarray, np.ndarray] | None = None,
         teacher_reference: bool = False,
+        posture: StylePosture | None = None,
     ) -> None:
         self.cfg, self.env, self.student, self.teacher, self.styles, self.stream = cfg, env, student, teacher, styles, stream
         self.teacher_reference = teacher_reference
+        self.posture = posture
+        self.posture_joints = joint_indices(cfg.style_posture) if posture is not None else np.zeros(0, np.int64)
+        bc = np.ones(NUM_JOINTS, np.float32)
+        if not cfg.imitate_posture_joints:
+            bc[self.posture_joints] = 0.0
+        self.bc_mask_after = torch.as_tensor(bc, device=cfg.run.device)
         self.gen = torch.Generator().manual_seed(cfg.run.seed)
         self.it = 0
         dev = torch.device(cfg.run.device)
         self.slots: list[DiscSlot] = []
-        m = cfg.method
+        m = self.spec = SPECS[cfg.method]
         ncond = len(styles.names) if styles else 0
 
-        def slot(name: str, real: list, weight: float, cond: int) -> DiscSlot:
-            return DiscSlot(
-                name, Discriminator(cfg.disc, cond).to(dev), real, ReplayBuffer(cfg.disc.replay_size, cond, dev), weight, cond > 0
-            )
+        def slot(name: str, real: list, weight: float, cond: int, dc: DiscConfig, feats=None) -> DiscSlot:
+            d = Discriminator(dc, cond, feats).to(dev)
+            return DiscSlot(name, d, real, ReplayBuffer(dc.replay_size, cond, dev), weight, cond > 0)
 
-        if m in USES_TEACHER_D:
-            self.slots.append(slot("teacher", [stream], cfg.w_teacher, 0))
-        if m in USES_DATASET_D:
-            self.slots.append(slot("dataset", [mocap], cfg.w_dataset, ncond))
+        teacher_feats = None if cfg.teacher_d_sees_posture else features_without(self.posture_joints)
+        if m.teacher_d:
+            self.slots.append(slot("teacher", [stream], cfg.w_teacher, 0, cfg.disc, teacher_feats))
+        if m.dataset_d:
+            self.slots.append(slot("dataset", [mocap], cfg.w_dataset, ncond, cfg.dataset_disc))
             if mocap_stats is not None and mocap is not None:
                 self.slots[-1].disc.init_normaliser(*mocap_stats, count=len(mocap))
-        if m == "sd-full":
-            self.slots.append(slot("full", [stream, _Unconditioned(mocap)], cfg.w_teacher, 0))
+        if m.full_d:
+            self.slots.append(slot("full", [stream, _Unconditioned(mocap)], cfg.w_teacher, 0, cfg.disc))
 
     def actor_obs(self, obs):
         return actor_input(obs)
@@ -176,17 +122,17 @@ class StudentMethod(Method):
             sl.fake.add(res.amp_s, res.amp_s_next, cond)
             r = r + sl.weight * rd
             logs[f"r_{sl.name}"] = float(rd.mean())
-        if self.cfg.method == "dagger":
+        if not self.spec.rl:
             r = torch.zeros_like(r)  # no RL signal: pure imitation (the critic is unused)
         return r, logs
 
     def imitating(self, it: int) -> bool:
         """Inside the DAgger warm start of a non-DAgger method."""
-        return self.cfg.method not in USES_BC and it < self.cfg.warmstart_iters
+        return not self.spec.imitation and it < self.cfg.warmstart_iters
 
     def _bc_weight(self) -> float:
         c = self.cfg
-        if c.method in USES_BC or self.imitating(self.it):
+        if self.spec.imitation or self.imitating(self.it):
             return c.bc_coef
         since = self.it - c.warmstart_iters
         if c.warmstart_iters > 0 and since < c.warmstart_fade:
@@ -196,6 +142,8 @@ class StudentMethod(Method):
     def ppo_config(self, it: int, base: PPOConfig) -> PPOConfig:
         if self.imitating(it):
             return replace(base, policy_coef=0.0, entropy_coef=0.0, adaptive_lr=False, lr=self.cfg.warmstart_lr)
+        if self.cfg.rl_lr > 0 and self.spec.rl:
+            return replace(base, adaptive_lr=False, lr=self.cfg.rl_lr)
         return base
 
     def aux_target(self, obs):
@@ -212,17 +160,22 @@ class StudentMethod(Method):
         coef = self._bc_weight()
         if coef == 0.0:
             return None
-        return lambda dist, aux: coef * ((dist.mean - aux) ** 2).mean()
+        c = self.cfg
+        if self.spec.imitation or self.imitating(self.it) or c.warmstart_iters == 0:
+            return lambda dist, aux: coef * ((dist.mean - aux) ** 2).mean()
+        w = self.bc_mask_after * (NUM_JOINTS / max(float(self.bc_mask_after.sum()), 1.0))  # the fade: masked joints
+        return lambda dist, aux: coef * (w * (dist.mean - aux) ** 2).mean()
 
     def before_collect(self, it):
         self.it = it
         c = self.cfg
         if self.imitating(it):
             self.student.log_std.data.fill_(float(np.log(c.dagger_std)))
-        elif c.warmstart_iters > 0 and it == c.warmstart_iters and c.method not in USES_BC:
+        elif c.warmstart_iters > 0 and it == c.warmstart_iters and not self.spec.imitation:
             self.student.log_std.data.fill_(float(np.log(c.handover_std)))  # the handover to the RL objective
+            self.student.log_std.data[self.posture_joints] = float(np.log(c.handover_std_posture))
         if self.stream is not None:
-            if self.cfg.match_teacher_noise and self.cfg.method != "dagger":
+            if self.cfg.match_teacher_noise and self.spec.rl:
                 self.stream.noise_std = self.student.log_std.detach().exp().cpu()
             self.stream.steps(self.cfg.teacher_data.steps_per_iter)
 
@@ -259,6 +212,15 @@ class StudentMethod(Method):
                 sl.disc.opt.load_state_dict(sd[sl.name]["opt"])
 
 
+def features_without(joints: np.ndarray) -> tuple[int, ...] | None:
+    """AMP feature indices without the positions and velocities of ``joints`` (None: all 47)."""
+    if len(joints) == 0:
+        return None
+    sl = layout_slices()
+    drop = {sl["joint_pos"].start + int(j) for j in joints} | {sl["joint_vel"].start + int(j) for j in joints}
+    return tuple(i for i in range(AMP_DIM) if i not in drop)
+
+
 class _Unconditioned:
     """A conditioned expert set sampled without its condition (SD-Full's single discriminator)."""
 
@@ -272,75 +234,86 @@ class _Unconditioned:
         return s, s2, c[:, :0]
 
 
+@dataclass(frozen=True)
+class StyleData:
+    """What a student takes from a motionkit dataset: its styles, mocap transitions and their statistics,
+    the style posture and the reference states (None where the config turns them off)."""
+
+    dataset_id: str
+    styles: StyleTable
+    mocap: ExpertSet
+    stats: tuple[np.ndarray, np.ndarray]
+    posture: StylePosture | None
+    reference: ReferenceStates | None
+
+
+def style_data(cfg: StudentConfig, dataset: str) -> StyleData:
+    """Load and check ``dataset`` for ``cfg`` (its clips, the env's rate and layout)."""
+    from motionkit.dataset import load_dataset
+
+    ds = load_dataset(dataset)
+    clips = tuple(ds.select(list(cfg.clips)))
+    check_dataset(ds.info, cfg.env.dt, clips)
+    styles = StyleTable.from_info(ds.info, clips)
+    q = {c: ds.amp[f"{c}/s"][:, :NUM_JOINTS] for c in clips}
+    posture = (
+        StylePosture.from_clips(styles, q, np.asarray(cfg.env.default_pose), cfg.style_posture) if cfg.style_posture else None
+    )
+    frames = tuple(ds.amp[f"{c}/s"] for c in clips)
+    reference = ReferenceStates(styles, frames, cfg.reference_init) if cfg.reference_init > 0 else None
+    mocap = mocap_set(ds.amp, styles).to(cfg.run.device)
+    return StyleData(ds.info.dataset_id, styles, mocap, (ds.amp["mean"], ds.amp["std"]), posture, reference)
+
+
+def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None) -> dict:
+    posture = data.posture if data is not None else None
+    return {
+        "kind": "student",
+        "method": cfg.method,
+        "teacher": str(teacher),
+        "dataset": data.dataset_id if data else "",
+        "clips": list(data.styles.names) if data else [],
+        "history": cfg.env.history,
+        "w_teacher": cfg.w_teacher,
+        "w_dataset": cfg.w_dataset,
+        "warmstart_iters": cfg.warmstart_iters,
+        "warmstart_fade": cfg.warmstart_fade,
+        "posture": posture.to_meta() if posture is not None else {},
+        "reference_init": cfg.reference_init,
+        "dataset_disc": cfg.dataset_disc.form,
+    }
+
+
 def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, resume: str | None = None) -> OnPolicyRunner:
     """Train a student of ``cfg.method`` from a teacher checkpoint (and a motionkit dataset)."""
-    if cfg.method not in METHODS:
-        raise GadError(f"unknown method {cfg.method!r}; choose from {', '.join(METHODS)}")
-    if cfg.method in USES_MOCAP and dataset is None:
+    if cfg.method not in SPECS:
+        raise GadError(f"unknown method {cfg.method!r}; choose from {', '.join(SPECS)}")
+    spec = SPECS[cfg.method]
+    if spec.mocap and dataset is None:
         raise GadError(f"method {cfg.method} needs a motionkit dataset (--dataset ID or folder)")
     torch.manual_seed(cfg.run.seed)
     teacher_policy = load_policy(teacher)
     if teacher_policy.kind != "teacher":
         raise GadError(f"{teacher}: a {teacher_policy.kind} checkpoint, not a teacher")
     teacher_ac = teacher_policy.ac.to(cfg.run.device)
-    styles = mocap = stats = None
-    ds_id = None
-    if dataset is not None:
-        from motionkit.dataset import load_dataset
-
-        ds = load_dataset(dataset)
-        info = ds.info
-        clips = tuple(ds.select(list(cfg.clips)))
-        check_dataset(info, cfg.env.dt, clips)
-        ds_id = info.dataset_id
-        styles = StyleTable.from_info(info, clips)
-        mocap = mocap_set(ds.amp, styles).to(cfg.run.device)
-        stats = (ds.amp["mean"], ds.amp["std"])
+    data = style_data(cfg, dataset) if dataset is not None else None
     commands = (
-        StyleSampler(styles, cfg.env.commands, cfg.style_command_prob)
-        if styles
+        StyleSampler(data.styles, cfg.env.commands, cfg.style_command_prob)
+        if data
         else CurriculumSampler(cfg.env.commands, cfg.env.curriculum, cfg.env.standing_fraction)
     )
-    env = H1Env(cfg.env, commands)
-    stream = (
-        TeacherStream(teacher_ac, cfg.env, commands, cfg.teacher_data, cfg.run.device)
-        if cfg.method in USES_TEACHER_DATA
-        else None
-    )
-    ac = build_student(cfg.env.history, cfg.dagger_std if cfg.method == "dagger" else per_joint(cfg.init_std))
+    posture = data.posture if data else None
+    env = H1Env(cfg.env, commands, posture=posture, reference_states=data.reference if data else None)
+    stream = TeacherStream(teacher_ac, cfg.env, commands, cfg.teacher_data, cfg.run.device) if spec.teacher_data else None
+    ac = student_network(cfg.env.history, cfg.dagger_std if not spec.rl else per_joint(cfg.init_std))
     ppo = cfg.ppo
-    if cfg.method == "dagger":
+    if not spec.rl:
         ac.log_std.requires_grad_(False)
         ppo = replace(ppo, policy_coef=0.0, entropy_coef=0.0, value_coef=0.0, adaptive_lr=False, lr=1e-3)
-    method = StudentMethod(cfg, env, ac, teacher_ac, stream, mocap, styles, stats, teacher_policy.action_reference)
-    meta = {
-        "kind": "student",
-        "method": cfg.method,
-        "teacher": str(teacher),
-        "dataset": ds_id or "",
-        "clips": list(styles.names) if styles else [],
-        "history": cfg.env.history,
-        "w_teacher": cfg.w_teacher,
-        "w_dataset": cfg.w_dataset,
-        "warmstart_iters": cfg.warmstart_iters,
-        "warmstart_fade": cfg.warmstart_fade,
-    }
-    runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=meta)
+    mocap, styles, stats = (data.mocap, data.styles, data.stats) if data else (None, None, None)
+    method = StudentMethod(cfg, env, ac, teacher_ac, stream, mocap, styles, stats, teacher_policy.action_reference, posture)
+    runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=_meta(cfg, teacher, data))
     if resume:
         runner.load(resume)
     runner.learn()
     return runner
-
-
-def load_student(path: str) -> tuple[ActorCritic, dict]:
-    ck = load_checkpoint(path)
-    if checkpoint_kind(ck) != "student":
-        raise CheckpointError(f"{path}: a {ck['meta'].get('kind')} checkpoint, not a student")
-    meta = ck["meta"]
-    ac = build_student(int(meta.get("history", 5)))
-    try:
-        ac.load_state_dict(ck["model"])
-    except RuntimeError as e:
-        raise CheckpointError(f"{path}: weights do not fit the student network ({str(e).splitlines()[0]})") from None
-    ac.eval()
-    return ac, meta

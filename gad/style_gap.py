@@ -11,8 +11,10 @@ discriminator:
   features and on each feature group of :data:`motionkit.features.AMP_LAYOUT` (0.5 = indistinguishable,
   1.0 = separable by a hyperplane, which a discriminator MLP then finds at once).
 
-``python -m gad.style_gap POLICY.pt --dataset ID`` rolls the policy at commands inside the styles'
-measured ranges and prints both.
+``python -m gad.style_gap POLICY.pt [MORE.pt ...] --dataset ID`` rolls each policy at each style's command
+and prints the style metric of :mod:`gad.style_metric` (Frechet distance to the clips, gap closed against
+the teacher, nearest style, arm posture and gait amplitudes); ``--features`` adds the per-feature gaps and
+linear separability above.
 """
 
 from __future__ import annotations
@@ -23,11 +25,23 @@ import sys
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+import torch
 from numpy.typing import NDArray
 
 from gad.argtypes import non_negative_int, positive_int
+from gad.env import EnvConfig, H1Env
+from gad.env.commands import LOCO_COMMANDS, fixed_sampler
+from gad.errors import GadError
+from gad.policy import Policy, load_policy
+from gad.posture import StylePosture
+from gad.student_config import StudentConfig
+from gad.style_metric import StyleScore, descriptor, gait_summary, gap_closed, score_style, standardiser
+from gad.styles import StyleSampler, StyleTable, check_dataset
+from motionkit.dataset import load_dataset
+from motionkit.errors import MotionkitError
 from motionkit.features import AMP_DIM, AMP_LAYOUT, layout_slices
-from motionkit.robot import H1_JOINTS
+from motionkit.robot import H1_JOINTS, NUM_JOINTS
+from motionkit.segment import velocity_profile
 
 Array = NDArray[np.float64]
 
@@ -98,23 +112,134 @@ def separability(real: Array, fake: Array) -> dict[str, float]:
     return {k: _balanced_accuracy(x[fit, s], y[fit], x[test, s], y[test]) for k, s in groups.items()}
 
 
-def policy_states(policy_path: str, dataset: str, clips: tuple[str, ...], envs: int, steps: int, skip: int, seed: int):
+def style_commands(dataset, clips: tuple[str, ...]) -> dict[str, float]:
+    """Each style's command: the frame-weighted mean forward speed (heading frame) of its clips, clipped to
+    the distillation range."""
+    out = {}
+    for style in clips:
+        v = [velocity_profile(dataset.clip(e), 0.0)[:, 0] for e in dataset.manifest["clips"] if e["style"] == style]
+        if not v:
+            raise ValueError(f"dataset {dataset.dataset_id} has no clip of style {style!r}")
+        out[style] = float(np.clip(np.concatenate(v).mean(), *LOCO_COMMANDS.vx))
+    return out
+
+
+def rollout_transitions(
+    policy: Policy, vx: float, seeds: tuple[int, ...], envs: int, steps: int, skip: int, posture: StylePosture | None = None
+) -> tuple[Array, Array]:
+    """(s, s') AMP transitions of ``policy`` at the fixed command (vx, 0, 0), no pushes, ``envs`` envs per seed;
+    the first ``skip`` steps and every step from an env's first fall on are left out. The policy's own style
+    posture applies, else ``posture``."""
+    s, s2 = [], []
+    for seed in seeds:
+        base = EnvConfig()
+        cfg = replace(
+            base, num_envs=envs, seed=seed, episode_steps=steps + 1, random_start_step=False,
+            action_reference=policy.action_reference, randomization=replace(base.randomization, push_interval_s=0.0),
+        )  # fmt: skip
+        env = H1Env(cfg, fixed_sampler((vx, 0.0, 0.0)), posture=policy.posture or posture)
+        alive = np.ones(envs, bool)
+        with torch.no_grad():
+            for t in range(steps):
+                res = env.step(policy.act(env.obs))
+                alive &= ~res.done.numpy()
+                if t >= skip and alive.any():
+                    s.append(res.amp_s.numpy()[alive])
+                    s2.append(res.amp_s_next.numpy()[alive])
+    if not s:
+        return np.zeros((0, AMP_DIM)), np.zeros((0, AMP_DIM))
+    return np.concatenate(s), np.concatenate(s2)
+
+
+@dataclass(frozen=True)
+class StyleReport:
+    """One policy scored at every style's command (``scores`` in style order)."""
+
+    name: str
+    scores: tuple[StyleScore, ...]
+
+
+def clip_frames(dataset, clips: tuple[str, ...]) -> dict[str, Array]:
+    """Style -> (M, 41) descriptor frames of the dataset's transitions of that style."""
+    fps = float(dataset.info.feature_fps)
+    return {c: descriptor(dataset.amp[f"{c}/s"], dataset.amp[f"{c}/s_next"], fps) for c in clips}
+
+
+def style_reports(
+    policies: dict[str, str], dataset: str, clips: tuple[str, ...], seeds, envs, steps, skip, clip_posture: bool = False
+) -> tuple:
+    """(reports, clip frames, commands) of every named policy checkpoint on ``dataset``'s ``clips``. With
+    ``clip_posture``, policies without a style posture of their own are rolled with the clips' upper-body posture
+    (posture by construction, untrained)."""
+    ds = load_dataset(dataset)
+    check_dataset(ds.info, EnvConfig().dt, clips)
+    frames = clip_frames(ds, clips)
+    std = standardiser(list(frames.values()))
+    commands = style_commands(ds, clips)
+    fps = float(ds.info.feature_fps)
+    table = StyleTable.from_info(ds.info, clips)
+    q = {c: ds.amp[f"{c}/s"][:, :NUM_JOINTS] for c in clips}
+    posture = StylePosture.from_clips(table, q, np.asarray(EnvConfig().default_pose)) if clip_posture else None
+    reports = []
+    for name, path in policies.items():
+        pol = load_policy(path)
+        scores = []
+        for c in clips:
+            s, s2 = rollout_transitions(pol, commands[c], seeds, envs, steps, skip, posture)
+            if len(s) < 2:
+                raise ValueError(f"{path}: fell before {skip} steps at the {c} command ({commands[c]:+.2f} m/s)")
+            scores.append(score_style(c, commands[c], descriptor(s, s2, fps), frames, std))
+        reports.append(StyleReport(name, tuple(scores)))
+    return reports, frames, commands
+
+
+def report_rows(reports: list[StyleReport], baseline: str | None) -> list[dict]:
+    """One plain row per policy and style, with G against the ``baseline`` policy's FD where given."""
+    base = {sc.style: sc for r in reports if r.name == baseline for sc in r.scores}
+    rows = []
+    for r in reports:
+        for sc in r.scores:
+            row = {"policy": r.name, "style": sc.style, "command_vx": sc.command_vx, "frames": sc.frames}
+            row.update({"fd": sc.fd.total, "fd_mean": sc.fd.mean, "fd_cov": sc.fd.cov, "nearest": sc.nearest})
+            if sc.style in base:
+                b = base[sc.style].fd
+                row.update(g=gap_closed(sc.fd.total, b.total), g_mean=gap_closed(sc.fd.mean, b.mean))
+                row["g_cov"] = gap_closed(sc.fd.cov, b.cov)
+            row.update(sc.gait)
+            row["fd_by_style"] = sc.fd_by_style
+            rows.append(row)
+    return rows
+
+
+def print_rows(rows: list[dict], frames: dict[str, Array]) -> None:
+
+    gait_keys = [k for k in rows[0] if k.startswith(("mean ", "range "))]
+    short = [k.replace("mean ", "").replace("range ", "rng ").replace("shoulder", "sh").replace("_", " ") for k in gait_keys]
+    print(f"{'policy':14s} {'style':7s} {'vx':>6s} {'FD':>7s} {'mean':>7s} {'cov':>7s} {'G':>6s} {'G_cov':>6s} {'nearest':8s} "
+          + " ".join(f"{k[:11]:>11s}" for k in short))  # fmt: skip
+    for style, f in frames.items():
+        g = gait_summary(f)
+        print(f"{'clips':14s} {style:7s} {'':>6s} {'':>7s} {'':>7s} {'':>7s} {'':>6s} {'':>6s} {'':8s} "
+              + " ".join(f"{g[k]:+11.3f}" for k in gait_keys))  # fmt: skip
+    nan = float("nan")
+    for r in rows:
+        print(f"{r['policy'][:14]:14s} {r['style']:7s} {r['command_vx']:+6.2f} {r['fd']:7.2f} {r['fd_mean']:7.2f} "
+              f"{r['fd_cov']:7.2f} {r.get('g', nan):+6.2f} {r.get('g_cov', nan):+6.2f} {r['nearest']:8s} "
+              + " ".join(f"{r[k]:+11.3f}" for k in gait_keys))  # fmt: skip
+
+
+def policy_states(
+    policy_path: str, dataset: str, clips: tuple[str, ...], envs: int, steps: int, skip: int, seed: int
+) -> tuple[Array, Array]:
     """(real (N, 47), fake (M, 47)): the dataset's states of ``clips``, and the policy's AMP states at
     commands drawn inside those styles' ranges (mean action; the first ``skip`` steps after reset dropped)."""
-    import torch
-
-    from gad.env import EnvConfig, H1Env
-    from gad.policy import load_policy
-    from gad.student import StudentConfig
-    from gad.styles import StyleSampler, StyleTable, check_dataset
-    from motionkit.dataset import load_dataset
-
     ds = load_dataset(dataset)
     check_dataset(ds.info, EnvConfig().dt, clips)
     real = np.concatenate([ds.amp[f"{c}/s"] for c in clips])
     env_cfg = replace(StudentConfig().env, num_envs=envs, seed=seed)
-    env = H1Env(env_cfg, StyleSampler(StyleTable.from_info(ds.info, clips), env_cfg.commands, prob=1.0))
     policy = load_policy(policy_path)
+    sampler = StyleSampler(StyleTable.from_info(ds.info, clips), env_cfg.commands, prob=1.0)
+    env = H1Env(env_cfg, sampler, posture=policy.posture)
     fake = []
     with torch.no_grad():
         for t in range(steps):
@@ -124,38 +249,70 @@ def policy_states(policy_path: str, dataset: str, clips: tuple[str, ...], envs: 
     return real, np.concatenate(fake)
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m gad.style_gap", description=__doc__.split("\n\n")[0])
-    p.add_argument("policy", help="a teacher or student checkpoint")
-    p.add_argument("--dataset", required=True, help="motionkit dataset id or folder")
-    p.add_argument("--clips", default="slow,medium,fast,back", help="styles to compare against")
-    p.add_argument("--envs", type=positive_int, default=64)
-    p.add_argument("--steps", type=positive_int, default=300, help="policy steps per env")
-    p.add_argument("--skip", type=non_negative_int, default=50, help="steps after reset left out")
-    p.add_argument("--seed", type=int, default=12345)
-    p.add_argument("--top", type=positive_int, default=12, help="features listed")
-    p.add_argument("--json", default=None, help="write gaps and separability here")
-    a = p.parse_args(argv)
-    if a.steps <= a.skip:
-        p.error(f"--steps {a.steps} must exceed --skip {a.skip}")
-    from gad.errors import GadError
-    from motionkit.errors import MotionkitError
-
-    try:
-        real, fake = policy_states(a.policy, a.dataset, tuple(a.clips.split(",")), a.envs, a.steps, a.skip, a.seed)
-    except (GadError, MotionkitError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+def print_feature_gaps(real: Array, fake: Array, top: int) -> dict:
     gaps, sep = feature_gaps(real, fake), separability(real, fake)
     print(f"{len(real)} mocap states, {len(fake)} policy states")
     print(f"{'feature':36s} {'effect':>7s} {'mocap':>15s} {'policy':>15s}")
-    for g in gaps[: a.top]:
+    for g in gaps[:top]:
         print(f"{g.name:36s} {g.effect:+7.2f} {g.real_mean:+7.3f}±{g.real_std:.3f} {g.fake_mean:+7.3f}±{g.fake_std:.3f}")
     print("linear separability (held-out balanced accuracy; 0.5 = none):")
     print("  " + "  ".join(f"{k} {v:.3f}" for k, v in sep.items()))
+    return {"gaps": [asdict(g) for g in gaps], "separability": sep}
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m gad.style_gap", description=__doc__.split("\n\n")[0])
+    p.add_argument("policies", nargs="+", help="teacher or student checkpoints")
+    p.add_argument("--dataset", required=True, help="motionkit dataset id or folder")
+    p.add_argument("--clips", default="slow,medium,fast,back", help="styles to compare against")
+    p.add_argument("--teacher", default=None, help="baseline of G (default: the first student's teacher)")
+    p.add_argument("--seeds", default="12345,1,2", help="evaluation seeds of the style rollouts")
+    p.add_argument("--envs", type=positive_int, default=8, help="envs per seed and style")
+    p.add_argument("--steps", type=positive_int, default=300, help="policy steps per env")
+    p.add_argument("--skip", type=non_negative_int, default=50, help="steps after reset left out (50 = 1 s)")
+    p.add_argument("--features", action="store_true", help="also the per-feature gaps and linear separability")
+    p.add_argument(
+        "--clip-posture",
+        action="store_true",
+        help="roll policies without a style posture with the clips' upper-body posture (the untrained mechanism alone)",
+    )
+    p.add_argument("--top", type=positive_int, default=12, help="features listed with --features")
+    p.add_argument("--json", default=None, help="write the rows here")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = _parser()
+    a = p.parse_args(argv)
+    if a.steps <= a.skip:
+        p.error(f"--steps {a.steps} must exceed --skip {a.skip}")
+    clips = tuple(a.clips.split(","))
+    try:
+        seeds = tuple(int(x) for x in a.seeds.split(","))
+        pols = {f"{load_policy(c).name}:{i}": c for i, c in enumerate(a.policies)}
+        teacher = a.teacher or next(
+            (load_policy(c).meta.get("teacher") for c in a.policies if load_policy(c).kind == "student"), None
+        )
+        baseline = next((n for n, c in pols.items() if load_policy(c).kind == "teacher"), None)
+        if baseline is None and teacher:
+            pols = {"teacher": str(teacher), **pols}
+            baseline = "teacher"
+        named = {("teacher+posture" if a.clip_posture and n == baseline else n): c for n, c in pols.items()}
+        reports, frames, _ = style_reports(named, a.dataset, clips, seeds, a.envs, a.steps, a.skip, a.clip_posture)
+        if a.clip_posture and baseline is not None:  # G against the plain teacher
+            reports += style_reports({baseline: pols[baseline]}, a.dataset, clips, seeds, a.envs, a.steps, a.skip)[0]
+        out: dict = {"rows": report_rows(reports, baseline)}
+        print_rows(out["rows"], frames)
+        if a.features:
+            for c in a.policies:
+                states = policy_states(c, a.dataset, clips, a.envs, a.steps, a.skip, seeds[0])
+                out.setdefault("features", {})[c] = print_feature_gaps(*states, a.top)
+    except (GadError, MotionkitError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"gaps": [asdict(g) for g in gaps], "separability": sep}, f, indent=1)
+            json.dump(out, f, indent=1)
     return 0
 
 

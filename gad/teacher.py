@@ -6,14 +6,13 @@ from dataclasses import asdict, dataclass, field, replace
 
 import torch
 
-from gad.checkpoint import checkpoint_kind, load_checkpoint
 from gad.env import EnvConfig, H1Env
-from gad.env.observations import PRIVILEGED_DIM
-from gad.errors import CheckpointError
-from gad.networks import ActorCritic, mlp_actor_critic
+from gad.method import Method
+from gad.networks import ActorCritic
+from gad.policy import TEACHER_HIDDEN, teacher_network
 from gad.ppo import PPOConfig
-from gad.runner import Method, OnPolicyRunner, RunConfig
-from motionkit.robot import NUM_JOINTS, per_joint
+from gad.runner import OnPolicyRunner, RunConfig
+from motionkit.robot import per_joint
 
 
 @dataclass(frozen=True)
@@ -23,7 +22,7 @@ class TeacherConfig:
     env: EnvConfig = field(default_factory=lambda: EnvConfig(action_reference=True))
     ppo: PPOConfig = field(default_factory=PPOConfig)
     run: RunConfig = field(default_factory=lambda: RunConfig(assist="adaptive"))
-    hidden: tuple[int, ...] = (256, 128, 64)
+    hidden: tuple[int, ...] = TEACHER_HIDDEN
     """Actor and critic hidden sizes."""
     init_std: dict[str, float] = field(
         default_factory=lambda: {"hip": 0.6, "knee": 0.6, "ankle": 0.5, "torso": 0.2, "shoulder": 0.3, "elbow": 0.3}
@@ -34,7 +33,7 @@ class TeacherConfig:
 
 def build_teacher(cfg: TeacherConfig) -> tuple[H1Env, ActorCritic]:
     env = H1Env(cfg.env)
-    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, NUM_JOINTS, cfg.hidden, per_joint(cfg.init_std))
+    ac = teacher_network(cfg.hidden, per_joint(cfg.init_std))
     return env, ac
 
 
@@ -54,21 +53,6 @@ def train_teacher(cfg: TeacherConfig, resume: str | None = None) -> OnPolicyRunn
         runner.load(resume)
     runner.learn()
     return runner
-
-
-def load_teacher(path: str) -> ActorCritic:
-    """A trained teacher's actor-critic (normalisers restored) for distillation and evaluation."""
-    ck = load_checkpoint(path)
-    if checkpoint_kind(ck) != "teacher":
-        raise CheckpointError(f"{path}: a {ck['meta'].get('kind')} checkpoint, not a teacher")
-    hidden = tuple(int(h) for h in ck["meta"].get("hidden", (256, 128, 64)))
-    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, NUM_JOINTS, hidden)
-    try:
-        ac.load_state_dict(ck["model"])
-    except RuntimeError as e:
-        raise CheckpointError(f"{path}: weights do not fit the teacher network ({str(e).splitlines()[0]})") from None
-    ac.eval()
-    return ac
 
 
 def smoke_config(log_dir: str, envs: int = 8, iterations: int = 2) -> TeacherConfig:

@@ -17,7 +17,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from gad.argtypes import non_negative_int, positive_int
+from gad.argtypes import add_version, non_negative_int, positive_int
 from gad.methods import METHODS
 
 
@@ -27,6 +27,7 @@ def _parser(kind: str) -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    add_version(p)
     positive = positive_int
     p.add_argument("--envs", type=positive, default=256 if kind == "teacher" else 128, help="parallel environments")
     p.add_argument("--iterations", type=positive, default=100_000, help="PPO iterations (see also --time-limit)")
@@ -62,6 +63,12 @@ def _parser(kind: str) -> argparse.ArgumentParser:
             help="motionkit dataset id (or unique prefix) or folder (default: the only dataset under processed/datasets)",
         )
         p.add_argument("--clips", default="slow,medium,fast,back", help="styles to use from the dataset")
+        p.add_argument(
+            "--preset",
+            default="recommended",
+            choices=("recommended", "paper"),
+            help="recommended: the defaults (warm start, style posture, bounded style critic); paper: the paper's exact form",
+        )
         p.add_argument("--w-teacher", type=float, default=None)
         p.add_argument("--w-dataset", type=float, default=None)
         p.add_argument(
@@ -122,9 +129,10 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
         tcfg = apply_overrides(dataclasses.replace(tcfg, env=tenv, run=run), a.set)
         train_teacher(tcfg, resume=a.resume)
         return
-    from gad.student import USES_MOCAP, StudentConfig, train_student
+    from gad.methods import SPECS
+    from gad.student import StudentConfig, train_student
 
-    base = StudentConfig()
+    base = StudentConfig().paper() if a.preset == "paper" else StudentConfig()
     env = dataclasses.replace(base.env, num_envs=a.envs, nthread=a.threads, seed=a.seed, backend=a.backend)
     cfg = dataclasses.replace(base, method=a.method, env=env, run=run, clips=tuple(c for c in a.clips.split(",") if c))
     for flag, name in (("w_teacher", "w_teacher"), ("w_dataset", "w_dataset"), ("warmstart", "warmstart_iters")):
@@ -132,7 +140,7 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
             cfg = dataclasses.replace(cfg, **{name: getattr(a, flag)})
     from motionkit.config_io import apply_overrides
 
-    dataset = a.dataset if a.dataset is not None or cfg.method not in USES_MOCAP else default_dataset()
+    dataset = a.dataset if a.dataset is not None or not SPECS[cfg.method].mocap else default_dataset()
     train_student(apply_overrides(cfg, a.set), teacher=a.teacher, dataset=dataset, resume=a.resume)
 
 

@@ -18,14 +18,15 @@
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.bvh import BvhData
 from motionkit.errors import SkeletonMappingError
+from motionkit.fk import pose_bvh
+from motionkit.joint_names import NUB, kind_score, normalise
 from motionkit.mapping import CANONICAL_JOINTS, SkeletonMapping
 
 Array = NDArray[np.float64]
@@ -37,53 +38,6 @@ UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "foot": 0
 """Unit scales tried, metres per file unit (CMU's cgspeed conversions use 0.0564 m)."""
 HEAD_TOP = 0.10
 """Head joint to the top of the head (m), added to the joint extent for the height."""
-
-_PREFIXES = re.compile(r"^(mixamorig\d*[:_]|bip0?\d*[ _]+|[a-z0-9]+:)", re.I)
-_SIDES = {"left": "left", "l": "left", "right": "right", "r": "right"}
-
-
-def _tokens(base: str) -> list[str]:
-    """Lower-case words of a name, split at separators and camel-case humps (``LHipJoint`` -> l, hip, joint)."""
-    out: list[str] = []
-    for part in re.split(r"[_.\-:\s]+", base):
-        out += re.findall(r"[A-Z]+(?=[A-Z][a-z]|\d|$)|[A-Z]?[a-z]+|[A-Z]+|\d+", part) or ([part] if part else [])
-    return [t.lower() for t in out if t]
-
-
-KEYWORDS: dict[str, tuple[str, ...]] = {
-    "hip": ("upleg", "upperleg", "thigh", "femur", "hip"),
-    "knee": ("lowerleg", "loleg", "shin", "calf", "knee", "tibia", "leg"),
-    "ankle": ("foot", "ankle"),
-    "toe": ("toebase", "toes", "toe", "ball"),
-    "shoulder": ("upperarm", "uparm", "humerus", "arm"),
-    "elbow": ("forearm", "lowerarm", "loarm", "elbow", "radius"),
-    "wrist": ("hand", "wrist"),
-    "clavicle": ("clavicle", "collar", "shoulder", "scapula"),
-    "pelvis": ("hips", "pelvis", "hip", "root"),
-    "spine": ("spine", "abdomen", "lowerback", "back", "waist", "torso"),
-    "chest": ("chest", "thorax", "upperback", "spine"),
-    "neck": ("neck",),
-    "head": ("head",),
-}
-_NUB = re.compile(r"(nub|end|tip|top|site|end\d*)$")
-
-
-def normalise(name: str) -> tuple[str, str | None]:
-    """(the name's words without prefix and side markers, joined; its side or None)."""
-    toks = _tokens(_PREFIXES.sub("", name.strip()))
-    sides = {_SIDES[t] for t in toks if t in _SIDES}
-    side = sides.pop() if len(sides) == 1 else None
-    return "".join(t for t in toks if t not in _SIDES), side
-
-
-def _kind_score(norm: str, kind: str) -> float:
-    """1 for the kind's first keyword at the start, less for later ones or inside the name; 0 if none."""
-    best = 0.0
-    for k, kw in enumerate(KEYWORDS[kind]):
-        if kw in norm:
-            s = (1.0 if norm.startswith(kw) else 0.8) - 0.05 * k
-            best = max(best, s)
-    return best
 
 
 @dataclass(frozen=True)
@@ -110,13 +64,9 @@ class _Tree:
 
 def _posed_tree(data: BvhData, up: str, frame: int) -> _Tree:
     """The hierarchy posed at ``frame`` (file units, Z-up after the ``up`` conversion)."""
-    from dataclasses import replace as _replace
-
-    from motionkit.ingest import bvh_to_motion
-
     names = tuple(j.name for j in data.joints)
     parent = np.array([j.parent for j in data.joints], dtype=np.int64)
-    pos = bvh_to_motion(_replace(data, values=data.values[frame : frame + 1]), 1.0, up).positions_w[0]
+    pos = pose_bvh(replace(data, values=data.values[frame : frame + 1]), 1.0, up)[0][0]
     children: list[list[int]] = [[] for _ in names]
     for k, p in enumerate(parent):
         if p >= 0:
@@ -125,7 +75,7 @@ def _posed_tree(data: BvhData, up: str, frame: int) -> _Tree:
     scale = max(float(off.max()), 1e-9)
     helper = (off < 1e-3 * scale) & (parent >= 0)
     leaf = np.array([not c for c in children])
-    nub = np.array([bool(_NUB.search(normalise(n)[0])) for n in names]) & leaf
+    nub = np.array([bool(NUB.search(normalise(n)[0])) for n in names]) & leaf
     return _Tree(names, parent, pos, tuple(tuple(c) for c in children), helper | nub)
 
 
@@ -194,7 +144,7 @@ def _segment_pair(t: _Tree, chain: list[int]) -> int:
 
 def _pick(t: _Tree, chain: list[int], kind: str, default: int) -> tuple[int, float]:
     """The chain joint whose name is of ``kind`` (named joints win), else ``default``; with a confidence."""
-    scored = [(k, _kind_score(normalise(t.names[k])[0], kind)) for k in chain]
+    scored = [(k, kind_score(normalise(t.names[k])[0], kind)) for k in chain]
     best = max(scored, key=lambda x: x[1])
     if best[1] > 0 and best[0] == default:
         return default, 1.0
@@ -241,7 +191,7 @@ def infer_mapping(data: BvhData, name: str | None = None) -> Inference:
             out[f"{side}_{kind}"], conf[f"{side}_{kind}"] = t.names[k], c
     spine_chain = _chain(t, pelvis, head_leaf)
     _trunk(t, spine_chain, arm_pair, head_leaf, out, conf, data.path)
-    out["pelvis"], conf["pelvis"] = t.names[pelvis], 1.0 if _kind_score(normalise(t.names[pelvis])[0], "pelvis") else 0.8
+    out["pelvis"], conf["pelvis"] = t.names[pelvis], 1.0 if kind_score(normalise(t.names[pelvis])[0], "pelvis") else 0.8
     unit, scale, height = _unit_scale(t, out, up)
     notes.append(f"up axis {up}, unit {unit} ({scale:g} m per unit), standing height {height:.2f} m")
     low = {c: v for c, v in conf.items() if v < MIN_CONFIDENCE}
@@ -340,9 +290,9 @@ def _trunk(t: _Tree, chain: list[int], arms: tuple[int, int], head_leaf: int, ou
         raise SkeletonMappingError(f"{path}: the trunk {[t.names[k] for k in chain]} is too short for spine, chest, neck, head")
     branch = _lca(t, arms[0], arms[1])
     below = [k for k in chain if k in _path_to_root(t, branch)]
-    head_named = [k for k in chain if _kind_score(normalise(t.names[k])[0], "head") > 0]
+    head_named = [k for k in chain if kind_score(normalise(t.names[k])[0], "head") > 0]
     head = head_named[0] if head_named else chain[-1]
-    neck_named = [k for k in chain if _kind_score(normalise(t.names[k])[0], "neck") > 0 and k != head]
+    neck_named = [k for k in chain if kind_score(normalise(t.names[k])[0], "neck") > 0 and k != head]
     above = [k for k in chain if k not in below and k != head and chain.index(k) < chain.index(head)]
     chest = below[-1] if below else chain[0]
     neck = neck_named[0] if neck_named else (above[0] if above else None)
@@ -351,8 +301,8 @@ def _trunk(t: _Tree, chain: list[int], arms: tuple[int, int], head_leaf: int, ou
     spine = chain[0] if chain[0] != chest else chest
     out.update(spine=t.names[spine], chest=t.names[chest], neck=t.names[neck], head=t.names[head])
     conf.update(
-        spine=1.0 if _kind_score(normalise(t.names[spine])[0], "spine") else 0.7,
-        chest=1.0 if (_kind_score(normalise(t.names[chest])[0], "chest") or chest != spine) else 0.6,
+        spine=1.0 if kind_score(normalise(t.names[spine])[0], "spine") else 0.7,
+        chest=1.0 if (kind_score(normalise(t.names[chest])[0], "chest") or chest != spine) else 0.6,
         neck=1.0 if neck_named else 0.7,
         head=1.0 if head_named else 0.7,
     )

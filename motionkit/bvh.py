@@ -21,8 +21,10 @@ from numpy.typing import NDArray
 
 from motionkit.errors import BvhError
 
-_ROT = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
-_POS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
+ROTATION_CHANNELS = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
+"""BVH rotation channel name -> axis."""
+POSITION_CHANNELS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
+"""BVH position channel name -> component."""
 
 # Y-up (BVH) to Z-up (motionkit): x' = z, y' = x, z' = y. A proper rotation (det = +1):
 # BVH forward (+Z for LaFAN1 and most exporters) becomes +X, BVH up (+Y) becomes +Z.
@@ -224,11 +226,11 @@ class _Hierarchy:
             self.fail(tline, f"CHANNELS needs a count, got {tok!r}")
         chans = tuple(self.next(f"{n} channel names")[0] for _ in range(max(n, 0)))
         for c in chans:
-            if c not in _ROT and c not in _POS:
+            if c not in ROTATION_CHANNELS and c not in POSITION_CHANNELS:
                 self.fail(line, f"unknown channel {c!r} (expected X/Y/Z position or rotation)")
         if len(set(chans)) != len(chans):
             self.fail(line, f"repeated channel in {chans}")
-        rot = [c for c in chans if c in _ROT]
+        rot = [c for c in chans if c in ROTATION_CHANNELS]
         if len(rot) not in (0, 3) or len(chans) not in (3, 6):
             self.fail(line, f"unsupported channel set {chans} (3 rotations, optionally 3 positions)")
         return chans

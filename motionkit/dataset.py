@@ -12,7 +12,6 @@ and renames it into place, so an interrupted build leaves nothing that looks com
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
@@ -23,14 +22,23 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo
+from motionkit.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo, dataset_id_of
 from motionkit.errors import DatasetError, MotionkitError
 from motionkit.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT, TransitionBuffer, normalisation, transitions
 from motionkit.formats import motion_npz_bytes, read_motion
 from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file, umask
 from motionkit.robot import H1_JOINTS
 from motionkit.robot_motion import RobotMotion
-from motionkit.segment import Segment, SegmentConfig, StyleSummary, format_summary, overlaps, segment_motion, summarize
+from motionkit.segment import (
+    Segment,
+    SegmentConfig,
+    StyleSummary,
+    format_summary,
+    non_locomotion_report,
+    overlaps,
+    segment_motion,
+    summarize,
+)
 
 DEFAULT_ROOT = Path("processed/datasets")
 STYLE_ALIASES = {
@@ -64,15 +72,6 @@ class BuildResult:
     manifest: dict
     summary_text: str
     created: bool  # False when an identical dataset already existed
-
-
-def _canonical(obj) -> bytes:
-    return json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()
-
-
-def dataset_id_of(manifest: dict) -> str:
-    body = {k: v for k, v in manifest.items() if k != "dataset_id"}
-    return hashlib.sha256(_canonical(body)).hexdigest()[:16]
 
 
 def _segments(inputs: list[Input], cfg: SegmentConfig) -> list[tuple[Segment, RobotMotion, str]]:
@@ -177,6 +176,7 @@ def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 5
             for s, b in zip(summary, cfg.styles, strict=True)
         },
         "overlaps": [list(p) for p in overlap],
+        "non_locomotion": non_locomotion_report(inputs, cfg),
         "clips": clips_meta,
         "files": {name: sha256_bytes(data) for name, data in sorted(files.items())},
     }

@@ -8,6 +8,8 @@ the key. Schema versions: 1 (conditioning channel only inside the segment config
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass
 from typing import Any
 
@@ -121,3 +123,13 @@ def _ranges(d: dict, where: str, required: bool) -> dict[str, tuple[float, float
             raise DatasetError(f"{where}.{c} should be a [low, high] pair")
         out[c] = (float(r[0]), float(r[1]))
     return out
+
+
+def _canonical(obj) -> bytes:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()
+
+
+def dataset_id_of(manifest: dict) -> str:
+    """The content address of a manifest: the first 16 hex digits of the SHA-256 of its canonical JSON without the id."""
+    body = {k: v for k, v in manifest.items() if k != "dataset_id"}
+    return hashlib.sha256(_canonical(body)).hexdigest()[:16]

@@ -9,6 +9,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from motionkit.bvh import POSITION_CHANNELS, ROTATION_CHANNELS, UP_AXES, BvhData
+from motionkit.rotations import quat_from_matrix
+
 Array = NDArray[np.float64]
 
 
@@ -95,3 +98,38 @@ def euler_quats_soa(order: str, ang: Array) -> Array:
     third = np.zeros((4,) + ang.shape[1:])
     third[0], third[k] = c[2], s[2]
     return _qmul(ab, third)
+
+
+def pose_bvh(data: BvhData, unit_scale: float, up_axis: str = "y") -> tuple[Array, Array]:
+    """World positions (T, J, 3) and wxyz orientations (T, J, 4) of every joint of raw BVH content, in
+    metres (``unit_scale`` per file unit) and Z-up (from ``up_axis``)."""
+    joints = data.joints
+    t, nj = data.num_frames, len(joints)
+    parents = np.array([j.parent for j in joints], dtype=np.int64)
+    offsets = np.array([j.offset for j in joints], dtype=np.float64) * unit_scale
+    vals = np.ascontiguousarray(data.values.T)  # (C, T)
+    lq = np.zeros((4, nj, t))
+    lq[0] = 1.0
+    lp = np.repeat(offsets.T[:, :, None], t, axis=2)  # (3, J, T)
+    col = 0
+    by_order: dict[str, tuple[list[int], list[int]]] = {}
+    for k, jt in enumerate(joints):
+        rot_cols = [col + n for n, c in enumerate(jt.channels) if c in ROTATION_CHANNELS]
+        if rot_cols:
+            order = "".join(ROTATION_CHANNELS[jt.channels[c - col]] for c in rot_cols)
+            ks, cs = by_order.setdefault(order, ([], []))
+            ks.append(k)
+            cs.extend(rot_cols)
+        for n, c in enumerate(jt.channels):
+            if c in POSITION_CHANNELS:
+                lp[POSITION_CHANNELS[c], k] = vals[col + n] * unit_scale
+        col += len(jt.channels)
+    for order, (ks, cs) in by_order.items():
+        ang = np.deg2rad(vals[cs]).reshape(len(ks), 3, t).transpose(1, 0, 2)
+        lq[:, ks] = euler_quats_soa(order, ang)
+    pos, quat = _fk_soa(parents, lq, lp)
+    conv = UP_AXES[up_axis]
+    pos_w = np.einsum("ab,bjt->tja", conv, pos)
+    quat_w = _qmul(quat_from_matrix(conv).reshape(4, 1, 1), quat)
+    quat_w = quat_w * np.where(quat_w[0] < 0, -1.0, 1.0)
+    return pos_w, np.ascontiguousarray(quat_w.transpose(2, 1, 0))

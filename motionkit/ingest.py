@@ -6,55 +6,25 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.bvh import _POS, _ROT, UP_AXES, BvhData, read_bvh
+from motionkit.bvh import UP_AXES, BvhData, read_bvh
 from motionkit.errors import SkeletonMappingError
-from motionkit.fk import _fk_soa, _qmul, euler_quats_soa
+from motionkit.fk import pose_bvh
 from motionkit.mapping import SkeletonMapping, detect_mapping, resolve_mapping
 from motionkit.motion import Motion
-from motionkit.rotations import quat_from_matrix
 
 
 def bvh_to_motion(data: BvhData, unit_scale: float, up_axis: str = "y") -> Motion:
     """Convert raw BVH content to a :class:`Motion` (metres, Z-up, wxyz)."""
     joints = data.joints
-    t = data.num_frames
-    nj = len(joints)
-    names = tuple(j.name for j in joints)
-    parents = np.array([j.parent for j in joints], dtype=np.int64)
-    offsets = np.array([j.offset for j in joints], dtype=np.float64) * unit_scale
-    vals = np.ascontiguousarray(data.values.T)  # (C, T)
-    lq = np.zeros((4, nj, t))
-    lq[0] = 1.0
-    lp = np.repeat(offsets.T[:, :, None], t, axis=2)  # (3, J, T)
-    col = 0
-    by_order: dict[str, tuple[list[int], list[int]]] = {}
-    for k, jt in enumerate(joints):
-        rot_cols = [col + n for n, c in enumerate(jt.channels) if c in _ROT]
-        if rot_cols:
-            order = "".join(_ROT[jt.channels[c - col]] for c in rot_cols)
-            ks, cs = by_order.setdefault(order, ([], []))
-            ks.append(k)
-            cs.extend(rot_cols)
-        for n, c in enumerate(jt.channels):
-            if c in _POS:
-                lp[_POS[c], k] = vals[col + n] * unit_scale
-        col += len(jt.channels)
-    for order, (ks, cs) in by_order.items():
-        ang = np.deg2rad(vals[cs]).reshape(len(ks), 3, t).transpose(1, 0, 2)
-        lq[:, ks] = euler_quats_soa(order, ang)
-    pos, quat = _fk_soa(parents, lq, lp)
     conv = UP_AXES[up_axis]
-    conv_q = quat_from_matrix(conv)
-    pos_w = np.einsum("ab,bjt->tja", conv, pos)
-    quat_w = _qmul(conv_q.reshape(4, 1, 1), quat)
-    quat_w = quat_w * np.where(quat_w[0] < 0, -1.0, 1.0)
+    pos_w, quat_w = pose_bvh(data, unit_scale, up_axis)
     return Motion(
-        joint_names=names,
-        parents=parents,
+        joint_names=tuple(j.name for j in joints),
+        parents=np.array([j.parent for j in joints], dtype=np.int64),
         fps=nominal_fps(1.0 / data.frame_time),
-        offsets=offsets @ conv.T,
+        offsets=np.array([j.offset for j in joints], dtype=np.float64) * unit_scale @ conv.T,
         positions_w=pos_w,
-        quats_w=np.ascontiguousarray(quat_w.transpose(2, 1, 0)),
+        quats_w=quat_w,
         source=data.path,
     )
 

@@ -5,12 +5,15 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
 
-from motionkit.io_utils import atomic_write_bytes
+from motionkit.errors import MotionkitError
+from motionkit.io_utils import atomic_write, atomic_write_bytes
 from motionkit.robot_motion import RobotMotion
+from motionkit.rotations import yaw_of
 
 
 def png_bytes(img: np.ndarray) -> bytes:
@@ -30,7 +33,16 @@ def png_bytes(img: np.ndarray) -> bytes:
 
 
 def render_frames(motion: RobotMotion, frames: list[int], width: int = 320, height: int = 400) -> list[np.ndarray]:
-    """Images of the given frames, camera tracking the pelvis from the side-front."""
+    """Images of the given frames, camera tracking the pelvis from the side-front of the motion's mean heading
+    (so that two motions walking in different directions are seen from the same side)."""
+    return list(iter_frames(motion, frames, width, height))
+
+
+def iter_frames(
+    motion: RobotMotion, frames: Iterable[int], width: int = 320, height: int = 400, shadows: bool = True
+) -> Iterator[np.ndarray]:
+    """:func:`render_frames` one image at a time (one model and renderer for them all); without ``shadows``
+    about three times faster on a CPU renderer."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
@@ -49,15 +61,16 @@ def render_frames(motion: RobotMotion, frames: list[int], width: int = 320, heig
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.distance, cam.azimuth, cam.elevation = 3.2, 115.0, -10.0
     qpos = motion.qpos()
-    out = []
+    heading = np.angle(np.exp(1j * yaw_of(motion.root_quat_w)).mean())
+    cam.azimuth = 115.0 + float(np.rad2deg(heading))
     with mujoco.Renderer(model, height, width) as r:
         for f in frames:
             data.qpos[:] = qpos[f]
             mujoco.mj_forward(model, data)
             cam.lookat[:] = [qpos[f, 0], qpos[f, 1], 0.9]
             r.update_scene(data, camera=cam)
-            out.append(r.render().copy())
-    return out
+            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+            yield r.render().copy()
 
 
 def filmstrip(motion: RobotMotion, n: int = 6, **kw) -> np.ndarray:
@@ -78,3 +91,25 @@ def render_files(inputs: list[str], out: str | Path, frames: int = 6) -> list[Pa
         atomic_write_bytes(dest, png_bytes(filmstrip(m, frames)))
         paths.append(dest)
     return paths
+
+
+def write_mp4(motion: RobotMotion, path: str | Path, width: int = 640, height: int = 480, shadows: bool = False) -> Path:
+    """An H.264 mp4 of every frame of ``motion`` at its frame rate (imageio-ffmpeg, the ``viz`` extra);
+    ``width`` and ``height`` multiples of 16, at most MuJoCo's default offscreen buffer of 640 x 480."""
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise MotionkitError("imageio-ffmpeg is not installed: pip install 'motionkit[viz]'") from None
+
+    def write(tmp: Path) -> None:
+        out = imageio_ffmpeg.write_frames(
+            str(tmp), (width, height), fps=motion.fps, codec="libx264", macro_block_size=16, output_params=["-f", "mp4"]
+        )
+        out.send(None)  # start ffmpeg
+        try:
+            for img in iter_frames(motion, range(motion.num_frames), width, height, shadows):
+                out.send(np.ascontiguousarray(img))
+        finally:
+            out.close()
+
+    return atomic_write(Path(path), write)

@@ -18,7 +18,7 @@ from scipy.ndimage import uniform_filter1d
 from motionkit.errors import DatasetError
 from motionkit.retarget.contacts import runs
 from motionkit.robot_motion import RobotMotion
-from motionkit.rotations import quat_rotate_inv, yaw_of, yaw_quat
+from motionkit.rotations import quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
 
 Array = NDArray[np.float64]
 CHANNELS = ("vx", "vy", "wz")
@@ -85,6 +85,16 @@ class SegmentConfig:
     """Trimmed at each end of a window that borders a transition (s)."""
     contact_min_run: int = 2
     """Contact-label runs shorter than this (frames) are glitches that cut windows."""
+    locomotion_only: bool = True
+    """Drop frames that are not walking or running (:func:`non_locomotion`); ``--keep-all`` turns it off."""
+    max_flight_s: float = 0.35
+    """Longest run with neither foot in contact that is kept (s): a running stride's flight is 0.1-0.3 s."""
+    height_band: tuple[float, float] = (0.75, 1.15)
+    """Pelvis height band, as a fraction of the take's standing pelvis height, of walking and running."""
+    max_tilt_rad: float = 0.8
+    """Pelvis roll or pitch beyond which a frame is lying, crawling or falling (rad)."""
+    exclusion_margin_s: float = 0.3
+    """Frames this close to a dropped frame are dropped too (run-up and landing of a jump, a fall's start)."""
 
     def __post_init__(self) -> None:
         if self.by not in CHANNELS:
@@ -121,6 +131,8 @@ def load_segment_config(path: str | Path) -> SegmentConfig:
     unknown = set(raw) - known
     if unknown:
         raise DatasetError(f"{path}: unknown segment config keys {sorted(unknown)}")
+    if "height_band" in raw:
+        raw["height_band"] = tuple(raw["height_band"])
     return SegmentConfig(bins=bins, **raw)
 
 
@@ -151,6 +163,58 @@ def velocity_profile(motion: RobotMotion, window_s: float) -> Array:
     return uniform_filter1d(prof, w, axis=0, mode="nearest") if w > 1 else prof
 
 
+def standing_height(motion: RobotMotion) -> float:
+    """The take's standing pelvis height: 90th percentile over frames with both feet in contact (over all
+    frames when no contact labels or no such frame)."""
+    z = motion.root_pos_w[:, 2]
+    both = motion.contacts.all(axis=1) if motion.contacts is not None else np.zeros(len(z), bool)
+    return float(np.percentile(z[both] if both.any() else z, 90))
+
+
+def non_locomotion(motion: RobotMotion, cfg: SegmentConfig) -> dict[str, NDArray[np.bool_]]:
+    """(T,) masks of frames that are not walking or running, by reason: ``flight`` (no foot in contact for longer
+    than ``max_flight_s``), ``height`` (pelvis outside ``height_band`` of the standing height: jumps, crouches,
+    lying) and ``tilt`` (pelvis roll or pitch beyond ``max_tilt_rad``)."""
+    n = motion.num_frames
+    flight = np.zeros(n, bool)
+    if motion.contacts is not None:
+        longest = int(np.floor(cfg.max_flight_s * motion.fps))
+        for s, e in runs(np.asarray(~motion.contacts.any(axis=1), dtype=bool)):
+            if e - s > longest:
+                flight[s:e] = True
+    z = motion.root_pos_w[:, 2] / max(standing_height(motion), 1e-6)
+    lo, hi = cfg.height_band
+    tilt = np.abs(roll_pitch_of(motion.root_quat_w)).max(axis=1) > cfg.max_tilt_rad
+    return {"flight": flight, "height": (z < lo) | (z > hi), "tilt": tilt}
+
+
+def _dilate(mask: NDArray[np.bool_], k: int) -> NDArray[np.bool_]:
+    if k <= 0 or not mask.any():
+        return mask
+    c = np.convolve(mask.astype(float), np.ones(2 * k + 1), mode="same")
+    return c > 0
+
+
+def dropped_frames(motion: RobotMotion, cfg: SegmentConfig) -> NDArray[np.bool_]:
+    """(T,) frames that :func:`segment_motion` leaves out as non-locomotion, margins included."""
+    if not cfg.locomotion_only or motion.num_frames == 0:
+        return np.zeros(motion.num_frames, bool)
+    bad = np.any(list(non_locomotion(motion, cfg).values()), axis=0)
+    return _dilate(bad, int(round(cfg.exclusion_margin_s * motion.fps)))
+
+
+def non_locomotion_report(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig) -> dict[str, dict[str, float]]:
+    """Per input, seconds of frames left out as non-locomotion by reason (a frame may have several) and in total
+    with the margins (``dropped_s``); empty when ``cfg.locomotion_only`` is off."""
+    if not cfg.locomotion_only:
+        return {}
+    out = {}
+    for name, m, _ in inputs:
+        reasons = {k: round(float(v.sum()) / m.fps, 6) for k, v in non_locomotion(m, cfg).items()}
+        out[name] = {**reasons, "dropped_s": round(float(dropped_frames(m, cfg).sum()) / m.fps, 6)}
+    return out
+
+
 def contact_glitches(contacts: NDArray[np.bool_] | None, min_run: int) -> NDArray[np.bool_] | None:
     """(T,) frames inside contact-label runs (stance or swing) shorter than ``min_run``."""
     if contacts is None:
@@ -179,6 +243,7 @@ def segment_motion(motion: RobotMotion, cfg: SegmentConfig, source: str = "") ->
     g = contact_glitches(motion.contacts, cfg.contact_min_run)
     if g is not None:
         blocked |= g
+    blocked |= dropped_frames(motion, cfg)
     label[blocked] = -1
     trim = int(round(cfg.trim_s * motion.fps))
     min_len = int(np.ceil(cfg.min_duration_s * motion.fps))

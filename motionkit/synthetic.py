@@ -1,10 +1,15 @@
-"""Synthetic BVH: a LaFAN1-style skeleton walking at a chosen speed.
+"""Synthetic BVH: a LaFAN1-style skeleton walking at a chosen speed, in a chosen gait style.
 
 Nothing in the repository needs licensed mocap: tests and the demo make their
 own clips here. The gait is parametric (sinusoidal hips, knees, ankles and arm
 swing); the pelvis height is set per frame so the lower foot touches the floor,
 and the hip amplitude is chosen so that the stance foot moves backwards at the
 walking speed (little sliding).
+
+Gait styles (:data:`GAIT_STYLES`): ``normal``; ``limp``, a stiff right knee (a quarter of the
+normal swing flexion, the leg swung out sideways to clear the floor) and a shorter stance on that
+side (the stride's phase runs faster while the right foot is down); ``arms_high``, elbows bent
+about 90 degrees with the upper arms raised forward and out, swinging less.
 """
 
 from __future__ import annotations
@@ -59,6 +64,19 @@ class GaitConfig:
     """Start with one T-pose frame, as full LaFAN1 takes do."""
     seed: int = 0
     """Seed of the small per-joint noise (0.3 degrees) that keeps the data non-trivial."""
+    style: str = "normal"
+    """Gait style, one of :data:`GAIT_STYLES` (see the module doc)."""
+
+    def __post_init__(self) -> None:
+        if self.style not in GAIT_STYLES:
+            raise ValueError(f"gait style {self.style!r} is not one of {GAIT_STYLES}")
+
+
+GAIT_STYLES = ("normal", "limp", "arms_high")
+LIMP_KNEE = 0.25
+"""Share of the normal swing knee flexion that the limp's stiff (right) knee keeps."""
+LIMP_WARP = 0.6
+"""Phase warp of the limp, phase + w sin(phase): the right stance half of the stride runs faster."""
 
 
 def _step_frequency(speed: float) -> float:
@@ -69,20 +87,27 @@ def _joint_angles(cfg: GaitConfig, t: np.ndarray, amp: float) -> np.ndarray:
     """Euler (Z, Y, X) radians (T, J, 3) of the gait at hip-pitch amplitude ``amp`` (heading excluded)."""
     w = 2 * np.pi * _step_frequency(cfg.speed)
     ph = w * t
+    if cfg.style == "limp":  # faster through phase 0, the right leg's stance: a shorter stance on the stiff side
+        ph = ph + LIMP_WARP * np.sin(ph)
     idx = {name: k for k, (name, _, _) in enumerate(LAFAN_LIKE)}
     eul = np.zeros((len(t), len(LAFAN_LIKE), 3))
     for side, sgn in (("Left", 1.0), ("Right", -1.0)):
         p = ph + (0.0 if sgn > 0 else np.pi)
         hip = -amp * np.sin(p)  # negative X rotation swings the leg forward
         swing = np.clip(np.cos(p), 0, None) if cfg.speed >= 0 else np.clip(-np.cos(p), 0, None)
-        knee = 0.08 + (1.6 * abs(amp) + 0.55) * swing**2  # about 55 deg of swing knee flexion at 1.2 m/s
+        stiff = cfg.style == "limp" and sgn < 0
+        flex = (1.6 * abs(amp) + 0.55) * (LIMP_KNEE if stiff else 1.0)
+        knee = 0.08 + flex * swing**2  # about 55 deg of swing knee flexion at 1.2 m/s
         eul[:, idx[f"{side}UpLeg"], 2] = hip - 0.5 * knee * 0.4
+        if stiff:  # circumduction: the stiff leg swings out sideways (about Z) to clear the floor
+            eul[:, idx[f"{side}UpLeg"], 0] = -sgn * 0.25 * swing
         eul[:, idx[f"{side}Leg"], 2] = knee
         eul[:, idx[f"{side}Foot"], 2] = -hip * 0.3 - 0.5 * knee * 0.3
         # arms hang down (about Z) and swing opposite to the leg (about X)
-        eul[:, idx[f"{side}Arm"], 0] = -sgn * np.deg2rad(80.0)
-        eul[:, idx[f"{side}Arm"], 2] = 0.6 * amp * np.sin(p)
-        eul[:, idx[f"{side}ForeArm"], 1] = sgn * np.deg2rad(20.0)
+        high = cfg.style == "arms_high"
+        eul[:, idx[f"{side}Arm"], 0] = -sgn * np.deg2rad(45.0 if high else 80.0)
+        eul[:, idx[f"{side}Arm"], 2] = (0.3 if high else 0.6) * amp * np.sin(p) - (0.5 if high else 0.0)
+        eul[:, idx[f"{side}ForeArm"], 1] = sgn * np.deg2rad(-20.0 if high else 20.0)
     eul[:, idx["Spine"], 0] = 0.02 * np.sin(2 * ph)
     return eul
 

@@ -7,6 +7,7 @@ Everything is logged columnar (``send_columns``) on two timelines, ``frame`` and
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -34,8 +35,9 @@ def _rr():
     return rr, rrb
 
 
-def blueprint(views: list[str], plots: bool = True):
-    """Three aligned 3D views (same camera settings, ground grid, dark background) above the plots."""
+def blueprint(views: list[str], plots: bool = True, notes: bool = False):
+    """Three aligned 3D views (same camera settings, ground grid, dark background) above the plots
+    (and a text panel of notes, e.g. a style metric, when ``notes``)."""
     _, rrb = _rr()
     eye = dict(position=[2.8, -2.8, 1.6], look_target=[0.0, 0.0, 0.9], eye_up=[0.0, 0.0, 1.0])
     spatial = [
@@ -49,13 +51,16 @@ def blueprint(views: list[str], plots: bool = True):
         for v in views
     ]
     rows = [rrb.Horizontal(*spatial)]
+    bottom = []
     if plots:
-        rows.append(
-            rrb.Horizontal(
-                rrb.TimeSeriesView(origin="/plots/velocity", name="velocity (commanded / actual)"),
-                rrb.TimeSeriesView(origin="/plots/contacts", name="foot contacts"),
-            )
-        )
+        bottom += [
+            rrb.TimeSeriesView(origin="/plots/velocity", name="velocity (commanded / actual)"),
+            rrb.TimeSeriesView(origin="/plots/contacts", name="foot contacts"),
+        ]
+    if notes:
+        bottom.append(rrb.TextDocumentView(origin="/notes", name="notes"))
+    if bottom:
+        rows.append(rrb.Horizontal(*bottom))
     return rrb.Blueprint(rrb.Vertical(*rows, row_shares=[3, 1][: len(rows)]), collapse_panels=True)
 
 
@@ -161,9 +166,11 @@ def record(
     retargeted: RobotMotion | None = None,
     rollout: RobotMotion | None = None,
     rollout_command: np.ndarray | None = None,
+    notes: str | None = None,
     app_id: str = "motionkit",
 ) -> dict:
-    """Write an .rrd with any subset of the three views. Returns frame count and seconds taken."""
+    """Write an .rrd with any subset of the three views (and ``notes``, markdown shown in a text panel).
+    Returns frame count and seconds taken."""
     rr, _ = _rr()
     t0 = time.perf_counter()
     views = [v for v, x in zip(VIEWS, (source, retargeted, rollout), strict=True) if x is not None]
@@ -174,8 +181,11 @@ def record(
     tmp = path.with_name(f".{path.name}.tmp")
     rec = rr.RecordingStream(app_id)
     with rec:
-        rr.save(str(tmp), default_blueprint=blueprint(views, plots=retargeted is not None or rollout is not None), recording=rec)
+        bp = blueprint(views, plots=retargeted is not None or rollout is not None, notes=notes is not None)
+        rr.save(str(tmp), default_blueprint=bp, recording=rec)
         rr.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        if notes is not None:
+            rr.log("notes", rr.TextDocument(notes, media_type=rr.MediaType.MARKDOWN), static=True)
         frames = 0
         if source is not None:
             log_source(rr, source)
@@ -217,10 +227,27 @@ def record_from_files(inputs: list[str], out: str | Path, source: str | None = N
     return record(out, source=src_m, retargeted=ret, rollout=roll, rollout_command=cmd)
 
 
+def has_display() -> bool:
+    """True when a native viewer window can open: macOS and Windows always, elsewhere with X11 or Wayland."""
+    return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def open_hint(path: str | Path) -> str:
+    """How to look at a recording: ``open with: rerun PATH`` (and the browser viewer for a headless machine)."""
+    p = Path(path).resolve()
+    return f"open with: rerun {p}   (on a machine without a display: rerun --web-viewer {p})"
+
+
 def open_viewer(path: str) -> int:
-    """Open an .rrd in the Rerun viewer (the ``rerun`` CLI shipped with the wheel)."""
+    """Open an .rrd in the Rerun viewer (the ``rerun`` CLI shipped with the wheel); without a display a
+    :class:`MotionkitError` says how to view it instead (Rerun's own error there is a winit backtrace)."""
     if not Path(path).is_file():
         raise MotionkitError(f"{path}: no such recording")
+    if not has_display():
+        raise MotionkitError(
+            f"no display to open the Rerun viewer on (DISPLAY and WAYLAND_DISPLAY are unset): run `rerun --web-viewer {path}` "
+            f"and open the address it prints in a browser, or copy {path} to a machine with a display and run `rerun {path}`"
+        )
     exe = shutil.which("rerun")
     cmd = [exe, path] if exe else [sys.executable, "-m", "rerun", path]
     return subprocess.call(cmd)

@@ -21,6 +21,7 @@ SPEEDS = {"slow": 0.6, "medium": 1.5, "fast": 3.0, "back": -0.7}
 REAL_TAKES = ("walk3_subject4_walk", "walk1_subject1_walk", "run2_subject4_run")
 ROOT = Path(__file__).resolve().parents[1]
 TEACHER = ROOT / "checkpoints" / "teacher_h1.pt"
+LIMP_STUDENT = ROOT / "checkpoints" / "limp_student.pt"
 
 
 def _step(title: str, t0: float) -> float:
@@ -155,6 +156,35 @@ def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path) -> list:
     return shows
 
 
+def limp_figure(out: Path) -> None:
+    """The paper's limping figure on synthetic data: the committed limp student (a walking teacher plus limping
+    clips) beside its clip, its asymmetry and style metric against the teacher's."""
+    from gad.limp import make_dataset, measure
+    from gad.policy import load_policy
+    from gad.showcase import style_showcase
+    from gad.style_gap import report_rows, style_reports
+    from motionkit.dataset import load_dataset
+
+    if not LIMP_STUDENT.is_file():
+        print(f"     ({LIMP_STUDENT} missing: `python -m gad.limp train` makes it)")
+        return
+    ds_path = make_dataset(out / "limp")
+    r = measure(str(LIMP_STUDENT), str(ds_path), str(TEACHER))
+    print(f"     at vx {r.command_vx:+.2f} m/s      stance ratio L/R   knee range ratio L/R")
+    for name, x in (("limp clips", r.clips), ("teacher", r.teacher), ("limp student", r.student)):
+        print(f"     {name:14s} {x.stance_ratio:18.2f} {x.knee_range_ratio:21.2f}")
+    print(f"     moved toward the clips {r.moved('stance_ratio'):12.2f} {r.moved('knee_range_ratio'):21.2f}")
+    reports, _, _ = style_reports(
+        {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 8, 200, 50
+    )
+    for row in report_rows(reports, "teacher"):
+        print(
+            f"     style metric {row['policy']:14s} FD {row['fd']:7.2f} (mean {row['fd_mean']:6.2f}, cov {row['fd_cov']:6.2f})  G {row['g']:+.2f}"
+        )
+    sh = style_showcase(load_policy(str(LIMP_STUDENT)), load_dataset(ds_path), "slow", out / "showcase", steps=300)
+    print(f"     {sh.png.stem:22s} command vx {sh.command_vx:+.2f}  walked {sh.mean_vx:.2f} m/s  {sh.rrd}  {sh.png}")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="scripts/demo.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default="processed/demo")
@@ -177,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = _step(f"4. teacher {teacher} and a {a.student_minutes:g}-minute GAD student from it -> {student}", t0)
     evaluate_and_show(teacher, student, loaded, out)
     t0 = _step(f"5. evaluation and views (Rerun + PNG): {out / 'showcase'}", t0)
+    limp_figure(out)
+    t0 = _step(f"6. the limp student ({LIMP_STUDENT.name}) beside its synthetic clip", t0)
     print(f"done in {time.perf_counter() - t_start:.0f} s. Open a view with: motionkit view {out / 'showcase'}/<name>.rrd")
     return 0
 

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motionkit.automap import infer_mapping, mapping_toml, normalise
+from motionkit.automap import infer_mapping, mapping_toml
 from motionkit.bvh import BvhData, BvhJoint, format_bvh, parse_bvh_text, read_bvh
 from motionkit.errors import SkeletonMappingError
 from motionkit.ingest import load_bvh
+from motionkit.joint_names import normalise
 from motionkit.mapping import CANONICAL_JOINTS, builtin_mappings, detect_mapping
 from motionkit.synthetic import GaitConfig, gait_bvh_text
 

@@ -58,3 +58,13 @@ def _tb_rows() -> dict:
     from gad.logger import _tb_name
 
     return {_tb_name(k): v for k, v in ROW.items() if math.isfinite(v)}
+
+
+def test_console_row_leaves_out_what_a_run_does_not_log_and_shows_the_eta(capsys):
+    from gad.logger import print_row
+
+    print_row({"iteration": 7, "steps_per_s": 1234.0, "mean_reward": 0.5, "cmd_vx_hi": float("nan"), "lr": 1e-4, "eta_s": 3725.0})
+    out = capsys.readouterr().out
+    assert "vx<=" not in out and "nan" not in out and "lr 1.0e-04" in out and "eta 1:02:05" in out
+    print_row({"iteration": 8, "steps_per_s": 1.0, "mean_reward": 0.0, "cmd_vx_hi": 1.5})
+    assert "vx<= 1.50" in capsys.readouterr().out

@@ -193,3 +193,54 @@ def test_segment_cli_and_dataset_cli(tmp_path, capsys):
     did = capsys.readouterr().out.split()[0]
     assert main(["dataset", "show", did, "--root", str(tmp_path / "ds")]) == 0
     assert "hashes verified" in capsys.readouterr().out
+
+
+def _take_with(event: str, seconds: float = 9.0, fps: float = 30.0):
+    """A 1.5 m/s walk (alternating contacts, 0.1 s double support) with a jump or a fall at 4-5 s."""
+    import numpy as np
+
+    from motionkit.robot_motion import RobotMotion
+    from motionkit.rotations import quat_mul, yaw_quat
+
+    n = int(seconds * fps)
+    t = np.arange(n) / fps
+    pos = np.stack([1.5 * t, np.zeros(n), np.full(n, 1.0)], -1)
+    phase = (t * 1.8) % 1.0
+    contacts = np.stack([phase < 0.55, (phase > 0.45) | (phase < 0.05)], -1)
+    quat = yaw_quat(np.zeros(n))
+    ev = (t >= 4.0) & (t < 5.0)
+    if event == "jump":
+        u = (t[ev] - 4.0) / 1.0
+        pos[ev, 2] += 2.0 * u * (1 - u)  # up to +0.5 m
+        contacts[ev] = False
+    else:  # a fall forward: pitched over and down
+        pitch = np.clip((t - 4.0) * 1.5, 0.0, 1.4)
+        half = 0.5 * pitch[:, None]
+        quat = quat_mul(quat, np.concatenate([np.cos(half), np.zeros_like(half), np.sin(half), np.zeros_like(half)], 1))
+        pos[t >= 4.0, 2] = np.maximum(1.0 - 0.6 * (t[t >= 4.0] - 4.0), 0.3)
+        pos[t >= 5.0, 0] = pos[t >= 5.0, 0][0]
+    joints = 0.3 * np.sin(2 * np.pi * 1.8 * t)[:, None] * np.ones(19)
+    return RobotMotion(fps, pos, quat, joints, contacts=contacts, valid=np.ones(n, bool))
+
+
+@pytest.mark.parametrize("event", ["jump", "fall"])
+def test_non_locomotion_is_kept_out_of_the_style_clips_and_recorded(event, tmp_path):
+    import dataclasses
+
+    from motionkit.dataset import build_dataset, input_entry
+    from motionkit.formats import write_motion
+    from motionkit.segment import SegmentConfig, non_locomotion, segment_motion
+
+    m = _take_with(event)
+    cfg = SegmentConfig(min_duration_s=1.0)
+    reasons = non_locomotion(m, cfg)
+    ev = slice(int(4.2 * 30), int(4.8 * 30))
+    assert (reasons["flight"][ev].all() and reasons["height"][ev].any()) if event == "jump" else reasons["tilt"][ev].any()
+    assert not any(r[: int(3.5 * 30)].any() for r in reasons.values())  # the walk before is locomotion
+    kept = segment_motion(m, cfg, "take")
+    assert kept and all(s.end <= 4.0 * 30 or s.start >= 5.0 * 30 for s in kept)  # no clip spans the event
+    everything = segment_motion(m, dataclasses.replace(cfg, locomotion_only=False), "take")
+    assert any(s.start < 4.5 * 30 < s.end for s in everything)  # without the filter the event is in a clip
+    res = build_dataset([input_entry(write_motion(m, tmp_path / "take.npz"))], cfg, root=tmp_path / "ds")
+    rec = res.manifest["non_locomotion"]["take.npz"]
+    assert rec["dropped_s"] >= 0.6 and (rec["flight"] > 0.5 if event == "jump" else rec["tilt"] > 0.3)

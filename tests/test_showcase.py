@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -27,3 +29,29 @@ def test_sideways_drift_is_not_forward_speed():
     m = _walk(0.5, 0.0)
     side = RobotMotion(m.fps, m.root_pos_w[:, [1, 0, 2]], m.root_quat_w, m.joint_pos)  # moves along y, faces x
     assert mean_forward_speed(side) == pytest.approx(0.0, abs=1e-9)
+
+
+TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+
+
+@pytest.mark.parametrize("case", ["missing checkpoint", "not a checkpoint", "unknown dataset", "unknown style"])
+def test_command_line_errors_are_one_line_and_exit_code_2(case, two_style_dataset, tmp_path, capsys):
+    from gad.showcase import main
+
+    ckpt, dataset, style = str(TEACHER), str(two_style_dataset), "slow"
+    if case == "missing checkpoint":
+        ckpt = str(tmp_path / "none.pt")
+    elif case == "not a checkpoint":
+        (tmp_path / "x.pt").write_text("hello")
+        ckpt = str(tmp_path / "x.pt")
+    elif case == "unknown dataset":
+        dataset = "0123456789abcdef"
+    else:
+        style = "medium"
+    out = tmp_path / "out"
+    assert main([ckpt, "--dataset", dataset, "--style", "slow", "--style", style, "--out", str(out), "--steps", "5"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
+    assert not out.exists()  # refused before the first rollout
+    if case == "unknown style":
+        assert "'medium'" in err and "fast, slow" in err

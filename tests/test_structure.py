@@ -1,5 +1,5 @@
-"""Structure rules that keep the packages readable: motionkit never imports gad, no module-level import
-cycle, no function longer than 80 lines."""
+"""Structure rules that keep the packages readable: motionkit never imports gad, no import cycle (function-level
+imports included), no function longer than 60 lines, no module longer than 400."""
 
 from __future__ import annotations
 
@@ -44,11 +44,12 @@ def test_motionkit_never_imports_gad():
     assert not bad, bad
 
 
-def test_no_module_level_import_cycle():
+def test_no_import_cycle():
+    """Over every import, function-level ones too (a cycle hidden inside a function is still a cycle)."""
     mods = _modules()
     graph = {}
     for name, f in mods.items():
-        deps = {m for m in _imports(ast.parse(f.read_text()), top_level_only=True) if m in mods and m != name}
+        deps = {m for m in _imports(ast.parse(f.read_text()), top_level_only=False) if m in mods and m != name}
         graph[name] = deps
     state: dict[str, int] = {}
     stack: list[str] = []
@@ -71,10 +72,15 @@ def test_no_module_level_import_cycle():
             assert cycle is None, " -> ".join(cycle)
 
 
-def test_no_function_over_80_lines():
+def test_no_function_over_60_lines():
     long = []
     for name, f in _modules().items():
         for n in ast.walk(ast.parse(f.read_text())):
-            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef) and n.end_lineno - n.lineno + 1 > 80:
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef) and n.end_lineno - n.lineno + 1 > 60:
                 long.append(f"{name}.{n.name}: {n.end_lineno - n.lineno + 1} lines")
+    assert not long, long
+
+
+def test_no_module_over_400_lines():
+    long = {name: n for name, f in _modules().items() if (n := len(f.read_text().splitlines())) > 400}
     assert not long, long

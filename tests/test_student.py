@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
+import numpy as np
 import pytest
 import torch
 
@@ -71,8 +74,9 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     import dataclasses
 
     from gad.env import EnvConfig
+    from gad.policy import load_student
     from gad.runner import RunConfig
-    from gad.student import StudentConfig, load_student, train_student
+    from gad.student import StudentConfig, train_student
     from gad.teacher_data import TeacherDataConfig
 
     teacher, ds = tiny_assets
@@ -83,15 +87,25 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
         teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
         clips=("slow", "fast"),
     )
-    cfg = dataclasses.replace(cfg, disc=dataclasses.replace(cfg.disc, batch_size=16, hidden=(32,)))
+    small = {"batch_size": 16, "hidden": (32,)}
+    cfg = dataclasses.replace(
+        cfg, disc=dataclasses.replace(cfg.disc, **small), dataset_disc=dataclasses.replace(cfg.dataset_disc, **small)
+    )
     train_student(cfg, teacher=str(teacher), dataset=str(ds))
     ac, meta = load_student(str(tmp_path / "last.pt"))
     assert meta["method"] == method
-    log = (tmp_path / "log.csv").read_text()
-    if method in ("gad", "sd-full", "gad-sd"):
-        assert "r_teacher" in log or "r_full" in log
-    if method in ("gad", "sd-motion", "dagger-style"):
-        assert "r_dataset" in log
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    expected = {
+        "gad": {"teacher", "dataset"},
+        "gad-sd": {"teacher"},
+        "sd-motion": {"dataset"},
+        "sd-full": {"full"},
+        "dagger-style": {"dataset"},
+        "dagger": set(),
+    }[method]
+    got = {c.removeprefix("shape_r_") for c in header if c.startswith("shape_r_") and c != "shape_r_task"}
+    assert got == expected
+    assert all(f"d_{name}_total" in header for name in expected)
 
 
 def test_evaluation_metrics_shape(tiny_assets):
@@ -126,6 +140,8 @@ def test_dagger_warm_start_imitates_then_hands_over_to_rl_with_a_fading_imitatio
         warmstart_lr=7e-4,
         dagger_std=0.05,
         handover_std=0.2,
+        handover_std_posture=0.2,
+        rl_lr=0.0,
         ppo=PPOConfig(lr=1e-6, lr_bounds=(1e-8, 1e-2)),
     )
     cfg = dataclasses.replace(cfg, disc=dataclasses.replace(cfg.disc, batch_size=16, hidden=(32,)))
@@ -142,3 +158,51 @@ def test_dagger_warm_start_imitates_then_hands_over_to_rl_with_a_fading_imitatio
     # the adaptive rate restarts from the RL config's rate (1e-6, at most x1.5 per epoch, x7.6 in 5), not the warm start's
     assert lr[2] <= 1e-5  # (logged to 6 decimals; from 7e-4 it would be >= 9e-5)
     assert float(rows[0]["entropy"]) < float(rows[2]["entropy"])
+
+
+def test_style_posture_lr_and_imitation_mask_after_the_warm_start(tiny_assets, tmp_path):
+    import csv
+    import dataclasses
+
+    from gad.env import EnvConfig
+    from gad.policy import load_policy
+    from gad.posture import UPPER_BODY, joint_indices
+    from gad.runner import RunConfig
+    from gad.student import StudentConfig, train_student
+    from gad.teacher_data import TeacherDataConfig
+
+    teacher, ds = tiny_assets
+    cfg = StudentConfig(
+        method="gad",
+        env=EnvConfig(num_envs=4),
+        run=RunConfig(iterations=4, steps_per_env=8, log_dir=str(tmp_path), stage2="never"),
+        teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
+        clips=("slow", "fast"),
+        warmstart_iters=2,
+        warmstart_fade=4,
+        rl_lr=3e-4,
+        handover_std=0.1,
+        handover_std_posture=0.4,
+    )
+    runner = train_student(cfg, teacher=str(teacher), dataset=str(ds))
+    rows = list(csv.DictReader((tmp_path / "log.csv").open()))
+    assert [float(r["lr"]) for r in rows] == [1e-3, 1e-3, 3e-4, 3e-4]  # warm start's rate, then the fixed RL rate
+    arms = joint_indices(UPPER_BODY)
+    std = runner.method.student.log_std.detach().exp().numpy()
+    legs = np.setdiff1d(np.arange(19), arms)
+    assert np.all(std[arms] > 0.3) and np.all(std[legs] < 0.15)  # the handover's two stds (moved a little since)
+    loss = runner.method.extra_loss()  # the fade, after the warm start: legs and torso only
+    aux = torch.zeros(3, 19)
+    moved = aux.clone()
+    moved[:, arms] = 1.0
+    assert float(loss(SimpleNamespace(mean=moved), aux)) == 0.0
+    moved[:, 0] = 1.0
+    assert float(loss(SimpleNamespace(mean=moved), aux)) > 0.0
+    pol = load_policy(str(tmp_path / "last.pt"))
+    q_clip = 0.0  # the synthetic clips swing every joint around 0 (conftest), the default pose is not 0
+    expected = q_clip - np.asarray(cfg.env.default_pose)[arms]
+    assert pol.posture is not None and np.abs(pol.posture.offsets[:, arms] - expected).max() < 0.2
+    assert np.all(pol.posture.offsets[:, legs] == 0.0)
+    no_posture = dataclasses.replace(cfg, style_posture=(), run=dataclasses.replace(cfg.run, log_dir=str(tmp_path / "plain")))
+    train_student(dataclasses.replace(no_posture, run=dataclasses.replace(no_posture.run, iterations=1)), str(teacher), str(ds))
+    assert load_policy(str(tmp_path / "plain" / "last.pt")).posture is None

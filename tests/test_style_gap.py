@@ -59,9 +59,14 @@ def test_bad_shapes_are_refused():
 def test_cli_rolls_a_policy_against_a_dataset(two_style_dataset, tmp_path):
     out = tmp_path / "gap.json"
     args = ["checkpoints/teacher_h1.pt", "--dataset", str(two_style_dataset), "--clips", "slow,fast"]
-    assert main([*args, "--envs", "4", "--steps", "12", "--skip", "2", "--json", str(out)]) == 0
+    small = ["--envs", "2", "--steps", "12", "--skip", "2", "--seeds", "1"]
+    assert main([*args, *small, "--features", "--json", str(out)]) == 0
     rep = json.loads(out.read_text())
-    assert len(rep["gaps"]) == AMP_DIM and set(rep["separability"]) == {"all", *layout_slices()}
+    feats = rep["features"]["checkpoints/teacher_h1.pt"]
+    assert len(feats["gaps"]) == AMP_DIM and set(feats["separability"]) == {"all", *layout_slices()}
+    rows = rep["rows"]
+    assert [r["style"] for r in rows] == ["slow", "fast"] and all(r["g"] == 0.0 for r in rows)  # the teacher is its own baseline
+    assert all(r["fd"] == pytest.approx(r["fd_mean"] + r["fd_cov"]) and r["nearest"] in ("slow", "fast") for r in rows)
     assert main([*args, "--clips", "slow,nosuch", "--steps", "12", "--skip", "2"]) == 2
 
 

@@ -134,3 +134,47 @@ def test_view_render_synth_urdf_commands(tmp_path, capsys):
         pytest.skip(GL_MISSING)
     rc = main(["render", str(tmp_path / "out" / "g.npz"), "--out", str(tmp_path / "g.png"), "--frames", "2"])
     assert rc == 0 and (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def _rrd_of_a_motion(tmp_path):
+    from motionkit.formats import write_motion
+    from motionkit.robot_motion import RobotMotion
+    from motionkit.rotations import yaw_quat
+
+    n = 20
+    m = RobotMotion(50.0, np.tile([0.0, 0.0, 1.0], (n, 1)), yaw_quat(np.zeros(n)), np.zeros((n, 19)))
+    return write_motion(m, tmp_path / "m.npz")
+
+
+def test_view_prints_the_recordings_absolute_path_and_how_to_open_it(tmp_path, capsys, monkeypatch):
+    from motionkit.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["view", str(_rrd_of_a_motion(tmp_path)), "--out", "rec.rrd"]) == 0
+    out = capsys.readouterr().out
+    rrd = (tmp_path / "rec.rrd").resolve()
+    assert rrd.is_file() and f"wrote {rrd} (" in out
+    assert f"open with: rerun {rrd}" in out and f"rerun --web-viewer {rrd}" in out
+
+
+def test_view_without_a_display_says_how_to_open_the_recording(tmp_path, capsys, monkeypatch):
+    import subprocess
+    import sys
+
+    from motionkit.cli import main
+
+    rrd = tmp_path / "r.rrd"
+    rrd.write_bytes(b"RRF2")
+    calls = []
+    monkeypatch.setattr(subprocess, "call", lambda cmd: calls.append(cmd) or 0)
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    assert main(["view", str(rrd)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "no display" in err
+    assert f"rerun --web-viewer {rrd}" in err and f"run `rerun {rrd}`" in err
+    assert calls == []
+    monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")  # with a display the viewer is started
+    assert main(["view", str(rrd)]) == 0
+    assert calls and calls[0][-1] == str(rrd)

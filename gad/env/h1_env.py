@@ -12,7 +12,8 @@ last physics step. Torch tensors come out of :meth:`H1Env.step` as a :class:`Ste
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -20,86 +21,47 @@ import torch
 from numpy.typing import NDArray
 
 import gad.env.observations as ob
+from gad.env.aids import assist_controls, push_kicks
 from gad.env.backend import make_backend
 from gad.env.commands import CommandSource, CurriculumSampler
 from gad.env.config import EnvConfig
 from gad.env.gait import gait_phase, stance_and_reference
 from gad.env.model import model_variants
-from gad.env.rewards import RewardDiagnostics, StepData, compute_rewards
+from gad.env.records import EpisodeStats, Kinematics, StepInfo, StepResult
+from gad.env.reference_init import ReferenceStates, state_from_amp
+from gad.env.rewards import StepData, compute_rewards
 from motionkit.features import amp_features_from_state
 from motionkit.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
 from motionkit.robot import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
 from motionkit.rotations import quat_rotate, quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
 
 Array = NDArray[np.float64]
+PostureSource = Callable[[Array], Array]
+"""(N, 3) commands -> (N, 19) offsets of the pose actions are taken around (:class:`gad.posture.StylePosture`)."""
 
 CONTACT_FORCE_N = 5.0
 """A foot whose touch sensor reads more than this (N) is in contact."""
 
-
-@dataclass(frozen=True)
-class Kinematics:
-    """Base and foot quantities of the current state, batched over N envs."""
-
-    quat_w: Array  # (N, 4) base orientation, wxyz
-    lin_vel_w: Array  # (N, 3)
-    lin_vel_b: Array  # (N, 3) base frame
-    lin_vel_h: Array  # (N, 3) heading frame (yaw of the base)
-    ang_vel_b: Array  # (N, 3)
-    ang_vel_w: Array  # (N, 3)
-    gravity_b: Array  # (N, 3) unit gravity in the base frame
-    roll_pitch: Array  # (N, 2)
-    feet_z: Array  # (N, 2) lowest collision point of each foot (m)
-    sole_vel_w: Array  # (N, 2, 3) world velocity of the sole sites
-    feet_y_h: Array  # (N, 2) lateral sole position relative to the pelvis, heading frame
-    contact_force: Array  # (N, 2) touch sensors (N)
-    tau: Array  # (N, 19) actuator forces (N m)
-
-
-@dataclass(frozen=True)
-class EpisodeStats:
-    """Episodes that ended this step (k of them)."""
-
-    length: Array  # (k,) policy steps
-    ret: Array  # (k,) training return
-    terms: dict[str, Array]  # term -> (k,) episode sum / max episode seconds (legged_gym's normalisation)
-
-
-@dataclass(frozen=True)
-class StepInfo:
-    """Diagnostics of one step, numpy, batch first."""
-
-    command: Array  # (N, 3) the command in force during the step
-    lin_vel_h: Array  # (N, 3) after the step
-    ang_vel_w: Array  # (N, 3)
-    tau: Array  # (N, 19)
-    qd: Array  # (N, 19)
-    terms: dict[str, float]  # batch mean of each weighted reward term
-    reward: RewardDiagnostics
-    episodes: EpisodeStats | None
-
-
-@dataclass(frozen=True)
-class StepResult:
-    """What :meth:`H1Env.step` returns (torch tensors, batch first)."""
-
-    obs: ob.Observation  # after resets
-    reward: torch.Tensor  # (N,)
-    done: torch.Tensor  # (N,) bool, fall or timeout
-    timeout: torch.Tensor  # (N,) bool, episode length reached (bootstrap)
-    amp_s: torch.Tensor  # (N, 47) AMP state before the step
-    amp_s_next: torch.Tensor  # (N, 47) AMP state after the step, before any reset
-    info: StepInfo
+__all__ = ["CONTACT_FORCE_N", "EpisodeStats", "H1Env", "Kinematics", "PostureSource", "StepInfo", "StepResult"]
 
 
 class H1Env:
     """N H1 robots tracking (vx, vy, wz) commands. See the module doc.
 
     ``command_source`` gives new commands (default: a :class:`CurriculumSampler` over
-    ``cfg.commands`` with ``cfg.curriculum``).
+    ``cfg.commands`` with ``cfg.curriculum``). ``posture`` (optional) offsets, per env and by its
+    command, the pose that actions, observed joint positions, resets and the gait reference are taken
+    around (style posture by construction). ``reference_states`` (optional) starts a share of episodes
+    from mocap frames (reference state initialisation).
     """
 
-    def __init__(self, cfg: EnvConfig | None = None, command_source: CommandSource | None = None) -> None:
+    def __init__(
+        self,
+        cfg: EnvConfig | None = None,
+        command_source: CommandSource | None = None,
+        posture: PostureSource | None = None,
+        reference_states: ReferenceStates | None = None,
+    ) -> None:
         cfg = cfg or EnvConfig()
         self.n = cfg.num_envs
         self.rng = np.random.default_rng(cfg.seed)
@@ -120,6 +82,9 @@ class H1Env:
         self.command_source: CommandSource = command_source or CurriculumSampler(
             cfg.commands, cfg.curriculum, cfg.standing_fraction
         )
+        self.posture, self.reference_states = posture, reference_states
+        self.pose_offset = np.zeros((self.n, NUM_JOINTS))
+        self.from_reference = np.zeros(self.n, bool)
         self.nstate = mujoco.mj_stateSize(self.m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self.datas = [mujoco.MjData(self.m0) for _ in range(max(1, cfg.nthread))]
         self.backend = make_backend(cfg, models, variant, self.layout)
@@ -170,6 +135,13 @@ class H1Env:
     def _sample_commands(self, ids: NDArray[np.int64]) -> None:
         if len(ids):
             self.commands[ids] = self.command_source.sample(self.rng, len(ids))
+            if self.posture is not None:
+                self.pose_offset[ids] = self.posture(self.commands[ids])
+
+    @property
+    def q_base(self) -> Array:
+        """(N, 19) the pose actions are taken around: the default pose plus each env's posture offset."""
+        return self.q_default + self.pose_offset
 
     def _reset_ids(self, ids: NDArray[np.int64]) -> None:
         if len(ids) == 0:
@@ -197,9 +169,26 @@ class H1Env:
         self.contact_last[ids] = True
         self.push[ids] = 0
         self._sample_commands(ids)
+        if self.posture is not None:
+            self.state[ids, 8 : 1 + self.nq] += self.pose_offset[ids]
+        self.from_reference[ids] = False
+        if self.reference_states is not None:
+            self._reference_init(ids)
         self.sens[ids] = self._sensors_at(ids)
         self.history[ids] = 0.0
         self.episode_return[ids] = 0.0
+
+    def _reference_init(self, ids: NDArray[np.int64]) -> None:
+        """Start a share of envs ``ids`` from mocap frames of their command's style (random heading)."""
+        assert self.reference_states is not None
+        use, frames = self.reference_states.draw(self.rng, self.commands[ids])
+        if not use.any():
+            return
+        rows = ids[use]
+        qpos, qvel = state_from_amp(frames, self.rng.uniform(-np.pi, np.pi, len(rows)), self.nq, self.nv)
+        self.state[rows, 1 : 1 + self.nq] = qpos
+        self.state[rows, 1 + self.nq : 1 + self.nq + self.nv] = qvel
+        self.from_reference[rows] = True
 
     def _sensors_at(self, ids: NDArray[np.int64]) -> Array:
         """Sensor values of the current state of envs ``ids``, each with its own model, PD at the default pose."""
@@ -208,7 +197,7 @@ class H1Env:
         for r, i in enumerate(ids):
             m = self.models[i]
             mujoco.mj_setState(m, d, self.state[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
-            d.ctrl[:NUM_JOINTS] = self.q_default
+            d.ctrl[:NUM_JOINTS] = self.q_base[i]
             d.ctrl[NUM_JOINTS:] = 0.0
             mujoco.mj_forward(m, d)
             out[r] = d.sensordata
@@ -228,9 +217,10 @@ class H1Env:
         phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
         standing = np.linalg.norm(self.commands, axis=1) < self.cfg.rewards.stand_still_threshold
         rc = self.cfg.rewards
-        return stance_and_reference(
+        stance, ref = stance_and_reference(
             phase, standing, self.q_default, rc.ref_joint_scale, self.commands[:, 0], rc.ref_stride_gain, rc.ref_stride_max
         )
+        return stance, ref + self.pose_offset
 
     def _kinematics(self, ids: NDArray[np.int64] | None = None) -> Kinematics:
         """Kinematics of all envs, or of envs ``ids`` only (rows in that order)."""
@@ -280,7 +270,7 @@ class H1Env:
     def _observe(self, k: Kinematics, gait: tuple[Array, Array] | None = None) -> ob.Observation:
         stance, ref = gait if gait is not None else self._gait()
         q = self.qpos[:, 7:]
-        clean = ob.student_obs(self.commands, q - self.q_default, self.qvel[:, 6:], self.actions, k.ang_vel_b, k.roll_pitch)
+        clean = ob.student_obs(self.commands, q - self.q_base, self.qvel[:, 6:], self.actions, k.ang_vel_b, k.roll_pitch)
         noisy = clean + ob.student_noise(self.rng, clean.shape, self.cfg.randomization.obs_noise)
         self.history = np.concatenate([self.history[:, 1:], noisy[:, None]], axis=1)
         phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
@@ -296,30 +286,22 @@ class H1Env:
 
         With ``action_reference`` the env adds it to every action; a student acting around the
         default pose imitates ``teacher action + reference_offset()``."""
-        return (self._gait()[1] - self.q_default) / self.cfg.action_scale
+        return (self._gait()[1] - self.q_base) / self.cfg.action_scale
 
     def _simulate(self, a: Array) -> None:
         """Shift the action history, push, and advance every env by ``decimation`` physics steps."""
         cfg = self.cfg
-        base = self._gait()[1] if cfg.action_reference else self.q_default
+        base = self._gait()[1] if cfg.action_reference else self.q_base
         self.actions_last2, self.actions_last, self.actions = self.actions_last, self.actions, a
         ctrl = np.zeros((self.n, cfg.decimation, self.nu))
         ctrl[:, :, :NUM_JOINTS] = (base + cfg.action_scale * a)[:, None, :]
         if self.assist_scale > 0:
-            ctrl[:, :, NUM_JOINTS:] = self._assist_controls()[:, None, :]
-        self._push_some()
+            aid = assist_controls(self.cfg.assist, self.qpos, self.qvel, self.nominal_height)
+            ctrl[:, :, NUM_JOINTS:] = (self.assist_scale * aid)[:, None, :]
+        self.push, kick = push_kicks(self.rng, self.push, self.dt, self.cfg.randomization)
+        self.state[:, 1 + self.nq : 1 + self.nq + 2] += kick
         self.state, self.sens = self.backend.rollout(self.state, ctrl)
         self.step_count += 1
-
-    def _assist_controls(self) -> Array:
-        """(N, 3) roll torque, pitch torque, upward force of the balance aid at the current state."""
-        c = self.cfg.assist
-        rp = roll_pitch_of(self.qpos[:, 3:7])
-        w = self.qvel[:, 3:5]  # body-frame roll and pitch rates
-        drop = self.nominal_height - self.qpos[:, 2]
-        lift = np.maximum(c.lift_kp * drop - c.lift_kd * self.qvel[:, 2], 0.0) if c.lift_kp > 0 else np.zeros(self.n)
-        torque = np.clip(-(c.kp * rp + c.kd * w), -c.max_torque, c.max_torque)
-        return self.assist_scale * np.concatenate([torque, lift[:, None]], 1)
 
     def _step_data(self, k: Kinematics, gait: tuple[Array, Array], fell: NDArray[np.bool_]) -> StepData:
         """Contact bookkeeping (air time, first contacts) and the reward inputs of this step."""
@@ -413,15 +395,3 @@ class H1Env:
         return StepResult(
             self._obs_cache, f32(reward), torch.as_tensor(done), torch.as_tensor(timeout), f32(amp_s), f32(amp_next), info
         )
-
-    def _push_some(self) -> None:
-        dr = self.cfg.randomization
-        if dr.push_interval_s <= 0:
-            return
-        hit = self.rng.random(self.n) < self.dt / dr.push_interval_s
-        self.push[~hit] *= 0.9  # decays in the privileged observation
-        if not hit.any():
-            return
-        kick = self.rng.uniform(-dr.push_max_vel, dr.push_max_vel, (int(hit.sum()), 2))
-        self.state[hit, 1 + self.nq : 1 + self.nq + 2] += kick
-        self.push[hit] = kick

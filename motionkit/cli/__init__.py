@@ -14,10 +14,12 @@ from motionkit.errors import MotionkitError
 
 def build_parser() -> argparse.ArgumentParser:
     from motionkit.cli import data, media, source
+    from motionkit.cli._common import version
 
     p = argparse.ArgumentParser(
         prog="motionkit", description="Human mocap to clean, versioned humanoid (Unitree H1) training data."
     )
+    p.add_argument("--version", action="version", version=f"motionkit {version()}")
     sub = p.add_subparsers(dest="cmd", required=True)
     for group in (source, data, media):
         group.add_parsers(sub)

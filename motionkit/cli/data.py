@@ -24,7 +24,7 @@ def cmd_segment(a: argparse.Namespace) -> int:
     by = BY_ALIASES.get(a.by)
     if by is None:
         raise MotionkitError(f"--by must be one of {sorted(BY_ALIASES)}, got {a.by!r}")
-    cfg = dataclasses.replace(cfg, by=by)
+    cfg = dataclasses.replace(cfg, by=by, locomotion_only=cfg.locomotion_only and not a.keep_all)
     files = expand(a.src, (".npz", ".csv", ".pkl"))
     if not files:
         raise MotionkitError(f"no motion files in {' '.join(a.src)}")
@@ -40,6 +40,10 @@ def cmd_segment(a: argparse.Namespace) -> int:
     el = time.perf_counter() - t0
     frames = sum(m.num_frames for _, m, _ in inputs)
     print(res.summary_text)
+    dropped = {n: r for n, r in res.manifest.get("non_locomotion", {}).items() if r["dropped_s"] > 0}
+    for name, r in dropped.items():
+        why = ", ".join(f"{k} {v:.1f} s" for k, v in r.items() if k != "dropped_s" and v > 0)
+        print(f"non-locomotion left out of {name}: {r['dropped_s']:.1f} s ({why}); --keep-all keeps it")
     if res.manifest["overlaps"]:
         print(f"WARNING: styles with overlapping {by} ranges: {res.manifest['overlaps']}")
     print(
@@ -87,6 +91,9 @@ def seg_args(s) -> None:
     s.add_argument("--workers", type=int, default=1, help="parallel readers (process pool, or Ray CPUs)")
     s.add_argument("--executor", default=None, choices=("local", "process", "ray"), help="default: process if --workers > 1")
     s.add_argument("--address", default=None, help="Ray cluster address (auto or HOST:PORT); default: a local Ray")
+    s.add_argument(
+        "--keep-all", action="store_true", help="keep non-locomotion frames (jumps, flight, falls, lying) in the style clips"
+    )
 
 
 def add_parsers(sub) -> None:

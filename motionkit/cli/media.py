@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from motionkit.errors import MotionkitError
+from motionkit.synthetic import GAIT_STYLES
 
 
 def cmd_view(a: argparse.Namespace) -> int:
@@ -15,7 +16,8 @@ def cmd_view(a: argparse.Namespace) -> int:
         return viz.open_viewer(a.inputs[0])
     out = a.out or "view.rrd"
     res = viz.record_from_files(a.inputs, out, source=a.source, rollout=a.rollout)
-    print(f"wrote {out} ({res['frames']} frames, {res['seconds']:.2f} s)")
+    print(f"wrote {Path(out).resolve()} ({res['frames']} frames, {res['seconds']:.2f} s)")
+    print(viz.open_hint(out))
     if a.png:
         from motionkit import render
 
@@ -58,13 +60,13 @@ def cmd_plot(a: argparse.Namespace) -> int:
 def cmd_synth(a: argparse.Namespace) -> int:
     from motionkit.synthetic import GaitConfig, write_gait_bvh
 
-    p = write_gait_bvh(a.out, GaitConfig(speed=a.speed, duration=a.duration, yaw_rate=a.yaw_rate))
+    p = write_gait_bvh(a.out, GaitConfig(speed=a.speed, duration=a.duration, yaw_rate=a.yaw_rate, style=a.style))
     print(f"wrote {p}")
     return 0
 
 
 def cmd_urdf(a: argparse.Namespace) -> int:
-    from motionkit.robot import write_urdf
+    from motionkit.urdf import write_urdf
 
     print(f"wrote {write_urdf(a.out, a.mjcf)}")
     return 0
@@ -103,6 +105,7 @@ def add_parsers(sub) -> None:
     s.add_argument("--speed", type=float, default=1.0)
     s.add_argument("--duration", type=float, default=6.0)
     s.add_argument("--yaw-rate", type=float, default=0.0)
+    s.add_argument("--style", default="normal", choices=GAIT_STYLES, help="gait style (default: %(default)s)")
     s.set_defaults(fn=cmd_synth)
     s = sub.add_parser("urdf", help="export the H1 URDF")
     s.add_argument("out")

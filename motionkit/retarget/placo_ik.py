@@ -10,8 +10,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.retarget.config import RetargetConfig
-from motionkit.robot import H1Model, cached_urdf_path, default_qpos
+from motionkit.robot import H1Model, default_qpos
 from motionkit.rotations import matrix_from_quat
+from motionkit.urdf import cached_urdf_path
 
 Array = NDArray[np.float64]
 

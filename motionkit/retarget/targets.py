@@ -124,6 +124,31 @@ def rerooted_arms(motion: Motion, hip_t: Array, torso_q: Array) -> dict[str, Arr
     return out
 
 
+def _smoothed(motion: Motion, sigma: float) -> Motion:
+    """``motion`` with its joint positions Gaussian-smoothed over time (sigma in frames)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    motion = motion.slice(0)
+    return Motion(**{**motion.__dict__, "positions_w": gaussian_filter1d(motion.positions_w, sigma, axis=0, mode="nearest")})
+
+
+def _keypoints(motion: Motion, scale: float, leg_scale: float) -> dict[str, Array]:
+    """Scaled robot keypoints (T, 3): legs scaled from the floor by ``leg_scale``, the body from the hip centre by
+    ``scale``; the sole depth lifts the ankles so the robot's soles meet the floor."""
+    c = motion.canonical
+    ankle_floor = 0.5 * (floor_level(c("left_ankle")[:, 2]) + floor_level(c("right_ankle")[:, 2]))
+    floor = np.array([0.0, 0.0, ankle_floor])
+    sole = np.array([0.0, 0.0, FOOT_SOLE_DEPTH])
+    hip_c = 0.5 * (c("left_hip") + c("right_hip"))
+    hip_t = leg_scale * (hip_c - floor) + sole
+    kp: dict[str, Array] = {"hip_center": hip_t, "pelvis": hip_t + scale * (c("pelvis") - hip_c)}
+    for n in ("left_knee", "right_knee", "left_ankle", "right_ankle"):
+        kp[n] = leg_scale * (c(n) - floor) + sole
+    for n in ("left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "head"):
+        kp[n] = hip_t + scale * (c(n) - hip_c)
+    return kp
+
+
 def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dict[str, Array] | None = None) -> Targets:
     """Scaled robot targets for every frame of ``motion`` (see module doc).
 
@@ -134,15 +159,7 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
     if motion.num_frames < 2:
         raise RetargetError(f"{motion.source}: clip has {motion.num_frames} frame(s); at least 2 are needed")
     if cfg.target_smoothing_sigma > 0:
-        from scipy.ndimage import gaussian_filter1d
-
-        motion = motion.slice(0)
-        motion = Motion(
-            **{
-                **motion.__dict__,
-                "positions_w": gaussian_filter1d(motion.positions_w, cfg.target_smoothing_sigma, axis=0, mode="nearest"),
-            }
-        )
+        motion = _smoothed(motion, cfg.target_smoothing_sigma)
     c = motion.canonical
     height = human_height(motion)
     scale = cfg.scale if cfg.scale is not None else h1.height / height
@@ -150,23 +167,8 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
     if not (0.2 < scale < 5.0 and 0.2 < leg_scale < 5.0):
         raise RetargetError(f"{motion.source}: implausible scales body={scale:.3f} leg={leg_scale:.3f} (check unit_scale)")
     stance = np.stack([detect_stance(c(f"{s}_ankle"), c(f"{s}_toe"), motion.fps, cfg.contact) for s in ("left", "right")], -1)
-    ankle_floor = 0.5 * (floor_level(c("left_ankle")[:, 2]) + floor_level(c("right_ankle")[:, 2]))
-    floor = np.array([0.0, 0.0, ankle_floor])
-    sole = np.array([0.0, 0.0, FOOT_SOLE_DEPTH])
-    hip_c = 0.5 * (c("left_hip") + c("right_hip"))
-    hip_t = leg_scale * (hip_c - floor) + sole
-
-    def leg_point(p: Array) -> Array:
-        return leg_scale * (p - floor) + sole
-
-    def body_point(p: Array) -> Array:
-        return hip_t + scale * (p - hip_c)
-
-    kp: dict[str, Array] = {"hip_center": hip_t, "pelvis": body_point(c("pelvis"))}
-    for n in ("left_knee", "right_knee", "left_ankle", "right_ankle"):
-        kp[n] = leg_point(c(n))
-    for n in ("left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "head"):
-        kp[n] = body_point(c(n))
+    kp = _keypoints(motion, scale, leg_scale)
+    hip_t = kp["hip_center"]
     frames = source_frames(motion, cfg.trunk_up, cfg.toe_down_gain)
     if neutral is not None:
         frames = {k: quat_mul(q, np.broadcast_to(neutral[k], q.shape)) if k in neutral else q for k, q in frames.items()}

@@ -1,0 +1,146 @@
+"""The paper's limping figure on data the project makes itself: a walking teacher plus limping mocap.
+
+    python -m gad.limp dataset --out processed/limp                 # synthetic limp walks -> H1 -> dataset
+    python -m gad.limp train --out processed/limp --minutes 20      # a GAD student from the committed teacher
+    python -m gad.limp measure checkpoints/limp_student.pt --dataset processed/limp/datasets/<id>
+
+The limp (:mod:`motionkit.synthetic`, style ``limp``) has a stiff right knee and a shorter stance on that
+side. :func:`measure` rolls a policy at the clips' command and reports its left/right asymmetry (stance-time
+ratio, knee flexion range ratio, :class:`gad.style_metric.Asymmetry`) beside the clips' and the teacher's;
+``moved`` is how far the student went from the teacher's value towards the clips' (1 = all the way).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from gad.errors import GadError
+from gad.policy import Policy, load_policy
+from gad.showcase import rollout_motion
+from gad.student import StudentConfig, train_student
+from gad.style_gap import style_commands
+from gad.style_metric import Asymmetry, gait_asymmetry
+from motionkit.dataset import build_dataset, input_entry, load_dataset
+from motionkit.errors import MotionkitError
+from motionkit.formats import write_motion
+from motionkit.ingest import load_bvh
+from motionkit.retarget import retarget
+from motionkit.segment import SegmentConfig
+from motionkit.synthetic import GaitConfig, write_gait_bvh
+
+SPEEDS = (0.5, 0.7, 0.9)
+"""Forward speeds (m/s) of the synthetic limp walks: all in the ``slow`` style bin."""
+TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+
+
+def make_dataset(out: Path, seconds: float = 8.0) -> Path:
+    """Synthetic limp BVH at :data:`SPEEDS` -> retarget -> a one-style (``slow``) dataset; returns its folder."""
+    inputs = []
+    for k, v in enumerate(SPEEDS):
+        bvh = write_gait_bvh(out / "bvh" / f"limp_{k}.bvh", GaitConfig(speed=v, duration=seconds, seed=k, style="limp"))
+        inputs.append(input_entry(write_motion(retarget(load_bvh(bvh)), out / "retargeted" / f"limp_{k}.npz")))
+    return build_dataset(inputs, SegmentConfig(min_duration_s=1.5), root=out / "datasets").path
+
+
+def train(dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher: Path = TEACHER) -> Path:
+    """A GAD student of the limp dataset from ``teacher``; returns its checkpoint."""
+    base = StudentConfig()
+    cfg = replace(
+        base,
+        env=replace(base.env, num_envs=envs),
+        clips=("slow",),
+        run=replace(base.run, iterations=10**6, time_limit_s=60 * minutes, log_dir=str(log_dir), save_every=25),
+        style_posture=(),
+        warmstart_iters=200,
+        warmstart_fade=100,
+        w_teacher=0.1,
+        w_dataset=2.0,
+        reference_init=0.3,
+    )
+    train_student(cfg, teacher=str(teacher), dataset=str(dataset))
+    return log_dir / "last.pt"
+
+
+@dataclass(frozen=True)
+class LimpReport:
+    command_vx: float
+    clips: Asymmetry
+    teacher: Asymmetry
+    student: Asymmetry
+    survival: float
+
+    def moved(self, field: str) -> float:
+        """Share of the way from the teacher's value to the clips' that the student went (1 = all the way)."""
+        c, t, s = (getattr(x, field) for x in (self.clips, self.teacher, self.student))
+        return float((s - t) / (c - t)) if abs(c - t) > 1e-9 else float("nan")
+
+
+def rollout_asymmetry(policy: Policy, vx: float, steps: int = 500, seed: int = 7) -> tuple[Asymmetry, float]:
+    """Asymmetry of ``policy`` over one push-free episode at (vx, 0, 0), the first second left out."""
+    motion, _, survival = rollout_motion(policy, (vx, 0.0, 0.0), steps, seed)
+    skip = min(50, max(motion.num_frames - 2, 0))
+    if motion.contacts is None or motion.num_frames - skip < 2:
+        return Asymmetry(float("nan"), float("nan")), survival
+    return gait_asymmetry(motion.joint_pos[skip:], motion.contacts[skip:]), survival
+
+
+def measure(student: str, dataset: str, teacher: str | None = None) -> LimpReport:
+    ds = load_dataset(dataset)
+    clips = [ds.clip(e) for e in ds.manifest["clips"]]
+    q = np.concatenate([c.joint_pos for c in clips])
+    contacts = np.concatenate([c.contacts for c in clips if c.contacts is not None]).astype(np.float64)
+    vx = style_commands(ds, (ds.manifest["clips"][0]["style"],))[ds.manifest["clips"][0]["style"]]
+    s_pol = load_policy(student)
+    t_pol = load_policy(teacher or s_pol.meta.get("teacher", str(TEACHER)))
+    s_asym, survival = rollout_asymmetry(s_pol, vx)
+    t_asym, _ = rollout_asymmetry(t_pol, vx)
+    return LimpReport(vx, gait_asymmetry(q, contacts), t_asym, s_asym, survival)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m gad.limp", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = p.add_subparsers(dest="cmd", required=True)
+    d = sub.add_parser("dataset", help="make the synthetic limp dataset")
+    d.add_argument("--out", default="processed/limp")
+    t = sub.add_parser("train", help="train a GAD student on it from the committed teacher")
+    t.add_argument("--out", default="processed/limp")
+    t.add_argument("--minutes", type=float, default=20.0)
+    t.add_argument("--envs", type=int, default=64)
+    m = sub.add_parser("measure", help="asymmetry of a student beside its clips and its teacher")
+    m.add_argument("student")
+    m.add_argument("--dataset", required=True)
+    m.add_argument("--teacher", default=None)
+    m.add_argument("--json", default=None)
+    a = p.parse_args(argv)
+
+    try:
+        if a.cmd == "dataset":
+            print(f"dataset {make_dataset(Path(a.out))}")
+        elif a.cmd == "train":
+            ds = make_dataset(Path(a.out))
+            print(f"dataset {ds}; checkpoint {train(ds, Path(a.out) / 'runs' / 'gad', a.minutes, a.envs)}")
+        else:
+            r = measure(a.student, a.dataset, a.teacher)
+            print(f"at vx {r.command_vx:+.2f} m/s: {'':8s} stance ratio  knee range ratio  (left / right)")
+            for name, x in (("clips", r.clips), ("teacher", r.teacher), ("student", r.student)):
+                print(f"  {name:8s} {x.stance_ratio:20.3f} {x.knee_range_ratio:17.3f}")
+            print(f"  moved    {r.moved('stance_ratio'):20.2f} {r.moved('knee_range_ratio'):17.2f}  (survival {r.survival:.0f})")
+            if a.json:
+                Path(a.json).write_text(json.dumps({"command_vx": r.command_vx, "survival": r.survival, **{
+                    k: getattr(r, k).__dict__ for k in ("clips", "teacher", "student")}}, indent=1))  # fmt: skip
+    except (GadError, MotionkitError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

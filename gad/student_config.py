@@ -1,0 +1,99 @@
+"""Configuration of a student run: the recommended recipe as defaults, the paper's form as :meth:`StudentConfig.paper`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from gad.discriminator import DiscConfig
+from gad.env import EnvConfig
+from gad.env.commands import CommandCurriculum
+from gad.posture import UPPER_BODY
+from gad.ppo import PPOConfig
+from gad.runner import RunConfig
+from gad.teacher_data import TeacherDataConfig
+
+
+@dataclass(frozen=True)
+class StudentConfig:
+    """A student run. The defaults are the recommended recipe (docs/results.md, "Style transfer"): a DAgger
+    warm start, then GAD with the upper body's posture from the clips, a bounded style critic, reference state
+    initialisation and a fixed actor rate. :meth:`paper` is the paper's exact form."""
+
+    method: str = "gad"
+    """One of :data:`METHODS`."""
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(curriculum=replace(CommandCurriculum(), enabled=False)))
+    """The student's env (distillation command ranges, no command curriculum: the teacher covers them)."""
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(lr=1e-4, lr_bounds=(1e-5, 1e-2)))
+    """PPO of the RL methods. A lower rate floor than the teacher's: a student's small action std makes a
+    step of the teacher's floor rate several times the target KL (measured: 0.06-0.07 at 1e-4, std 0.2)."""
+    run: RunConfig = field(default_factory=lambda: RunConfig(log_dir="runs/gad", stage2="never"))
+    disc: DiscConfig = field(default_factory=DiscConfig)
+    """The teacher discriminator (and SD-Full's single one): the paper's least-squares form."""
+    dataset_disc: DiscConfig = field(default_factory=lambda: DiscConfig(form="wasserstein", grad_penalty=10.0, lr=1e-4))
+    """The dataset (style) discriminator: a bounded Wasserstein critic whose reward still ranks a student far
+    from the mocap (``form="lsq"``, ``grad_penalty=5``, ``lr=3e-4`` is the paper's)."""
+    style_posture: tuple[str, ...] = UPPER_BODY
+    """Joints whose pose the student takes around each style's mean clip pose (:mod:`gad.posture`); () = the
+    H1 default pose for every joint (the paper's form)."""
+    teacher_d_sees_posture: bool = False
+    """The teacher discriminator also sees the ``style_posture`` joints (positions and velocities); off, it
+    judges legs, torso and root only and the upper body is left to the dataset discriminator."""
+    reference_init: float = 0.2
+    """Share of student episodes that start from a random frame of the commanded style's clips (RSI)."""
+    imitate_posture_joints: bool = False
+    """After the warm start the fading imitation loss also covers the ``style_posture`` joints; off, it covers
+    the other joints only, so the upper body is free to follow the dataset discriminator."""
+    handover_std_posture: float = 0.3
+    """Action std of the ``style_posture`` joints at the handover (the others take ``handover_std``)."""
+    rl_lr: float = 1e-4
+    """Fixed actor learning rate once the RL objective runs (0 = PPO's adaptive rate of ``ppo``)."""
+    teacher_data: TeacherDataConfig = field(default_factory=TeacherDataConfig)
+    """The online teacher stream of D_teacher (and of SD-Full)."""
+    clips: tuple[str, ...] = ("slow", "medium", "fast", "back")
+    """Dataset styles used by the dataset discriminator."""
+    w_task: float = 1.0
+    """Weight of r_task."""
+    w_teacher: float = 0.25
+    """Weight of the teacher-discriminator reward (and of SD-Full's single one)."""
+    w_dataset: float = 1.0
+    """Weight of the dataset-discriminator reward."""
+    bc_coef: float = 1.0
+    """Weight of the action-imitation loss (DAgger variants, and the warm start of the others)."""
+    warmstart_iters: int = 300
+    """DAgger warm start of a non-DAgger method (0 = none, the paper's plain adversarial distillation): for
+    this many iterations the student only imitates the teacher's actions (no surrogate, no entropy bonus,
+    fixed rate ``warmstart_lr``, action std ``dagger_std``) while the critic and the discriminators already
+    learn on its rollouts; then the RL objective starts with action std ``handover_std`` and the imitation
+    loss fades linearly to 0 over ``warmstart_fade`` iterations."""
+    warmstart_fade: int = 300
+    """Iterations over which the imitation loss fades to 0 after the warm start."""
+    warmstart_lr: float = 1e-3
+    """Fixed actor learning rate of the warm start."""
+    handover_std: float = 0.15
+    """Action std (every joint) when the RL objective takes over from the warm start."""
+    match_teacher_noise: bool = True
+    """Teacher rollouts for D_teacher carry the student's current action noise."""
+    style_command_prob: float = 0.5
+    """Fraction of commands drawn inside a style's measured velocity ranges (when a dataset is given)."""
+    init_std: dict[str, float] = field(
+        default_factory=lambda: {"hip": 0.5, "knee": 0.5, "ankle": 0.4, "torso": 0.2, "shoulder": 0.3, "elbow": 0.3}
+    )
+    """Initial action std per joint kind (RL methods)."""
+    dagger_std: float = 0.05
+    """Exploration std of the DAgger student (fixed)."""
+
+    def paper(self) -> StudentConfig:
+        """This config in the paper's exact form: no warm start, w_teacher 1, w_dataset 0.5, the H1 default pose,
+        least-squares discriminators that see every feature, no reference starts, PPO's adaptive rate."""
+        return replace(
+            self,
+            warmstart_iters=0,
+            w_teacher=1.0,
+            w_dataset=0.5,
+            style_posture=(),
+            teacher_d_sees_posture=True,
+            imitate_posture_joints=True,
+            dataset_disc=DiscConfig(),
+            reference_init=0.0,
+            rl_lr=0.0,
+        )
