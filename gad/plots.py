@@ -2,6 +2,7 @@
 
 python -m gad.plots curves runs/teacher runs/gad runs/dagger --out docs/images/learning_curves.png
 python -m gad.plots compare results.json --out docs/images/comparison.png
+python -m gad.plots tradeoff 0:eval0.json:style0.json 1:eval1.json:style1.json --out docs/images/style_tradeoff.png
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ def _smooth(y: np.ndarray, k: int = 20) -> np.ndarray:
     ok = np.isfinite(y)
     if ok.sum() < 2:
         return y
+    k = max(1, min(k, len(y)))  # np.convolve's "same" output has the longer input's length
     x = np.where(ok, y, 0.0)
     num = np.convolve(x, np.ones(k), "same")
     den = np.convolve(ok.astype(float), np.ones(k), "same")
@@ -92,6 +94,39 @@ def comparison_bars(
     return save_figure(fig, path)
 
 
+def tradeoff_points(specs: list[str]) -> list[dict]:
+    """``W:EVAL_JSON:STYLE_JSON`` (a ``gad.evaluate --json`` and a ``gad.style_gap --json`` file of one student
+    trained at dataset weight W) -> points with the weight, linear tracking and G per style of that student."""
+    out = []
+    for spec in specs:
+        w, ev, st = spec.split(":", 2)
+        lin = next(iter(json.loads(Path(ev).read_text()).values()))["lin_track"]
+        rows = [r for r in json.loads(Path(st).read_text())["rows"] if "g" in r and not r["policy"].startswith("teacher")]
+        out.append({"w_dataset": float(w), "lin_track": float(lin), "g": {r["style"]: float(r["g"]) for r in rows}})
+    return sorted(out, key=lambda p: p["w_dataset"])
+
+
+def tradeoff_plot(points: list[dict], path: str | Path) -> Path:
+    """The paper's trade-off: gap closed G per style and linear tracking against the dataset weight."""
+    from motionkit.plots import save_figure, style_colour
+
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.6))
+    w = [p["w_dataset"] for p in points]
+    for style in points[0]["g"]:
+        a1.plot(w, [p["g"].get(style, np.nan) for p in points], "o-", label=style, color=style_colour(style))
+    a1.plot(w, [np.mean(list(p["g"].values())) for p in points], "k--", label="mean")
+    a1.axhline(0.0, color="grey", lw=0.8)
+    a1.set(xlabel="w_dataset", ylabel="G (gap closed vs teacher)", title="style")
+    a1.legend(fontsize=8)
+    a2.plot(w, [p["lin_track"] for p in points], "o-")
+    a2.set(xlabel="w_dataset", ylabel="linear tracking", title="tracking")
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m gad.plots", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -104,10 +139,15 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("results")
     b.add_argument("--out", required=True)
     b.add_argument("--no-paper", action="store_true", help="leave out the paper's reported values")
+    t = sub.add_parser("tradeoff", help="G per style and linear tracking against the dataset weight")
+    t.add_argument("points", nargs="+", help="W:EVAL_JSON:STYLE_JSON per student")
+    t.add_argument("--out", required=True)
     a = p.parse_args(argv)
     if a.what == "curves":
         runs = dict(r.split("=", 1) if "=" in r else (Path(r).name, r) for r in a.runs)
         print(f"wrote {learning_curves(runs, a.out)}")
+    elif a.what == "tradeoff":
+        print(f"wrote {tradeoff_plot(tradeoff_points(a.points), a.out)}")
     else:
         from gad.compare import PAPER_RESULTS
 

@@ -14,6 +14,18 @@ from motionkit.robot_motion import RobotMotion
 from motionkit.segment import CHANNELS, SegmentConfig, segment_motion, velocity_profile
 
 STYLE_COLOURS = ("#4C72B0", "#55A868", "#C44E52", "#8172B2", "#CCB974", "#64B5CD")
+KNOWN_STYLES = ("slow", "medium", "fast", "back", "left", "right")
+"""The default styles of every binning channel, in the order of :data:`STYLE_COLOURS` (turns share left/right's)."""
+
+
+def style_colour(name: str) -> str:
+    """One colour per style name, the same in every plot (unknown names by a stable hash of the name)."""
+    key = {"turn_left": "left", "turn_right": "right"}.get(name, name)
+    if key in KNOWN_STYLES:
+        return STYLE_COLOURS[KNOWN_STYLES.index(key)]
+    return STYLE_COLOURS[sum(key.encode()) % len(STYLE_COLOURS)]
+
+
 CHANNEL_LABELS = {"vx": "forward (m/s)", "vy": "lateral (m/s)", "wz": "yaw rate (rad/s)"}
 
 
@@ -34,20 +46,16 @@ def velocity_profile_plot(motion: RobotMotion, cfg: SegmentConfig, path: str | P
     segs = segment_motion(motion, cfg, title)
     fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
     for i, (ax, ch) in enumerate(zip(axes, CHANNELS, strict=True)):
-        for k, b in enumerate(cfg.styles):
+        for b in cfg.styles:
             lo, hi = getattr(b, ch)
             if ch == cfg.by:  # the binned channel: the style bands; the others keep the plot readable
-                ax.axhspan(lo, hi, color=STYLE_COLOURS[k % len(STYLE_COLOURS)], alpha=0.15, lw=0)
+                ax.axhspan(lo, hi, color=style_colour(b.name), alpha=0.15, lw=0)
         ax.plot(t, prof[:, i], color="black", lw=1.0)
         for s in segs:
-            k = [b.name for b in cfg.styles].index(s.style)
-            c = STYLE_COLOURS[k % len(STYLE_COLOURS)]
-            ax.plot(t[s.start : s.end], prof[s.start : s.end, i], color=c, lw=2.5)
+            ax.plot(t[s.start : s.end], prof[s.start : s.end, i], color=style_colour(s.style), lw=2.5)
         ax.set_ylabel(CHANNEL_LABELS[ch])
         ax.grid(alpha=0.3)
-    handles = [
-        plt.Line2D([], [], color=STYLE_COLOURS[k % len(STYLE_COLOURS)], lw=3, label=b.name) for k, b in enumerate(cfg.styles)
-    ]
+    handles = [plt.Line2D([], [], color=style_colour(b.name), lw=3, label=b.name) for b in cfg.styles]
     axes[0].legend(handles=handles, loc="upper right", ncol=len(handles), fontsize=8)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle((title + ": " if title else "") + f"velocity profile, style bins on {cfg.by} (shaded), kept clips (coloured)")
@@ -73,9 +81,9 @@ def amp_feature_plot(amp: dict[str, np.ndarray], styles: list[str] | tuple[str, 
     sl = layout_slices()
     fig, axes = plt.subplots(2, 3, figsize=(12, 6))
     for ax, (name, j, label) in zip(axes.ravel(), FEATURE_PANELS, strict=True):
-        for k, s in enumerate(styles):
+        for s in styles:
             x = amp[f"{s}/s"][:, sl[name]][:, j]
-            ax.hist(x, bins=40, density=True, alpha=0.5, color=STYLE_COLOURS[k % len(STYLE_COLOURS)], label=s)
+            ax.hist(x, bins=40, density=True, alpha=0.5, color=style_colour(s), label=s)
         ax.set_xlabel(label)
         ax.set_ylabel("density")
         ax.grid(alpha=0.3)

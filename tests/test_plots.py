@@ -113,3 +113,20 @@ def test_comparison_cli_marks_the_papers_values(tmp_path, monkeypatch):
     assert gp.main(["compare", str(f), "--out", str(tmp_path / "b.png"), "--no-paper"]) == 0
     assert given == [PAPER_RESULTS, None]
     assert PAPER_RESULTS["gad"]["lin_track"] == 5.485 and PAPER_RESULTS["teacher"]["survival"] == 925.9
+
+
+def test_a_style_has_one_colour_in_every_plot():
+    from motionkit.plots import STYLE_COLOURS, style_colour
+
+    assert style_colour("fast") == STYLE_COLOURS[2] and style_colour("turn_left") == style_colour("left")
+    assert style_colour("limp") == style_colour("limp") and style_colour("limp") in STYLE_COLOURS
+    assert len({style_colour(s) for s in ("slow", "medium", "fast", "back")}) == 4
+
+
+def test_smoothing_keeps_the_length_of_short_logs():
+    import numpy as np
+
+    from gad.plots import _smooth
+
+    y = np.array([1.0, np.nan, 3.0])
+    assert _smooth(y).shape == (3,) and _smooth(np.arange(50.0)).shape == (50,)
