@@ -49,7 +49,9 @@ def make_dataset(out: Path, seconds: float = 8.0) -> Path:
 
 
 def train(dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher: Path = TEACHER) -> Path:
-    """A GAD student of the limp dataset from ``teacher``; returns its checkpoint."""
+    """A GAD student of the limp dataset from ``teacher``; returns its checkpoint. Its commands stay inside the
+    clips' velocity ranges (the clips are slow walks), the teacher discriminator's weight is small (0.1) and the
+    dataset's large (2.0), and 30 % of its episodes start from clip frames."""
     base = StudentConfig()
     cfg = replace(
         base,
@@ -59,6 +61,7 @@ def train(dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher:
         style_posture=(),
         warmstart_iters=200,
         warmstart_fade=100,
+        style_command_prob=1.0,
         w_teacher=0.1,
         w_dataset=2.0,
         reference_init=0.3,

@@ -87,6 +87,8 @@ def parse_bvh_text(text: str, path: str = "<string>", limits: BvhLimits = DEFAUL
     lines = text.split("\n")
     motion_at = next((k for k, ln in enumerate(lines) if ln.strip() == "MOTION"), None)
     if motion_at is None:
+        if not any(ln.strip().startswith("HIERARCHY") for ln in lines[:5]):
+            raise BvhError(path, None, "not a BVH file (it does not start with HIERARCHY)")
         raise BvhError(path, None, "no MOTION section (truncated file?)")
     joints = _Hierarchy(path, limits).parse(lines[:motion_at])
     n_channels = sum(len(j.channels) for j in joints)

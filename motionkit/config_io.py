@@ -139,7 +139,11 @@ def parse_override(text: str) -> dict:
 
 def apply_overrides(obj: Any, overrides: tuple[str, ...] | list[str]) -> Any:
     for o in overrides:
-        obj = replace_from_dict(obj, parse_override(o), f"--set {o}")
+        key = o.split("=", 1)[0].strip()
+        try:
+            obj = replace_from_dict(obj, parse_override(o), "config")
+        except ConfigError as e:
+            raise ConfigError(f"--set {key}: {str(e).removeprefix('config: ').removeprefix('config.')}") from None
     return obj
 
 

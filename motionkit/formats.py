@@ -100,10 +100,30 @@ def unitree_csv_text(motion: RobotMotion) -> str:
     return "\n".join(",".join(f"{v:.6f}" for v in r) for r in rows) + "\n"
 
 
+MAX_POSITION_M = 1e4
+"""Root positions beyond this (m) are refused as corrupt."""
+
+
+def check_motion_values(rows: np.ndarray, path: Path) -> None:
+    """Refuse CSV rows (xyz, quat xyzw, 19 joints) that no motion has: non-finite values, positions beyond
+    :data:`MAX_POSITION_M`, zero-norm root quaternions."""
+    if not np.isfinite(rows).all():
+        raise MotionFormatError(f"{path}: non-finite values (row {int(np.argmax(~np.isfinite(rows).all(1))) + 1})")
+    far = np.abs(rows[:, :3]).max(axis=1) > MAX_POSITION_M
+    if far.any():
+        raise MotionFormatError(f"{path}:{int(np.argmax(far)) + 1}: root position beyond {MAX_POSITION_M:g} m")
+    norm = np.linalg.norm(rows[:, 3:7], axis=1)
+    if (norm < 1e-6).any():
+        raise MotionFormatError(f"{path}:{int(np.argmax(norm < 1e-6)) + 1}: zero root quaternion")
+
+
 def read_unitree_csv(path: str | Path, fps: float | None = None) -> RobotMotion:
     """Read Unitree's CSV layout (see module doc); a motionkit sidecar supplies fps and alignment."""
     path = Path(path)
-    lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+    try:
+        lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+    except UnicodeDecodeError:
+        raise MotionFormatError(f"{path}: not a text CSV (binary content)") from None
     if not lines:
         raise MotionFormatError(f"{path}: empty CSV")
     rows = []
@@ -116,6 +136,7 @@ def read_unitree_csv(path: str | Path, fps: float | None = None) -> RobotMotion:
         except ValueError:
             raise MotionFormatError(f"{path}:{i}: non-numeric value") from None
     a = np.array(rows)
+    check_motion_values(a, path)
     q = xyzw_to_wxyz(a[:, 3:7])  # kept as written (Unitree's are unit to 1e-6), so read -> write is identical
     meta: dict = {"source_file": str(path), "format": "unitree-csv"}
     side = sidecar_path(path)

@@ -1,4 +1,4 @@
-"""Command-line conventions shared by motionkit and gad: ``--version``."""
+"""Command-line conventions shared by motionkit and gad: ``--version``, one clear line for a bad input."""
 
 from __future__ import annotations
 
@@ -46,3 +46,44 @@ def test_version_falls_back_to_the_source_trees_version(monkeypatch):
     monkeypatch.setattr(metadata, "version", missing)
     monkeypatch.setattr(motionkit, "__version__", "9.9.9")
     assert gad_version() == "9.9.9" and motionkit_version() == "9.9.9"
+
+
+def test_evaluate_checks_the_source_against_the_recorded_take(tmp_path, capsys):
+    from motionkit.cli import main
+    from motionkit.formats import write_motion
+    from motionkit.ingest import load_bvh
+    from motionkit.retarget import retarget
+    from motionkit.synthetic import GaitConfig, write_gait_bvh
+
+    take = write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(duration=1.5))
+    other = write_gait_bvh(tmp_path / "other.bvh", GaitConfig(duration=1.5, speed=0.5))
+    motion = write_motion(retarget(load_bvh(take)), tmp_path / "walk.npz")
+    assert main(["evaluate", str(motion), "--source", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not the take" in err and "walk.bvh" in err
+    assert main(["evaluate", str(motion), "--source", str(other), "--any-source", "--json"]) == 0
+    capsys.readouterr()
+    assert main(["evaluate", str(motion), "--json"]) == 0  # the recorded take by default
+    captured = capsys.readouterr()
+    assert "recorded in the motion" in captured.err and "keypoint_err_all_m" in captured.out
+
+
+@pytest.mark.parametrize(
+    ("content", "args", "expected"),
+    [
+        (b"hello", ["info"], "not a BVH file"),
+        (bytes(range(256)) * 2, ["evaluate"], "not a text CSV"),
+        ("\n".join([",".join(["0"] * 26)] * 3).encode(), ["evaluate"], "zero root quaternion"),
+        ("\n".join([",".join(["1e30"] + ["0"] * 5 + ["1"] + ["0"] * 19)] * 3).encode(), ["evaluate"], "beyond"),
+        (b"", ["config", "show", "--set", "contact.nope=1"], "--set contact.nope: contact: unknown key(s) ['nope']"),
+    ],
+)
+def test_bad_inputs_are_one_clear_line(tmp_path, capsys, content, args, expected):
+    from motionkit.cli import main
+
+    f = tmp_path / ("take.bvh" if args == ["info"] else "take.csv")
+    f.write_bytes(content)
+    argv = args if args[0] == "config" else [*args, str(f)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err

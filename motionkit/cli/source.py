@@ -126,13 +126,35 @@ def cmd_config(a: argparse.Namespace) -> int:
     return 0
 
 
+def checked_source(meta: dict, given: str | None, any_source: bool = False) -> str | None:
+    """The source take to score against: ``given`` if it is the take the motion records it was retargeted from
+    (or ``any_source``), else the recorded take when it exists; None when there is neither."""
+    from pathlib import Path
+
+    from motionkit.io_utils import sha256_file
+
+    recorded, sha = str(meta.get("source", "")), str(meta.get("source_sha256", ""))
+    if given is None:
+        if recorded and sha and Path(recorded).is_file() and sha256_file(Path(recorded)) == sha:
+            print(f"source: {recorded} (recorded in the motion)", file=sys.stderr)
+            return recorded
+        return None
+    if sha and not any_source and Path(given).is_file() and sha256_file(Path(given)) != sha:
+        raise MotionkitError(
+            f"--source {given} is not the take this motion was retargeted from ({recorded or 'unknown'}, sha256 {sha[:12]}); "
+            "pass that take, or --any-source to score against another"
+        )
+    return given
+
+
 def cmd_evaluate(a: argparse.Namespace) -> int:
     from motionkit.formats import read_motion
     from motionkit.ingest import load_bvh
     from motionkit.retarget.quality import evaluate
 
     motion = read_motion(a.motion, fps=a.fps)
-    source = load_bvh(a.source) if a.source else None
+    src = checked_source(motion.meta, a.source, a.any_source)
+    source = load_bvh(src) if src else None
     res = evaluate(motion, source, source_start=a.source_start)
     if a.json:
         print(json.dumps(res, indent=1))
@@ -181,7 +203,10 @@ def add_parsers(sub) -> None:
     s.set_defaults(fn=cmd_config)
     s = sub.add_parser("evaluate", help="quality metrics of an H1 motion (ours or Unitree CSV)")
     s.add_argument("motion")
-    s.add_argument("--source", default=None, help="source BVH (stance labels and keypoint error)")
+    s.add_argument(
+        "--source", default=None, help="source BVH (stance labels and keypoint error); default: the take the motion records"
+    )
+    s.add_argument("--any-source", action="store_true", help="score against --source even if the motion was made from another")
     s.add_argument("--source-start", type=int, default=None, help="source frame of the motion's first frame")
     s.add_argument("--fps", type=float, default=None, help="frame rate of a CSV (default 30)")
     s.add_argument("--json", action="store_true")
