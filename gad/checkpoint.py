@@ -45,3 +45,16 @@ def checkpoint_kind(ck: dict) -> str:
     if kind not in ("teacher", "student"):
         raise CheckpointError(f"unknown checkpoint kind {kind!r}")
     return kind
+
+
+PRETRAINED_TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+"""The teacher checkpoint committed with the project, found from the package (any working folder)."""
+
+
+def resolve_teacher(path: str | Path) -> str:
+    """``path`` if it exists; the committed teacher if ``path`` names it relative to another folder (a student's
+    meta records the path it was trained with); else ``path`` as given, for the loader to report."""
+    p = Path(path)
+    if not p.is_file() and p.name == PRETRAINED_TEACHER.name and PRETRAINED_TEACHER.is_file():
+        return str(PRETRAINED_TEACHER)
+    return str(p)

@@ -15,6 +15,7 @@ import argparse
 import json
 from pathlib import Path
 
+from gad.checkpoint import PRETRAINED_TEACHER, resolve_teacher
 from gad.env.commands import LOCO_COMMANDS
 from gad.evaluate import HEADER, evaluate_policy
 from gad.policy import load_policy
@@ -89,7 +90,7 @@ def style_columns(paths: dict[str, str], dataset: str, clips: tuple[str, ...]) -
     pols = dict(paths)
     if "teacher" not in pols:
         first = next(iter(pols.values()))
-        pols["teacher"] = str(load_policy(first).meta.get("teacher", "checkpoints/teacher_h1.pt"))
+        pols["teacher"] = resolve_teacher(load_policy(first).meta.get("teacher", str(PRETRAINED_TEACHER)))
     reports, _, _ = style_reports(pols, dataset, clips, (12345, 1, 2), 8, 300, 50)
     rows = report_rows(reports, "teacher")
     out = {}

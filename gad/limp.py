@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gad.checkpoint import PRETRAINED_TEACHER, resolve_teacher
 from gad.errors import GadError
 from gad.policy import Policy, load_policy
 from gad.showcase import rollout_motion
@@ -36,7 +37,7 @@ from motionkit.synthetic import GaitConfig, write_gait_bvh
 
 SPEEDS = (0.5, 0.7, 0.9)
 """Forward speeds (m/s) of the synthetic limp walks: all in the ``slow`` style bin."""
-TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+TEACHER = PRETRAINED_TEACHER
 
 
 def make_dataset(out: Path, seconds: float = 8.0) -> Path:
@@ -100,7 +101,7 @@ def measure(student: str, dataset: str, teacher: str | None = None) -> LimpRepor
     contacts = np.concatenate([c.contacts for c in clips if c.contacts is not None]).astype(np.float64)
     vx = style_commands(ds, (ds.manifest["clips"][0]["style"],))[ds.manifest["clips"][0]["style"]]
     s_pol = load_policy(student)
-    t_pol = load_policy(teacher or s_pol.meta.get("teacher", str(TEACHER)))
+    t_pol = load_policy(resolve_teacher(teacher or s_pol.meta.get("teacher", str(TEACHER))))
     s_asym, survival = rollout_asymmetry(s_pol, vx)
     t_asym, _ = rollout_asymmetry(t_pol, vx)
     return LimpReport(vx, gait_asymmetry(q, contacts), t_asym, s_asym, survival)

@@ -29,6 +29,7 @@ import torch
 from numpy.typing import NDArray
 
 from gad.argtypes import non_negative_int, positive_int
+from gad.checkpoint import resolve_teacher
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import LOCO_COMMANDS, fixed_sampler
 from gad.errors import GadError
@@ -295,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         baseline = next((n for n, c in pols.items() if load_policy(c).kind == "teacher"), None)
         if baseline is None and teacher:
-            pols = {"teacher": str(teacher), **pols}
+            pols = {"teacher": resolve_teacher(teacher), **pols}
             baseline = "teacher"
         named = {("teacher+posture" if a.clip_posture and n == baseline else n): c for n, c in pols.items()}
         reports, frames, _ = style_reports(named, a.dataset, clips, seeds, a.envs, a.steps, a.skip, a.clip_posture)

@@ -18,6 +18,8 @@ import sys
 from pathlib import Path
 
 from gad.argtypes import add_version, non_negative_int, positive_int
+from gad.checkpoint import PRETRAINED_TEACHER
+from gad.errors import GadError
 from gad.methods import METHODS
 
 
@@ -77,15 +79,10 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     return p
 
 
-PRETRAINED_TEACHER = Path("checkpoints/teacher_h1.pt")
-"""The teacher checkpoint committed with the project (README: how it was trained)."""
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     kind = "teacher" if argv[:1] == ["teacher"] else "student"
     a = _parser(kind).parse_args(argv[1:] if kind == "teacher" else argv)
-    from gad.errors import GadError
     from motionkit.errors import MotionkitError
 
     try:
@@ -116,6 +113,11 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
         log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"),
         stage2="auto" if kind == "teacher" else "never",
     )
+    if a.resume is None and (Path(run.log_dir) / "last.pt").is_file():
+        raise GadError(
+            f"{run.log_dir} already holds a run (last.pt): --resume {Path(run.log_dir) / 'last.pt'} continues it, "
+            "--log-dir DIR starts a new one"
+        )
     if a.stage2_iter is not None:
         run = dataclasses.replace(run, stage2_iter=a.stage2_iter)
     if a.stage2 is not None:
@@ -146,7 +148,6 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
 
 def default_dataset() -> str:
     """The only dataset under motionkit's default root; with none or several, a GadError saying what to pass."""
-    from gad.errors import GadError
     from motionkit.dataset import DEFAULT_ROOT, list_datasets
 
     found, _broken = list_datasets(DEFAULT_ROOT)

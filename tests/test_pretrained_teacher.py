@@ -52,3 +52,12 @@ def test_committed_teacher_walks_at_a_fixed_command(teacher, vx):
     q = np.asarray(rec["qpos"])[50:]
     speed = mean_forward_speed(RobotMotion(1.0 / teacher_dt(), q[:, :3], q[:, 3:7], q[:, 7:]))
     assert 0.6 * vx < speed < 1.4 * vx if vx > 0 else 1.4 * vx < speed < 0.6 * vx
+
+
+def test_the_committed_teacher_is_found_from_any_folder(tmp_path, monkeypatch):
+    from gad.checkpoint import PRETRAINED_TEACHER, resolve_teacher
+
+    monkeypatch.chdir(tmp_path)
+    assert PRETRAINED_TEACHER == TEACHER
+    assert resolve_teacher("checkpoints/teacher_h1.pt") == str(TEACHER)  # as a student's meta records it
+    assert resolve_teacher("elsewhere/mine.pt") == "elsewhere/mine.pt"  # anything else is left for the loader

@@ -318,3 +318,12 @@ def test_keep_every_keeps_a_loadable_checkpoint_per_period(tmp_path):
     assert kept == ["model_2.pt", "model_4.pt"]
     assert [int(load_checkpoint(tmp_path / "t" / k)["iteration"]) for k in kept] == [2, 4]
     assert int(load_checkpoint(tmp_path / "t" / "last.pt")["iteration"]) == 5
+
+
+def test_a_second_run_into_a_used_folder_is_refused_and_the_first_names_its_checkpoint(tmp_path):
+    first = subprocess.run(_tiny_teacher_cmd(str(tmp_path / "t"), 1), capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    assert "start: teacher" in first.stdout and f"saved {tmp_path / 't' / 'last.pt'} (iteration 1)" in first.stdout
+    again = subprocess.run(_tiny_teacher_cmd(str(tmp_path / "t"), 1), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 2 and "already holds a run" in again.stderr and "--resume" in again.stderr
+    assert again.stderr.count("\n") == 1
