@@ -87,3 +87,13 @@ def test_bad_inputs_are_one_clear_line(tmp_path, capsys, content, args, expected
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and expected in err
+
+
+def test_gad_console_scripts_point_at_the_module_mains():
+    from importlib.metadata import entry_points
+
+    scripts = {e.name: e for e in entry_points(group="console_scripts") if e.name.startswith("gad-")}
+    assert {"gad-train", "gad-evaluate", "gad-compare", "gad-play", "gad-export"} <= set(scripts)
+    import gad.train
+
+    assert scripts["gad-train"].load() is gad.train.main
