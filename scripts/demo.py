@@ -132,7 +132,43 @@ def teacher_and_student(ds, out: Path, minutes: float, envs: int) -> tuple[Path,
     return teacher, runs / "gad" / "last.pt"
 
 
-def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path) -> list:
+def style_notes(teacher: Path, student: Path, loaded) -> dict[tuple[str, str], str]:
+    """(policy name, style) -> the style metric of that policy at that style's command, as markdown (1 seed,
+    4 envs, 200 steps per style: a quick reading; ``gad.style_gap`` runs the full one)."""
+    from gad.style_gap import report_rows, style_reports
+
+    pols = {"teacher": str(teacher), "gad": str(student)}
+    reports, _, _ = style_reports(pols, str(loaded.path), tuple(loaded.styles), (12345,), 4, 200, 50)
+    notes = {}
+    print(f"     style metric   {'style':7s} {'FD':>7s} {'posture':>8s} {'movement':>9s} {'G':>6s}  nearest")
+    for r in report_rows(reports, "teacher"):
+        print(
+            f"     {r['policy']:14s} {r['style']:7s} {r['fd']:7.1f} {r['fd_mean']:8.1f} {r['fd_cov']:9.1f} {r['g']:+6.2f}  {r['nearest']}"
+        )
+        notes[(r["policy"], r["style"])] = (
+            f"**{r['policy']} at the {r['style']} command ({r['command_vx']:+.2f} m/s)**\n\n"
+            f"style metric against the {r['style']} clips: FD {r['fd']:.1f} (posture {r['fd_mean']:.1f}, movement "
+            f"{r['fd_cov']:.1f}), gap closed against the teacher G {r['g']:+.2f}, nearest style {r['nearest']}"
+        )
+    return notes
+
+
+def source_of(loaded, sources: dict[str, Path]):
+    """A clip's manifest entry -> the human take's frames it was cut from (the retarget records its first frame)."""
+    from motionkit.formats import read_motion
+    from motionkit.ingest import load_bvh
+
+    def get(entry: dict):
+        name = entry["source"].removesuffix(".npz")
+        if name not in sources:
+            return None
+        first = int(read_motion(loaded.path.parent.parent / "retargeted" / entry["source"]).meta.get("source_start_frame", 0))
+        return load_bvh(sources[name]).slice(first + entry["start"], first + entry["end"])
+
+    return get
+
+
+def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path, sources: dict[str, Path]) -> list:
     from gad.evaluate import HEADER, evaluate_policy
     from gad.policy import load_policy
     from gad.showcase import style_showcase
@@ -142,11 +178,13 @@ def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path) -> list:
     for name, pol in (("Teacher", t), ("GAD student", s)):
         r, _ = evaluate_policy(pol, episodes=8, max_steps=500)
         print("     " + r.row(name))
+    notes = style_notes(teacher, student, loaded)
     shows = []
     for pol in (t, s):
         for style in loaded.styles:
+            note = notes.get(("teacher" if pol.kind == "teacher" else "gad", style))
             try:
-                shows.append(style_showcase(pol, loaded, style, out / "showcase", steps=300))
+                shows.append(style_showcase(pol, loaded, style, out / "showcase", 300, source_of(loaded, sources), note))
             except Exception as exc:  # noqa: BLE001 - offscreen GL missing: the .rrd still gets written by viz
                 print(f"     (showcase {pol.name}/{style} skipped: {type(exc).__name__}: {exc})")
     for sh in shows:
@@ -205,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = _step(f"3. segment + AMP features: dataset {ds.dataset_id} -> {ds.path}; plots in {out}", t0)
     teacher, student = teacher_and_student(loaded, out, a.student_minutes, a.envs)
     t0 = _step(f"4. teacher {teacher} and a {a.student_minutes:g}-minute GAD student from it -> {student}", t0)
-    evaluate_and_show(teacher, student, loaded, out)
+    evaluate_and_show(teacher, student, loaded, out, sources)
     t0 = _step(f"5. evaluation and views (Rerun + PNG): {out / 'showcase'}", t0)
     limp_figure(out)
     t0 = _step(f"6. the limp student ({LIMP_STUDENT.name}) beside its synthetic clip", t0)
