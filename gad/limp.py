@@ -5,7 +5,7 @@
     python -m gad.limp measure checkpoints/limp_student.pt --dataset processed/limp/datasets/<id>
 
 The limp (:mod:`motionkit.synthetic`, style ``limp``) has a stiff right knee and a shorter stance on that
-side. :func:`measure` rolls a policy at the clips' command and reports its left/right asymmetry (stance-time
+side. :func:`measure` rolls a policy at the clips' command (three push-free 500-step episodes) and reports its left/right asymmetry (stance-time
 ratio, knee flexion range ratio, :class:`gad.style_metric.Asymmetry`) beside the clips' and the teacher's;
 ``moved`` is how far the student went from the teacher's value towards the clips' (1 = all the way).
 """
@@ -49,7 +49,9 @@ def make_dataset(out: Path, seconds: float = 8.0) -> Path:
     return build_dataset(inputs, SegmentConfig(min_duration_s=1.5), root=out / "datasets").path
 
 
-def train(dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher: Path = TEACHER) -> Path:
+def train(
+    dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher: Path = TEACHER, resume: str | None = None
+) -> Path:
     """A GAD student of the limp dataset from ``teacher``; returns its checkpoint. Its commands stay inside the
     clips' velocity ranges (the clips are slow walks), the teacher discriminator's weight is small (0.1) and the
     dataset's large (2.0), and 30 % of its episodes start from clip frames."""
@@ -67,7 +69,7 @@ def train(dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher:
         w_dataset=2.0,
         reference_init=0.3,
     )
-    train_student(cfg, teacher=str(teacher), dataset=str(dataset))
+    train_student(cfg, teacher=str(teacher), dataset=str(dataset), resume=resume)
     return log_dir / "last.pt"
 
 
@@ -85,13 +87,19 @@ class LimpReport:
         return float((s - t) / (c - t)) if abs(c - t) > 1e-9 else float("nan")
 
 
-def rollout_asymmetry(policy: Policy, vx: float, steps: int = 500, seed: int = 7) -> tuple[Asymmetry, float]:
-    """Asymmetry of ``policy`` over one push-free episode at (vx, 0, 0), the first second left out."""
-    motion, _, survival = rollout_motion(policy, (vx, 0.0, 0.0), steps, seed)
-    skip = min(50, max(motion.num_frames - 2, 0))
-    if motion.contacts is None or motion.num_frames - skip < 2:
-        return Asymmetry(float("nan"), float("nan")), survival
-    return gait_asymmetry(motion.joint_pos[skip:], motion.contacts[skip:]), survival
+def rollout_asymmetry(policy: Policy, vx: float, steps: int = 500, seeds: tuple[int, ...] = (7, 8, 9)) -> tuple[Asymmetry, float]:
+    """(asymmetry of ``policy`` over push-free episodes at (vx, 0, 0), one per seed, the first second of each left
+    out and the frames pooled; mean survival in steps)."""
+    q, c, alive = [], [], []
+    for seed in seeds:
+        motion, _, survival = rollout_motion(policy, (vx, 0.0, 0.0), steps, seed)
+        alive.append(survival)
+        if motion.contacts is not None and motion.num_frames > 52:
+            q.append(motion.joint_pos[50:])
+            c.append(motion.contacts[50:])
+    if not q:
+        return Asymmetry(float("nan"), float("nan")), float(np.mean(alive))
+    return gait_asymmetry(np.concatenate(q), np.concatenate(c)), float(np.mean(alive))
 
 
 def measure(student: str, dataset: str, teacher: str | None = None) -> LimpReport:
@@ -118,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--out", default="processed/limp")
     t.add_argument("--minutes", type=float, default=20.0)
     t.add_argument("--envs", type=int, default=64)
+    t.add_argument("--resume", default=None, help="continue this checkpoint for another --minutes")
     m = sub.add_parser("measure", help="asymmetry of a student beside its clips and its teacher")
     m.add_argument("student")
     m.add_argument("--dataset", required=True)
@@ -130,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"dataset {make_dataset(Path(a.out))}")
         elif a.cmd == "train":
             ds = make_dataset(Path(a.out))
-            print(f"dataset {ds}; checkpoint {train(ds, Path(a.out) / 'runs' / 'gad', a.minutes, a.envs)}")
+            print(f"dataset {ds}; checkpoint {train(ds, Path(a.out) / 'runs' / 'gad', a.minutes, a.envs, resume=a.resume)}")
         else:
             r = measure(a.student, a.dataset, a.teacher)
             print(f"at vx {r.command_vx:+.2f} m/s: {'':8s} stance ratio  knee range ratio  (left / right)")
