@@ -97,3 +97,20 @@ def test_gad_console_scripts_point_at_the_module_mains():
     import gad.train
 
     assert scripts["gad-train"].load() is gad.train.main
+
+
+def test_human_readable_output_has_no_python_reprs(tmp_path, capsys):
+    from motionkit.cli import main
+    from motionkit.synthetic import GaitConfig, write_gait_bvh
+
+    bvh = tmp_path / "walk.bvh"
+    bvh.write_text(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(duration=1.0)).read_text().replace("Hips", "Pelvis_x"))
+    assert main(["info", str(bvh)]) == 0
+    out = capsys.readouterr().out
+    assert "{" not in out and "inferred inferred" not in out and "root_speed_mps             mean " in out
+    assert main(["retarget", str(bvh), "--out", str(tmp_path / "rt")]) == 0
+    assert main(["segment", str(tmp_path / "rt"), "--root", str(tmp_path / "ds")]) in (0, 2)
+    capsys.readouterr()
+    assert main(["evaluate", str(tmp_path / "rt" / "walk.npz")]) == 0
+    frames = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("frames"))
+    assert frames.split()[1].isdigit()

@@ -62,7 +62,8 @@ def cmd_dataset(a: argparse.Namespace) -> int:
         if not rows and not broken:
             print(f"no datasets under {a.root}")
         for r in rows:
-            print(f"{r['id']}  {r['inputs']} inputs  styles {r['styles']}  {r['path']}")
+            styles = ", ".join(f"{k} {n}" for k, n in r["styles"].items() if n)
+            print(f"{r['id']}  {r['inputs']} inputs  clips: {styles}  {r['path']}")
         for path, why in broken:
             print(f"BROKEN {path}: {why}", file=sys.stderr)
         return 1 if broken else 0

@@ -16,7 +16,10 @@ def _mapping_summary(m) -> str:
     if m.mapping is None:
         return "none (" + m.meta.get("mapping_error", "no mapping") + ")"
     mp = m.mapping
-    how = {"shipped": f"shipped {mp.name}", "file": f"file {mp.name}"}.get(mp.origin, f"{mp.origin} {mp.name}")
+    named = "" if mp.name in ("", mp.origin) else f" {mp.name}"
+    how = {"shipped": f"shipped{named}", "file": f"from file{named}", "inferred": "inferred from names and hierarchy"}.get(
+        mp.origin, f"{mp.origin}{named}"
+    )
     if mp.confidence:
         low = min(mp.confidence, key=mp.confidence.get)
         how += f" (min confidence {mp.confidence[low]:.2f} at {low})"
@@ -67,8 +70,17 @@ def cmd_info(a: argparse.Namespace) -> int:
     else:
         for k, v in info.items():
             if k != "joint_names":
-                print(f"{k:26s} {v}")
+                print(f"{k:26s} {_plain(v)}")
     return 0
+
+
+def _plain(v) -> str:
+    """A value as a person reads it: mappings as ``key value`` pairs, floats without trailing noise."""
+    if isinstance(v, dict):
+        return "  ".join(f"{k} {_plain(x)}" for k, x in v.items())
+    if isinstance(v, float):
+        return f"{v:g}"
+    return "-" if v is None else str(v)
 
 
 def cmd_mapping(a: argparse.Namespace) -> int:
@@ -160,7 +172,7 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
         print(json.dumps(res, indent=1))
     else:
         for k, v in res.items():
-            print(f"{k:28s} {v:12.5f}")
+            print(f"{k:28s} {int(v):12d}" if float(v).is_integer() and abs(v) < 1e12 else f"{k:28s} {v:12.5f}")
     return 0
 
 
