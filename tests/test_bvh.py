@@ -13,6 +13,7 @@ from motionkit.bvh import parse_bvh_text
 from motionkit.errors import BvhError, MotionkitError, SkeletonMappingError
 from motionkit.fk import euler_quats_soa
 from motionkit.ingest import bvh_to_motion, load_bvh
+from motionkit.mapping import MAPPINGS_DIR
 from motionkit.measure import human_height
 from motionkit.rotations import euler_to_matrix, matrix_from_quat, quat_from_matrix
 from motionkit.synthetic import GaitConfig, gait_bvh_text, write_gait_bvh
@@ -155,7 +156,7 @@ def test_any_valid_bvh_loads_raw_and_the_mapping_step_says_why_not(tmp_path):
 
 def test_mapping_naming_missing_joint(tmp_path):
     bad = tmp_path / "bad.toml"
-    text = (motionkit.skeleton.MAPPINGS_DIR / "lafan1.toml").read_text().replace('"LeftHand"', '"LeftPaw"')
+    text = (MAPPINGS_DIR / "lafan1.toml").read_text().replace('"LeftHand"', '"LeftPaw"')
     bad.write_text(text)
     p = write_gait_bvh(tmp_path / "g.bvh")
     with pytest.raises(SkeletonMappingError) as exc:
@@ -166,7 +167,7 @@ def test_mapping_naming_missing_joint(tmp_path):
 def test_mapping_file_must_name_all_canonical_joints(tmp_path):
     bad = tmp_path / "short.toml"
     bad.write_text('name = "x"\nunit_scale = 0.01\n[joints]\npelvis = "Hips"\n')
-    from motionkit.skeleton import load_mapping
+    from motionkit.mapping import load_mapping
 
     with pytest.raises(SkeletonMappingError, match="missing"):
         load_mapping(bad)

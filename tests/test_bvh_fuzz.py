@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from motionkit.errors import MotionkitError
-from motionkit.skeleton import load_bvh
+from motionkit.ingest import load_bvh
 from motionkit.synthetic import GaitConfig, gait_bvh_text
 
 MUTANTS = int(os.environ.get("MOTIONKIT_FUZZ_MUTANTS", "2000"))

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motionkit.skeleton import bone_lengths, human_height, is_tpose, load_bvh
+from motionkit.ingest import load_bvh
+from motionkit.measure import bone_lengths, human_height, is_tpose
 
 
 def test_every_shared_bvh_parses(shared):

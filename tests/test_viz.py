@@ -13,8 +13,8 @@ rr = pytest.importorskip("rerun")
 
 
 def _motions(tmp_path):
+    from motionkit.ingest import load_bvh
     from motionkit.retarget import preset_for, retarget
-    from motionkit.skeleton import load_bvh
     from motionkit.synthetic import GaitConfig, write_gait_bvh
 
     src = load_bvh(write_gait_bvh(tmp_path / "g.bvh", GaitConfig(duration=2.0)))
