@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import numpy as np
 import torch
 
 from gad.discriminator import ReplayBuffer
@@ -86,15 +85,3 @@ class TeacherStream:
     @property
     def ready(self) -> bool:
         return self.buffer.n > 0
-
-
-def rollout_transitions(teacher: ActorCritic, env: H1Env, steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """(s, s') of ``teacher`` acting deterministically for ``steps`` steps in ``env`` (tests, analysis)."""
-    s, s2 = [], []
-    for _ in range(steps):
-        with torch.no_grad():
-            a = teacher.act_mean(env.obs.privileged)
-        res = env.step(a.numpy())
-        s.append(res.amp_s.numpy())
-        s2.append(res.amp_s_next.numpy())
-    return np.concatenate(s), np.concatenate(s2)

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import SkeletonMappingError
-from motionkit.mapping import CANONICAL_JOINTS, SkeletonMapping
+from motionkit.mapping import SkeletonMapping
 
 Array = NDArray[np.float64]
 
@@ -53,10 +53,3 @@ class Motion:
         if self.mapping is None:
             raise SkeletonMappingError(f"{self.source}: motion has no skeleton mapping")
         return self.positions_w[:, self.index(self.mapping.joints[name])]
-
-    def canonical_positions(self) -> Array:
-        """(T, 19, 3) positions of :data:`CANONICAL_JOINTS` in order."""
-        if self.mapping is None:
-            raise SkeletonMappingError(f"{self.source}: motion has no skeleton mapping")
-        idx = [self.index(self.mapping.joints[c]) for c in CANONICAL_JOINTS]
-        return self.positions_w[:, idx]

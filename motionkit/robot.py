@@ -189,7 +189,6 @@ class H1Model:
     velocity_limits: NDArray[np.float64]  # (19,) rad/s
     effort_limits: NDArray[np.float64]  # (19,) N m
     body_names: tuple[str, ...]
-    qpos_adr: NDArray[np.int64]  # (19,) qpos index of each joint
     height: float  # m, sole to helmet top at the zero pose
 
     @property
@@ -222,7 +221,6 @@ def load_h1(path: str | None = None) -> H1Model:
         velocity_limits=vel,
         effort_limits=effort,
         body_names=tuple(model.body(i).name for i in range(model.nbody)),
-        qpos_adr=np.array([model.jnt_qposadr[j] for j in jids], dtype=np.int64),
         height=_standing_height(model),
     )
 

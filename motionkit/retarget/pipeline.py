@@ -45,10 +45,9 @@ def sole_heights(h1: H1Model, qpos: Array) -> Array:
 
 def tracking_errors(h1: H1Model, qpos: Array, targets: Targets, cfg: RetargetConfig) -> Array:
     """(T,) largest distance of a position-weighted robot frame of ``cfg.valid_groups`` from its target (m)."""
-    from motionkit.kinematics import forward_kinematics, site_positions
-    from motionkit.robot import h1_tree
+    from motionkit.kinematics import KinematicTree, forward_kinematics, site_positions
 
-    tree = h1_tree()
+    tree = KinematicTree.from_model(h1.model)
     poses = forward_kinematics(tree, qpos)
     err = np.zeros(qpos.shape[0])
     for k, t in enumerate(cfg.targets):
