@@ -169,17 +169,24 @@ def test_dataset_bad_input(tmp_path):
 
 
 def test_interrupted_build_leaves_no_dataset(tmp_path, monkeypatch):
-    import motionkit.dataset as dsmod
+    """An interrupt after some of the dataset's files are on disk leaves neither the dataset nor a partial folder."""
+    from pathlib import Path
 
     inputs = _inputs(tmp_path)
+    real = Path.write_bytes
+    written: list[Path] = []
 
-    def boom(*a, **k):
-        raise KeyboardInterrupt
+    def interrupted(self, data):
+        if written:
+            raise KeyboardInterrupt
+        written.append(self)
+        return real(self, data)
 
-    monkeypatch.setattr(dsmod.json, "dumps", boom)
+    monkeypatch.setattr(Path, "write_bytes", interrupted)
     with pytest.raises(KeyboardInterrupt):
         build_dataset(inputs, SegmentConfig(), root=tmp_path / "x")
-    assert not any((tmp_path / "x").iterdir()) if (tmp_path / "x").exists() else True
+    assert written  # the build had begun writing
+    assert not written[0].exists() and not any((tmp_path / "x").iterdir())
 
 
 def test_segment_cli_and_dataset_cli(tmp_path, capsys):
