@@ -16,21 +16,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from gad.argtypes import add_version, positive_int
+from gad.argtypes import add_version, positive_int, run_command
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import LOCO_COMMANDS, CommandRanges, final_ranges_sampler, fixed_sampler
 from gad.env.config import EVAL_TRACKING_SIGMA, RewardConfig
 from gad.env.rewards import leg_energy, track_exp, velocity_errors
-from gad.errors import GadError
 from gad.policy import Policy, load_policy
-from motionkit.errors import MotionkitError
 
 _W = RewardConfig().stage1
 TRACK_W = _W["tracking_lin_vel"]
@@ -113,13 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=12345)
     p.add_argument("--commands", default="distill", choices=("teacher", "distill", "styleloco"))
     p.add_argument("--json", default=None, help="write results here")
-    a = p.parse_args(argv)
-    try:
-        run(a)
-    except (GadError, MotionkitError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return run_command(run, p.parse_args(argv))
 
 
 def run(a: argparse.Namespace) -> None:

@@ -16,14 +16,13 @@ import argparse
 import bisect
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from gad.argtypes import add_version, positive_int
+from gad.argtypes import add_version, positive_int, run_command
 from gad.errors import GadError
 from gad.policy import Policy
 from motionkit.errors import MotionkitError
@@ -146,10 +145,18 @@ def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7) ->
     return Played(motion, np.array(cmd) if cmd else schedule.at(0.0)[None], steps, len(qpos), env.dt)
 
 
+def mean_forward_speed(motion: RobotMotion) -> float:
+    """Mean forward velocity in the heading frame (m/s; negative when walking backwards), the channel the
+    styles are binned on (:func:`motionkit.segment.velocity_profile`, unsmoothed)."""
+    from motionkit.segment import velocity_profile
+
+    if motion.num_frames < 2:
+        return 0.0
+    return float(velocity_profile(motion, 0.0)[:, 0].mean())
+
+
 def summary(name: str, played: Played, schedule: Schedule) -> list[str]:
     """Lines saying how long it survived and how fast it walked (overall and per schedule segment)."""
-    from gad.showcase import mean_forward_speed
-
     dt, n = played.dt, played.survived
     fell = "" if n == played.steps else f", fell at {n * dt:.2f} s"
     lines = [
@@ -204,13 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--out", default="play", help="output folder (default %(default)s)")
     p.add_argument("--video", action="store_true", help="also an mp4 of MuJoCo offscreen renders")
-    a = p.parse_args(argv)
-    try:
-        run(a)
-    except (GadError, MotionkitError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return run_command(run, p.parse_args(argv))
 
 
 def run(a: argparse.Namespace) -> None:

@@ -10,17 +10,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from gad.argtypes import add_version, positive_int
+from gad.argtypes import add_version, positive_int, run_command
 from gad.env.commands import LOCO_COMMANDS
 from gad.errors import GadError
+from gad.play import Schedule, mean_forward_speed, play
 from gad.policy import Policy
-from motionkit.errors import MotionkitError
 from motionkit.robot_motion import RobotMotion
 
 
@@ -38,28 +37,8 @@ def rollout_motion(
     policy: Policy, command: tuple[float, float, float], steps: int = 500, seed: int = 7
 ) -> tuple[RobotMotion, np.ndarray, float]:
     """(the H1's motion at 50 Hz, commands (T, 3), survival steps) of one episode at a fixed command, no pushes."""
-    from dataclasses import replace
-
-    from gad.env import EnvConfig, H1Env
-    from gad.env.commands import fixed_sampler
-
-    base = EnvConfig()
-    cfg = EnvConfig(
-        num_envs=1, seed=seed, episode_steps=steps, random_start_step=False, action_reference=policy.action_reference,
-        randomization=replace(base.randomization, push_interval_s=0.0),
-    )  # fmt: skip
-    env = H1Env(cfg, fixed_sampler(command), posture=policy.posture)
-    qpos, cmd, contacts = [], [], []
-    for _ in range(steps):
-        res = env.step(policy.act(env.obs))
-        if bool(res.done[0]):
-            break
-        qpos.append(env.qpos[0].copy())
-        cmd.append(res.info.command[0].copy())
-        contacts.append(env.contact_last[0].copy())
-    q = np.array(qpos) if qpos else env.qpos[:1].copy()
-    motion = RobotMotion(1.0 / env.dt, q[:, :3], q[:, 3:7], q[:, 7:], contacts=np.array(contacts) if contacts else None)
-    return motion, np.array(cmd) if cmd else np.zeros((1, 3)), float(len(qpos))
+    played = play(policy, Schedule.constant(command), steps, seed)
+    return played.motion, played.commands, float(played.survived)
 
 
 def style_showcase(
@@ -93,16 +72,6 @@ def clip_style(dataset, style: str) -> dict:
     return max(clips, key=lambda c: c["frames"])
 
 
-def mean_forward_speed(motion: RobotMotion) -> float:
-    """Mean forward velocity in the heading frame (m/s; negative when walking backwards), the channel the
-    styles are binned on (:func:`motionkit.segment.velocity_profile`, unsmoothed)."""
-    from motionkit.segment import velocity_profile
-
-    if motion.num_frames < 2:
-        return 0.0
-    return float(velocity_profile(motion, 0.0)[:, 0].mean())
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m gad.showcase", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -113,13 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--style", action="append", help="style(s); default: every style of the dataset")
     p.add_argument("--out", default="showcase")
     p.add_argument("--steps", type=positive_int, default=500)
-    a = p.parse_args(argv)
-    try:
-        run(a)
-    except (GadError, MotionkitError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return run_command(run, p.parse_args(argv))
 
 
 def run(a: argparse.Namespace) -> None:

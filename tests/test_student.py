@@ -118,23 +118,34 @@ def test_evaluation_metrics_shape(tiny_assets):
     assert rec is not None and rec["qpos"].shape[1] == 26
 
 
+def _tiny_gad(tmp_path, iterations: int, **kw):
+    """A GAD student config small enough for a test: 4 envs, 8 steps per iteration, a 4-env teacher stream."""
+    from gad.env import EnvConfig
+    from gad.runner import RunConfig
+    from gad.student import StudentConfig
+    from gad.teacher_data import TeacherDataConfig
+
+    return StudentConfig(
+        method="gad",
+        env=EnvConfig(num_envs=4),
+        run=RunConfig(iterations=iterations, steps_per_env=8, log_dir=str(tmp_path), stage2="never"),
+        teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
+        clips=("slow", "fast"),
+        **kw,
+    )
+
+
 def test_dagger_warm_start_imitates_then_hands_over_to_rl_with_a_fading_imitation_loss(tiny_assets, tmp_path):
     import csv
     import dataclasses
 
-    from gad.env import EnvConfig
     from gad.ppo import PPOConfig
-    from gad.runner import RunConfig
-    from gad.student import StudentConfig, train_student
-    from gad.teacher_data import TeacherDataConfig
+    from gad.student import train_student
 
     teacher, ds = tiny_assets
-    cfg = StudentConfig(
-        method="gad",
-        env=EnvConfig(num_envs=4),
-        run=RunConfig(iterations=6, steps_per_env=8, log_dir=str(tmp_path), stage2="never"),
-        teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
-        clips=("slow", "fast"),
+    cfg = _tiny_gad(
+        tmp_path,
+        6,
         warmstart_iters=2,
         warmstart_fade=2,
         warmstart_lr=7e-4,
@@ -164,20 +175,14 @@ def test_style_posture_lr_and_imitation_mask_after_the_warm_start(tiny_assets, t
     import csv
     import dataclasses
 
-    from gad.env import EnvConfig
     from gad.policy import load_policy
     from gad.posture import UPPER_BODY, joint_indices
-    from gad.runner import RunConfig
-    from gad.student import StudentConfig, train_student
-    from gad.teacher_data import TeacherDataConfig
+    from gad.student import train_student
 
     teacher, ds = tiny_assets
-    cfg = StudentConfig(
-        method="gad",
-        env=EnvConfig(num_envs=4),
-        run=RunConfig(iterations=4, steps_per_env=8, log_dir=str(tmp_path), stage2="never"),
-        teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
-        clips=("slow", "fast"),
+    cfg = _tiny_gad(
+        tmp_path,
+        4,
         warmstart_iters=2,
         warmstart_fade=4,
         rl_lr=3e-4,
