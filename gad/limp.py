@@ -115,6 +115,29 @@ def measure(student: str, dataset: str, teacher: str | None = None) -> LimpRepor
     return LimpReport(vx, gait_asymmetry(q, contacts), t_asym, s_asym, survival)
 
 
+def figure(student: str, dataset: str, out: str | Path, teacher: str | None = None, frames: int = 6) -> Path:
+    """The paper's limp figure as a PNG: the longest limp clip, the teacher and the student at the clips' command,
+    one labelled row each, every row seen from the same side of its walking direction."""
+    from motionkit import render
+    from motionkit.plots import _pyplot, save_figure
+
+    ds = load_dataset(dataset)
+    entry = max(ds.manifest["clips"], key=lambda e: e["frames"])
+    vx = style_commands(ds, (entry["style"],))[entry["style"]]
+    s_pol = load_policy(student)
+    t_pol = load_policy(resolve_teacher(teacher or s_pol.meta.get("teacher", str(TEACHER))))
+    rows = [("limping clips (synthetic, retargeted)", ds.clip(entry))]
+    rows += [(f"{name} at {vx:+.2f} m/s", rollout_motion(pol, (vx, 0.0, 0.0), 300)[0]) for name, pol in (("walking teacher", t_pol), ("limp student", s_pol))]  # fmt: skip
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(rows), 1, figsize=(2.2 * frames, 2.9 * len(rows)))
+    for ax, (label, motion) in zip(axes, rows, strict=True):
+        ax.imshow(render.filmstrip(motion, frames))
+        ax.set_title(label, fontsize=10, loc="left")
+        ax.axis("off")
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m gad.limp", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -132,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     m.add_argument("--dataset", required=True)
     m.add_argument("--teacher", default=None)
     m.add_argument("--json", default=None)
+    m.add_argument("--png", default=None, help="also the figure: clip, teacher and student filmstrips")
     a = p.parse_args(argv)
 
     try:
@@ -146,6 +170,8 @@ def main(argv: list[str] | None = None) -> int:
             for name, x in (("clips", r.clips), ("teacher", r.teacher), ("student", r.student)):
                 print(f"  {name:8s} {x.stance_ratio:20.3f} {x.knee_range_ratio:17.3f}")
             print(f"  moved    {r.moved('stance_ratio'):20.2f} {r.moved('knee_range_ratio'):17.2f}  (survival {r.survival:.0f})")
+            if a.png:
+                print(f"wrote {figure(a.student, a.dataset, a.png, a.teacher)}")
             if a.json:
                 Path(a.json).write_text(json.dumps({"command_vx": r.command_vx, "survival": r.survival, **{
                     k: getattr(r, k).__dict__ for k in ("clips", "teacher", "student")}}, indent=1))  # fmt: skip
