@@ -197,7 +197,7 @@ def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path, sources: 
 def limp_figure(out: Path) -> None:
     """The paper's limping figure on synthetic data: the committed limp student (a walking teacher plus limping
     clips) beside its clip, its asymmetry and style metric against the teacher's."""
-    from gad.limp import figure, make_dataset, measure
+    from gad.limp import make_dataset, measure
     from gad.policy import load_policy
     from gad.showcase import style_showcase
     from gad.style_gap import report_rows, style_reports
@@ -219,11 +219,8 @@ def limp_figure(out: Path) -> None:
         print(
             f"     style metric {row['policy']:14s} FD {row['fd']:7.2f} (mean {row['fd_mean']:6.2f}, cov {row['fd_cov']:6.2f})  G {row['g']:+.2f}"
         )
-    sh = style_showcase(load_policy(str(LIMP_STUDENT)), load_dataset(ds_path), "slow", out / "showcase", steps=300)
+    sh = style_showcase(load_policy(str(LIMP_STUDENT)), load_dataset(ds_path), "slow", out / "limp" / "showcase", steps=300)
     print(f"     {sh.png.stem:22s} command vx {sh.command_vx:+.2f}  walked {sh.mean_vx:.2f} m/s  {sh.rrd}  {sh.png}")
-    print(
-        f"     the limp figure (clip, teacher, student): {figure(str(LIMP_STUDENT), str(ds_path), out / 'limp_figure.png', str(TEACHER))}"
-    )
 
 
 def main(argv: list[str] | None = None) -> int:
