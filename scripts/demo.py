@@ -213,7 +213,7 @@ def limp_figure(out: Path) -> None:
         print(f"     {name:14s} {x.stance_ratio:18.2f} {x.knee_range_ratio:21.2f}")
     print(f"     moved toward the clips {r.moved('stance_ratio'):12.2f} {r.moved('knee_range_ratio'):21.2f}")
     reports, _, _ = style_reports(
-        {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 8, 200, 50
+        {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 4, 200, 50
     )
     for row in report_rows(reports, "teacher"):
         print(
