@@ -26,7 +26,7 @@ LIMP_STUDENT = ROOT / "checkpoints" / "limp_student.pt"
 
 def _step(title: str, t0: float) -> float:
     t = time.perf_counter()
-    print(f"  [{t - t0:6.1f} s] {title}", flush=True)
+    print(f"  {title}  (took {t - t0:.1f} s)", flush=True)
     return t
 
 
