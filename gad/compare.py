@@ -54,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", default=None)
     p.add_argument("--dataset", default=None, help="add style columns against this motionkit dataset's clips")
     p.add_argument("--clips", default="slow,medium,fast,back", help="styles of the style columns")
+    p.add_argument("--style-envs", type=int, default=8, help="envs per seed and style of the style columns")
+    p.add_argument("--style-steps", type=int, default=300, help="steps per env of the style columns")
     a = p.parse_args(argv)
     results = {}
     paths = {}
@@ -63,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         r, _ = evaluate_policy(pol, a.episodes, a.seed, LOCO_COMMANDS)
         results[key] = r
         paths[key] = c
-    style = style_columns(paths, a.dataset, tuple(a.clips.split(","))) if a.dataset else {}
+    style = style_columns(paths, a.dataset, tuple(a.clips.split(",")), a.style_envs, a.style_steps) if a.dataset else {}
     for title, rows in (
         ("Distillation (paper Table distill)", DISTILL_ROWS),
         ("Comparison (paper Table comparison)", COMPARE_ROWS),
@@ -81,8 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def style_columns(paths: dict[str, str], dataset: str, clips: tuple[str, ...]) -> dict[str, dict[str, float]]:
-    """Method -> mean style FD and mean G over ``clips`` (3 seeds x 8 envs x 300 steps per style)."""
+def style_columns(
+    paths: dict[str, str], dataset: str, clips: tuple[str, ...], envs: int = 8, steps: int = 300
+) -> dict[str, dict[str, float]]:
+    """Method -> mean style FD and mean G over ``clips`` (3 seeds x ``envs`` envs x ``steps`` steps per style)."""
     import numpy as np
 
     from gad.style_gap import report_rows, style_reports
@@ -91,7 +95,7 @@ def style_columns(paths: dict[str, str], dataset: str, clips: tuple[str, ...]) -
     if "teacher" not in pols:
         first = next(iter(pols.values()))
         pols["teacher"] = resolve_teacher(load_policy(first).meta.get("teacher", str(PRETRAINED_TEACHER)))
-    reports, _, _ = style_reports(pols, dataset, clips, (12345, 1, 2), 8, 300, 50)
+    reports, _, _ = style_reports(pols, dataset, clips, (12345, 1, 2), envs, steps, min(50, steps // 2))
     rows = report_rows(reports, "teacher")
     out = {}
     for k in paths:

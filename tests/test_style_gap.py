@@ -75,3 +75,14 @@ def test_cli_refuses_bad_counts(bad):
     with pytest.raises(SystemExit) as e:
         main(["checkpoints/teacher_h1.pt", "--dataset", "x", *bad])
     assert e.value.code == 2
+
+
+def test_compare_adds_style_columns(two_style_dataset, tmp_path, capsys):
+    from gad.compare import main as compare
+
+    out = tmp_path / "table.json"
+    args = ["checkpoints/teacher_h1.pt", "--episodes", "2", "--dataset", str(two_style_dataset), "--clips", "slow,fast"]
+    assert compare([*args, "--style-envs", "2", "--style-steps", "12", "--json", str(out)]) == 0
+    assert "StyleFD" in capsys.readouterr().out
+    row = json.loads(out.read_text())["teacher"]
+    assert row["g"] == 0.0 and row["fd"] > 0  # the teacher is its own baseline
