@@ -134,11 +134,11 @@ def teacher_and_student(ds, out: Path, minutes: float, envs: int) -> tuple[Path,
 
 def style_notes(teacher: Path, student: Path, loaded) -> dict[tuple[str, str], str]:
     """(policy name, style) -> the style metric of that policy at that style's command, as markdown (1 seed,
-    4 envs, 200 steps per style: a quick reading; ``gad.style_gap`` runs the full one)."""
+    3 envs, 150 steps per style: a quick reading; ``gad.style_gap`` runs the full one)."""
     from gad.style_gap import report_rows, style_reports
 
     pols = {"teacher": str(teacher), "gad": str(student)}
-    reports, _, _ = style_reports(pols, str(loaded.path), tuple(loaded.styles), (12345,), 4, 200, 50)
+    reports, _, _ = style_reports(pols, str(loaded.path), tuple(loaded.styles), (12345,), 3, 150, 50)
     notes = {}
     print(f"     style metric   {'style':7s} {'FD':>7s} {'posture':>8s} {'movement':>9s} {'G':>6s}  nearest")
     for r in report_rows(reports, "teacher"):
@@ -180,8 +180,9 @@ def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path, sources: 
         print("     " + r.row(name))
     notes = style_notes(teacher, student, loaded)
     shows = []
-    for pol in (t, s):
-        for style in loaded.styles:
+    teacher_styles = [x for x in loaded.styles if x == "medium"] or list(loaded.styles)[:1]  # the teacher once: docs show it
+    for pol, styles in ((t, teacher_styles), (s, list(loaded.styles))):
+        for style in styles:
             note = notes.get(("teacher" if pol.kind == "teacher" else "gad", style))
             try:
                 shows.append(style_showcase(pol, loaded, style, out / "showcase", 300, source_of(loaded, sources), note))
@@ -213,7 +214,7 @@ def limp_figure(out: Path) -> None:
         print(f"     {name:14s} {x.stance_ratio:18.2f} {x.knee_range_ratio:21.2f}")
     print(f"     moved toward the clips {r.moved('stance_ratio'):12.2f} {r.moved('knee_range_ratio'):21.2f}")
     reports, _, _ = style_reports(
-        {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 4, 200, 50
+        {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 2, 150, 50
     )
     for row in report_rows(reports, "teacher"):
         print(
