@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from gl_probe import GL_MISSING
 
 from gad.play import Schedule, load_schedule, main, parse_command, play
 from gad.policy import Policy, load_policy
@@ -105,21 +105,7 @@ def test_non_checkpoint_is_one_line_and_exit_code_2(tmp_path, capsys):
     assert err.startswith("error: ") and "checkpoint" in err and len(err.strip().splitlines()) == 1
 
 
-def _gl_missing() -> str | None:
-    if os.environ.get("MOTIONKIT_SKIP_RENDER") == "1":
-        return "rendering disabled by MOTIONKIT_SKIP_RENDER=1"
-    import mujoco
-
-    try:
-        ctx = mujoco.GLContext(16, 16)
-        ctx.make_current()
-        ctx.free()
-    except Exception as exc:  # noqa: BLE001 - any failure to make a context means no offscreen GL
-        return f"offscreen GL unavailable ({os.environ.get('MUJOCO_GL')}): {exc}"
-    return None
-
-
-@pytest.mark.skipif(_gl_missing() is not None, reason=str(_gl_missing()))
+@pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
 def test_video_is_an_mp4_of_every_frame(tmp_path, capsys):
     assert main([str(TEACHER), "--steps", "5", "--out", str(tmp_path), "--video"]) == 0
     mp4 = (tmp_path / "teacher.mp4").resolve()

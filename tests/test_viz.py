@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import mujoco
 import numpy as np
 import pytest
+from gl_probe import GL_MISSING
 
 rr = pytest.importorskip("rerun")
 
@@ -86,24 +86,6 @@ def test_subset_and_missing_input(tmp_path):
     assert record(tmp_path / "s.rrd", source=src)["views"] == ["source"]
     with pytest.raises(MotionkitError):
         record(tmp_path / "none.rrd")
-
-
-def _gl_available() -> str | None:
-    """None when an offscreen MuJoCo GL context can be made here, else why not (the only reason to skip)."""
-    if os.environ.get("MOTIONKIT_SKIP_RENDER") == "1":
-        return "rendering disabled by MOTIONKIT_SKIP_RENDER=1"
-    import mujoco
-
-    try:
-        ctx = mujoco.GLContext(16, 16)
-        ctx.make_current()
-        ctx.free()
-    except Exception as exc:  # noqa: BLE001 - any failure to make a context means no offscreen GL
-        return f"offscreen GL unavailable ({os.environ.get('MUJOCO_GL')}): {exc}"
-    return None
-
-
-GL_MISSING = _gl_available()
 
 
 @pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
