@@ -119,7 +119,7 @@ def figure(student: str, dataset: str, out: str | Path, teacher: str | None = No
     """The paper's limp figure as a PNG: the longest limp clip, the teacher and the student at the clips' command,
     one labelled row each, every row seen from the same side of its walking direction."""
     from motionkit import render
-    from motionkit.plots import _pyplot, save_figure
+    from motionkit.plots import pyplot, save_figure
 
     ds = load_dataset(dataset)
     entry = max(ds.manifest["clips"], key=lambda e: e["frames"])
@@ -128,7 +128,7 @@ def figure(student: str, dataset: str, out: str | Path, teacher: str | None = No
     t_pol = load_policy(resolve_teacher(teacher or s_pol.meta.get("teacher", str(TEACHER))))
     rows = [("limping clips (synthetic, retargeted)", ds.clip(entry))]
     rows += [(f"{name} at {vx:+.2f} m/s", rollout_motion(pol, (vx, 0.0, 0.0), 300)[0]) for name, pol in (("walking teacher", t_pol), ("limp student", s_pol))]  # fmt: skip
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(len(rows), 1, figsize=(2.2 * frames, 2.9 * len(rows)))
     for ax, (label, motion) in zip(axes, rows, strict=True):
         ax.imshow(render.filmstrip(motion, frames))

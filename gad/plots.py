@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from gad.logger import read_log
+from motionkit.plots import pyplot
 
 CURVES = (
     ("ep_rew_tracking_lin_vel", "linear tracking (training reading, per s of episode)"),
@@ -26,15 +27,6 @@ METRICS = (
     ("survival", "Survival (of 1000) ↑"),
     ("energy", "Energy ↓"),
 )
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _smooth(y: np.ndarray, k: int = 20) -> np.ndarray:
@@ -53,7 +45,7 @@ def learning_curves(runs: dict[str, str | Path], path: str | Path) -> Path:
     """Tracking and episode length vs environment steps for each run (``{label: run folder or log.csv}``)."""
     from motionkit.plots import save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(CURVES), figsize=(5 * len(CURVES), 4))
     for label, run in runs.items():
         p = Path(run)
@@ -77,7 +69,7 @@ def comparison_bars(
     """The paper's metrics as grouped bars per method (``results[method][metric]``), paper values hatched."""
     from motionkit.plots import save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     methods = list(results)
     fig, axes = plt.subplots(1, len(METRICS), figsize=(4 * len(METRICS), 4))
     x = np.arange(len(methods))
@@ -110,7 +102,7 @@ def tradeoff_plot(points: list[dict], path: str | Path) -> Path:
     """The paper's trade-off: gap closed G per style and linear tracking against the dataset weight."""
     from motionkit.plots import save_figure, style_colour
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.6))
     w = [p["w_dataset"] for p in points]
     for style in points[0]["g"]:

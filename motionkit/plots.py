@@ -29,7 +29,8 @@ def style_colour(name: str) -> str:
 CHANNEL_LABELS = {"vx": "forward (m/s)", "vy": "lateral (m/s)", "wz": "yaw rate (rad/s)"}
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend (works headless)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -40,7 +41,7 @@ def _pyplot():
 
 def velocity_profile_plot(motion: RobotMotion, cfg: SegmentConfig, path: str | Path, title: str = "") -> Path:
     """The take's velocity profile on each channel, the style bins shaded, the kept clips marked."""
-    plt = _pyplot()
+    plt = pyplot()
     prof = velocity_profile(motion, cfg.window_s)
     t = np.arange(motion.num_frames) / motion.fps
     segs = segment_motion(motion, cfg, title)
@@ -77,7 +78,7 @@ def amp_feature_plot(amp: dict[str, np.ndarray], styles: list[str] | tuple[str, 
     """Histograms of a few AMP features per style (``amp`` as in a dataset's amp.npz)."""
     from motionkit.features import layout_slices
 
-    plt = _pyplot()
+    plt = pyplot()
     sl = layout_slices()
     fig, axes = plt.subplots(2, 3, figsize=(12, 6))
     for ax, (name, j, label) in zip(axes.ravel(), FEATURE_PANELS, strict=True):
@@ -100,5 +101,5 @@ def save_figure(fig, path: str | Path) -> Path:
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return atomic_write_bytes(Path(path), buf.getvalue())
