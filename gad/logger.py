@@ -97,7 +97,7 @@ def _tb_name(key: str) -> str:
     for prefix, group in (("ep_rew_", "Episode_Reward/"), ("ep_", "Episode/"), ("shape_", "Shaping/"), ("d_", "Discriminator/")):
         if key.startswith(prefix):
             return group + key[len(prefix) :]
-    if key in ("collect_s", "update_s", "steps_per_s", "collect_steps_per_s"):
+    if key in TIMING_COLUMNS:
         return "Perf/" + key
     return "Train/" + key
 
@@ -112,6 +112,9 @@ def read_log(path: str | Path) -> dict[str, list[float]]:
             cols.setdefault(k, []).append(float(v) if v not in ("", None) else math.nan)
     return cols
 
+
+TIMING_COLUMNS: tuple[str, ...] = ("before_s", "collect_s", "update_s", "steps_per_s", "collect_steps_per_s")
+"""Wall-time columns of a run's log (the only ones that differ between two runs of one seed)."""
 
 RUN_COLUMNS: tuple[str, ...] = (
     tuple(f"ep_rew_{k}" for k in TERMS)

@@ -78,7 +78,9 @@ class RunConfig:
     time_limit_s: float = 0.0
     """Stop after this many seconds of wall time (0 = no limit), saving a checkpoint."""
     torch_threads: int = 1
-    """Torch threads (collection and update); on 2 cores more threads fight the simulator."""
+    """Torch threads while collecting; more fight the simulator's threads for the cores."""
+    update_threads: int = 0
+    """Torch threads of the PPO and discriminator updates, when the simulator is idle (0 = ``torch_threads``)."""
 
 
 @dataclass
@@ -283,21 +285,24 @@ class OnPolicyRunner:
         ok, it0 = False, self.it
         try:
             while self.it < self.run.iterations and self._stop_signal is None:
-                self.method.before_collect(self.it)
+                t_begin = time.perf_counter()
+                self.method.before_collect(self.it)  # the teacher stream of the students steps here
                 t0 = time.perf_counter()
                 st, last_v, stats = self.collect()
                 t1 = time.perf_counter()
                 self.ppo.cfg = self.method.ppo_config(self.it, self.ppo_cfg)
+                torch.set_num_threads(self.run.update_threads or self.run.torch_threads)
                 logs = self.ppo.update(st, last_v, self.method.extra_loss())
                 with torch.no_grad():  # after the update, so stored and recomputed means share one normaliser
                     flat = lambda x: distributed.gather_rows(x.reshape(-1, x.shape[-1]))
                     self.ac.actor_norm.update(flat(st.actor_obs))
                     self.ac.critic_norm.update(flat(st.critic_obs))
                 logs.update(self.method.after_update(self.it))
+                torch.set_num_threads(self.run.torch_threads)
                 self._check_finite(logs)
                 t2 = time.perf_counter()
                 self.it += 1
-                row = self._row(st, stats, logs, t1 - t0, t2 - t1)
+                row = self._row(st, stats, logs, t1 - t0, t2 - t1, t0 - t_begin)
                 row.update(self._curricula(stats))
                 if logger is not None:
                     logger.write(row, step=int(row["steps"]) * distributed.world_size())
@@ -341,14 +346,17 @@ class OnPolicyRunner:
         by_iterations = (self.run.iterations - self.it) * elapsed / done
         return max(min(self.run.time_limit_s - elapsed, by_iterations), 0.0) if self.run.time_limit_s else by_iterations
 
-    def _row(self, st: Storage, stats: IterationStats, logs: dict[str, float], t_collect: float, t_update: float) -> dict:
+    def _row(
+        self, st: Storage, stats: IterationStats, logs: dict[str, float], t_collect: float, t_update: float, t_before: float
+    ) -> dict:
         steps = st.rewards.numel()
         row = {
             "iteration": self.it,
             "steps": self.it * steps,
+            "before_s": round(t_before, 3),
             "collect_s": round(t_collect, 3),
             "update_s": round(t_update, 3),
-            "steps_per_s": round(steps / (t_collect + t_update), 1),
+            "steps_per_s": round(steps / (t_before + t_collect + t_update), 1),
             "collect_steps_per_s": round(steps / t_collect, 1),
             "mean_reward": float(st.rewards.mean()),
             "lin_vel_err": round(stats.lin_vel_err, 4),

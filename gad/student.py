@@ -256,9 +256,8 @@ def style_data(cfg: StudentConfig, dataset: str) -> StyleData:
     check_dataset(ds.info, cfg.env.dt, clips)
     styles = StyleTable.from_info(ds.info, clips)
     q = {c: ds.amp[f"{c}/s"][:, :NUM_JOINTS] for c in clips}
-    posture = (
-        StylePosture.from_clips(styles, q, np.asarray(cfg.env.default_pose), cfg.style_posture) if cfg.style_posture else None
-    )
+    default = np.asarray(cfg.env.default_pose)
+    posture = StylePosture.from_clips(styles, q, default, cfg.style_posture, cfg.style_swing) if cfg.style_posture else None
     frames = tuple(ds.amp[f"{c}/s"] for c in clips)
     reference = ReferenceStates(styles, frames, cfg.reference_init) if cfg.reference_init > 0 else None
     mocap = mocap_set(ds.amp, styles).to(cfg.run.device)

@@ -35,6 +35,9 @@ class StudentConfig:
     style_posture: tuple[str, ...] = UPPER_BODY
     """Joints whose pose the student takes around each style's mean clip pose (:mod:`gad.posture`); () = the
     H1 default pose for every joint (the paper's form)."""
+    style_swing: bool = True
+    """The ``style_posture`` joints also swing with the robot's legs at each style's clip amplitude (arm swing
+    by construction, :mod:`gad.posture`)."""
     teacher_d_sees_posture: bool = False
     """The teacher discriminator also sees the ``style_posture`` joints (positions and velocities); off, it
     judges legs, torso and root only and the upper body is left to the dataset discriminator."""
@@ -91,6 +94,7 @@ class StudentConfig:
             w_teacher=1.0,
             w_dataset=0.5,
             style_posture=(),
+            style_swing=False,
             teacher_d_sees_posture=True,
             imitate_posture_joints=True,
             dataset_disc=DiscConfig(),

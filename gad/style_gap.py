@@ -180,7 +180,7 @@ def style_reports(
     fps = float(ds.info.feature_fps)
     table = StyleTable.from_info(ds.info, clips)
     q = {c: ds.amp[f"{c}/s"][:, :NUM_JOINTS] for c in clips}
-    posture = StylePosture.from_clips(table, q, np.asarray(EnvConfig().default_pose)) if clip_posture else None
+    posture = StylePosture.from_clips(table, q, np.asarray(EnvConfig().default_pose), swing=True) if clip_posture else None
     reports = []
     for name, path in policies.items():
         pol = load_policy(path)

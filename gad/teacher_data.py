@@ -27,9 +27,9 @@ class TeacherDataConfig:
 
     num_envs: int = 64
     """Envs of the teacher's own simulator."""
-    steps_per_iter: int = 24
-    """Teacher steps per training iteration."""
-    prefill_steps: int = 100
+    steps_per_iter: int = 8
+    """Teacher steps per training iteration (the teacher is fixed: the FIFO needs refreshing, not replacing)."""
+    prefill_steps: int = 200
     """Steps collected before the first iteration."""
     capacity: int = 100_000
     """FIFO size (transitions)."""

@@ -46,7 +46,10 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     p.add_argument(
         "--keep-every", type=non_negative_int, default=0, help="also keep model_<iteration>.pt every this many iterations"
     )
-    p.add_argument("--torch-threads", type=positive, default=1, help="torch threads")
+    p.add_argument("--torch-threads", type=positive, default=1, help="torch threads while collecting")
+    p.add_argument(
+        "--update-threads", type=non_negative_int, default=0, help="torch threads of the updates (0 = --torch-threads)"
+    )
     p.add_argument(
         "--set",
         action="append",
@@ -109,6 +112,7 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
         seed=a.seed,
         time_limit_s=a.time_limit,
         torch_threads=a.torch_threads,
+        update_threads=a.update_threads,
         keep_every=a.keep_every,
         log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"),
         stage2="auto" if kind == "teacher" else "never",

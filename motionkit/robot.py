@@ -341,7 +341,11 @@ class FootGeometry:
     def sole_heights(self, pos_w: NDArray[np.float64], rot_w: NDArray[np.float64]) -> NDArray[np.float64]:
         """(..., 2) lowest collision point of each foot from body poses (..., nbody, 3) / (..., nbody, 3, 3)."""
         b = list(self.bodies)
-        z = pos_w[..., b, :][..., 2:3] + np.einsum("...fj,fpj->...fp", rot_w[..., b, :, :][..., 2, :], self.points_b)
+        return self.heights_of_feet(pos_w[..., b, :], rot_w[..., b, :, :])
+
+    def heights_of_feet(self, foot_pos_w: NDArray[np.float64], foot_rot_w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(..., 2) lowest collision point of each foot from the two foot poses (..., 2, 3) / (..., 2, 3, 3)."""
+        z = foot_pos_w[..., 2:3] + np.einsum("...fj,fpj->...fp", foot_rot_w[..., 2, :], self.points_b)
         return np.min(z - self.radius, axis=-1)
 
 

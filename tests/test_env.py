@@ -12,6 +12,7 @@ from gad.env import EnvConfig, H1Env
 from gad.env.config import RewardConfig
 from gad.env.observations import PRIVILEGED_DIM, PRIVILEGED_LAYOUT, STUDENT_DIM, STUDENT_LAYOUT
 from gad.env.rewards import TERMS, StepData, active_weights, combine, compute_rewards
+from gad.logger import TIMING_COLUMNS
 from motionkit.features import AMP_DIM
 from motionkit.robot import standing_base_height
 
@@ -178,7 +179,7 @@ def test_same_seed_same_first_iterations(tmp_path):
 
 
 def _timing_cols(header: str) -> set[int]:
-    return {j for j, n in enumerate(header.split(",")) if n in ("collect_s", "update_s", "steps_per_s", "collect_steps_per_s")}
+    return {j for j, n in enumerate(header.split(",")) if n in TIMING_COLUMNS}
 
 
 def test_teacher_smoke_and_resume(tmp_path):
@@ -259,3 +260,30 @@ def test_env_amp_features_are_the_dataset_features_of_its_own_rollout():
             assert err.max() < 1e-9, name
         else:
             assert np.median(err) < 0.1 * np.abs(f_env[1:-1, sl]).mean(), name
+
+
+def test_foot_sensors_agree_with_fk_of_the_last_physics_step():
+    """The foot poses and sole velocities the env reads from the rollout's sensors are FK of the state one
+    physics step before the returned one (the forward pass of the last step); after a reset, of the state."""
+    env = H1Env(EnvConfig(num_envs=4, seed=2))
+    assert env.kinematics_from_sensors
+    rng = np.random.default_rng(0)
+    for k in range(12):
+        env._simulate(rng.uniform(-1, 1, (4, 19)))
+        before_last = env.backend._state_out[:, -2]
+        from_sensors = env._kinematics()
+        env.kinematics_from_sensors = False
+        saved = env.state
+        env.state = before_last.copy()
+        from_fk = env._kinematics()
+        env.state = saved
+        env.kinematics_from_sensors = True
+        for f in ("feet_z", "sole_vel_w"):
+            np.testing.assert_allclose(getattr(from_sensors, f), getattr(from_fk, f), atol=1e-9, err_msg=f"step {k}: {f}")
+        # the lateral sole offset mixes the sensor instant (soles) with the returned state (pelvis)
+        assert np.abs(from_sensors.feet_y_h - from_fk.feet_y_h).max() < 0.01
+    env._reset_ids(np.arange(4))
+    reset = env._kinematics()
+    env.kinematics_from_sensors = False
+    np.testing.assert_allclose(reset.feet_z, env._kinematics().feet_z, atol=1e-9)
+    np.testing.assert_allclose(reset.sole_vel_w, env._kinematics().sole_vel_w, atol=1e-9)

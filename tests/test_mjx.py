@@ -98,6 +98,7 @@ def test_env_runs_on_mjx_with_the_same_reward_code(backends):
     assert np.isfinite(res.reward.numpy()).all() and res.obs.privileged.shape[0] == cfg.num_envs
     cpu_env = H1Env(dataclasses.replace(cfg, backend="cpu"))
     cpu_env.state, cpu_env.sens = env.state.copy(), env.sens.copy()
+    cpu_env.kinematics_from_sensors = False  # the MJX backend fills the force sensors only
     a, b = env._kinematics(), cpu_env._kinematics()
     for f in ("feet_z", "lin_vel_h", "contact_force", "tau"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))

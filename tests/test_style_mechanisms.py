@@ -12,8 +12,9 @@ import torch
 from gad.discriminator import DiscConfig, Discriminator, critic_reward
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import fixed_sampler
+from gad.env.gait import swing_signal
 from gad.env.reference_init import ReferenceStates, state_from_amp
-from gad.posture import UPPER_BODY, StylePosture, joint_indices
+from gad.posture import UPPER_BODY, StylePosture, joint_indices, swing_amplitudes
 from gad.styles import StyleTable
 from motionkit.features import AMP_DIM, layout_slices
 from motionkit.robot import NUM_JOINTS
@@ -22,6 +23,7 @@ TABLE = StyleTable(
     ("slow", "fast"), "vx", {"slow": {"vx": (0.3, 1.0), "vy": (-0.2, 0.2), "wz": (-0.5, 0.5)}, "fast": {"vx": (2.0, 3.0), "vy": (-0.2, 0.2), "wz": (-0.5, 0.5)}}
 )  # fmt: skip
 ARMS = joint_indices(UPPER_BODY)
+HIP_L, HIP_R, SHOULDER_L = joint_indices(("left_hip_pitch", "right_hip_pitch", "left_shoulder_pitch"))
 
 
 def _posture() -> StylePosture:
@@ -58,6 +60,44 @@ def test_env_takes_actions_observations_and_resets_around_the_style_pose():
         plain.step(np.zeros((2, NUM_JOINTS)))
     diff = styled.qpos[:, 7:][:, ARMS] - plain.qpos[:, 7:][:, ARMS]
     assert np.all(np.abs(diff - 0.4) < 0.1)
+
+
+def _swinging_clip(delta: float, sweep_amp: float = 0.4, arm_amp: float = 0.3) -> np.ndarray:
+    """Clip joint positions whose legs sweep at ``sweep_amp`` and whose left shoulder pitch swings at
+    ``arm_amp``, ``delta`` radians off the sweep."""
+    t = np.linspace(0.0, 4 * 2 * np.pi, 400, endpoint=False)
+    q = np.tile(np.array(EnvConfig().default_pose), (len(t), 1))
+    q[:, HIP_L] += sweep_amp * np.sin(t)
+    q[:, HIP_R] -= sweep_amp * np.sin(t)
+    q[:, SHOULDER_L] += arm_amp * np.sin(t + delta)
+    return q
+
+
+def test_swing_amplitude_is_the_in_phase_part_of_a_joint_against_the_leg_sweep():
+    assert swing_amplitudes(_swinging_clip(0.0))[SHOULDER_L] == pytest.approx(0.3, abs=1e-6)
+    assert swing_amplitudes(_swinging_clip(np.pi))[SHOULDER_L] == pytest.approx(-0.3, abs=1e-6)
+    assert swing_amplitudes(_swinging_clip(np.pi / 3))[SHOULDER_L] == pytest.approx(0.15, abs=1e-6)
+    assert swing_amplitudes(_swinging_clip(np.pi / 2))[SHOULDER_L] == pytest.approx(0.0, abs=1e-6)
+    assert np.all(swing_amplitudes(_swinging_clip(0.0, sweep_amp=0.01)) == 0.0)  # no gait to swing with
+
+
+def test_env_swings_the_arms_with_the_robots_own_legs():
+    q_default = np.array(EnvConfig().default_pose)
+    clips = {"slow": _swinging_clip(0.0), "fast": np.tile(q_default, (5, 1))}
+    p = StylePosture.from_clips(TABLE, clips, q_default, swing=True)
+    assert p.swing is not None and p.swing[0, SHOULDER_L] == pytest.approx(0.3, abs=1e-6)
+    assert np.array_equal(StylePosture.from_meta(p.to_meta()).swing, p.swing)
+    assert StylePosture.from_clips(TABLE, clips, q_default).swing is None
+    env = H1Env(EnvConfig(num_envs=2, random_start_step=False), fixed_sampler((0.5, 0.0, 0.0)), posture=p)
+    env.state[:, 8 + HIP_L], env.state[:, 8 + HIP_R] = q_default[HIP_L], q_default[HIP_R]  # no sweep
+    base = env.q_base[:, SHOULDER_L].copy()
+    env.state[:, 8 + HIP_L] -= 0.1  # left leg forward, right leg back: a sweep of -0.1 rad
+    env.state[:, 8 + HIP_R] += 0.1
+    signal = swing_signal(np.full(2, -0.1), env.sweep_rms)
+    assert signal[0] < -0.5
+    np.testing.assert_allclose(env.q_base[:, SHOULDER_L] - base, 0.3 * signal, atol=1e-3)
+    ref = env._gait()[1]
+    np.testing.assert_allclose(ref[:, SHOULDER_L], env.q_base[:, SHOULDER_L])  # the reference swings too
 
 
 def test_reference_states_round_trip_through_the_simulator_state():

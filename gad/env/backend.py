@@ -37,6 +37,9 @@ class SimBackend(Protocol):
 class CPUBackend:
     """Multi-threaded ``mujoco.rollout`` over one model per env (randomised variants shared round-robin)."""
 
+    kinematic_sensors = True
+    """Every sensor of the model is computed, the foot frame sensors included."""
+
     def __init__(self, models: list[mujoco.MjModel], nthread: int, decimation: int) -> None:
         from mujoco import rollout
 
@@ -67,6 +70,9 @@ class CPUBackend:
 
 class MJXBackend:
     """MJX on the default JAX device (see the module doc)."""
+
+    kinematic_sensors = False
+    """Only the touch and actuator-force sensors are filled; the env takes foot kinematics from FK."""
 
     def __init__(
         self, models: list[mujoco.MjModel], variant: NDArray[np.int64], layout: SensorLayout, foot_geoms: list[list[int]]

@@ -9,6 +9,11 @@ slowly: a policy trained with it walked 0.35 m/s at a 1 m/s command. So the refe
 with the command: each hip pitch sweeps front -> back over its stance and back -> front over its swing
 by +-theta, theta = stride_gain * vx (capped at stride_max), the ankle compensating so the foot stays
 level. At vx = 0 it is humanoid-gym's reference.
+
+The legs' actual sweep, (left - right hip pitch) / 2 over its running amplitude, is the signal that joints
+swinging with the gait follow (:func:`swing_signal`; the arm swing of :mod:`gad.posture`). It is read from
+the robot's own legs, not from the clock: a trained teacher's legs lag the clock by 80-120 degrees and lose
+step with it at speed.
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ Array = NDArray[np.float64]
 
 _LEFT = joint_ids("left_hip_pitch", "left_knee", "left_ankle")
 _RIGHT = joint_ids("right_hip_pitch", "right_knee", "right_ankle")
+_HIP_PITCH = joint_ids("left_hip_pitch", "right_hip_pitch")
+
 DOUBLE_SUPPORT = 0.1
 """|sin(2 pi phase)| below this is double support."""
 
@@ -60,3 +67,30 @@ def stance_and_reference(
         ref[:, _LEFT] += stride
         ref[:, _RIGHT] -= stride
     return stance, ref
+
+
+SWEEP_RMS_INIT = 0.1
+"""Initial RMS (rad) of an env's leg sweep after a reset: about the walking teacher's."""
+SWEEP_RMS_FLOOR = 0.035
+"""The sweep RMS (rad) is floored here, so that legs held still give a small swing signal, not noise."""
+SWEEP_TAU_S = 1.0
+"""Time constant (s) of the running sweep RMS (about one and a half gait cycles)."""
+
+
+def leg_sweep(q: Array) -> Array:
+    """(...,) the legs' fore-aft sweep (left hip pitch - right hip pitch) / 2 of joint positions (..., 19), rad.
+
+    Negative when the left leg is in front."""
+    return 0.5 * (q[..., _HIP_PITCH[0]] - q[..., _HIP_PITCH[1]])
+
+
+def swing_signal(sweep: Array, sweep_rms: Array) -> Array:
+    """(N,) the sweep over its running amplitude (sqrt(2) RMS), about -1..1: what a joint that swings with
+    the legs follows as ``amplitude * swing_signal`` (clipped to +-1.5)."""
+    return np.clip(sweep / (np.sqrt(2.0) * np.maximum(sweep_rms, SWEEP_RMS_FLOOR)), -1.5, 1.5)
+
+
+def update_sweep_rms(sweep_rms: Array, sweep: Array, dt: float) -> Array:
+    """The running RMS of the sweep after one step of ``dt`` seconds (exponential, ``SWEEP_TAU_S``)."""
+    alpha = min(1.0, dt / SWEEP_TAU_S)
+    return np.sqrt((1.0 - alpha) * sweep_rms**2 + alpha * sweep**2)

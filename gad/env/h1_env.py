@@ -12,8 +12,8 @@ last physics step. Torch tensors come out of :meth:`H1Env.step` as a :class:`Ste
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from dataclasses import replace
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -25,7 +25,7 @@ from gad.env.aids import assist_controls, push_kicks
 from gad.env.backend import make_backend
 from gad.env.commands import CommandSource, CurriculumSampler
 from gad.env.config import EnvConfig
-from gad.env.gait import gait_phase, stance_and_reference
+from gad.env.gait import SWEEP_RMS_INIT, gait_phase, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
 from gad.env.model import model_variants
 from gad.env.records import EpisodeStats, Kinematics, StepInfo, StepResult
 from gad.env.reference_init import ReferenceStates, state_from_amp
@@ -33,11 +33,22 @@ from gad.env.rewards import StepData, compute_rewards
 from motionkit.features import amp_features_from_state
 from motionkit.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
 from motionkit.robot import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
-from motionkit.rotations import quat_rotate, quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
+from motionkit.rotations import matrix_from_quat, quat_rotate, quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
 
 Array = NDArray[np.float64]
-PostureSource = Callable[[Array], Array]
-"""(N, 3) commands -> (N, 19) offsets of the pose actions are taken around (:class:`gad.posture.StylePosture`)."""
+
+
+class PostureSource(Protocol):
+    """Per-env offsets of the pose actions are taken around (:class:`gad.posture.StylePosture`)."""
+
+    def __call__(self, commands: Array) -> Array:
+        """(N, 3) commands -> (N, 19) constant offsets."""
+        ...
+
+    def swing_of(self, commands: Array) -> Array:
+        """(N, 3) commands -> (N, 19) amplitudes of the offsets that follow the gait clock's leg sweep."""
+        ...
+
 
 CONTACT_FORCE_N = 5.0
 """A foot whose touch sensor reads more than this (N) is in contact."""
@@ -84,10 +95,14 @@ class H1Env:
         )
         self.posture, self.reference_states = posture, reference_states
         self.pose_offset = np.zeros((self.n, NUM_JOINTS))
+        self.pose_swing = np.zeros((self.n, NUM_JOINTS))
+        self.sweep_rms = np.full(self.n, SWEEP_RMS_INIT)
         self.from_reference = np.zeros(self.n, bool)
         self.nstate = mujoco.mj_stateSize(self.m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self.datas = [mujoco.MjData(self.m0) for _ in range(max(1, cfg.nthread))]
         self.backend = make_backend(cfg, models, variant, self.layout)
+        self.kinematics_from_sensors = bool(getattr(self.backend, "kinematic_sensors", False))
+        """Foot poses and sole velocities from the backend's sensors (CPU) rather than FK of the state (MJX)."""
         self.q_limits = load_h1().joint_limits
         self.dt = cfg.dt
         self.stage, self.stage2_scale = cfg.stage, 1.0
@@ -137,11 +152,22 @@ class H1Env:
             self.commands[ids] = self.command_source.sample(self.rng, len(ids))
             if self.posture is not None:
                 self.pose_offset[ids] = self.posture(self.commands[ids])
+                self.pose_swing[ids] = self.posture.swing_of(self.commands[ids])
+
+    def _standing(self) -> NDArray[np.bool_]:
+        return np.linalg.norm(self.commands, axis=1) < self.cfg.rewards.stand_still_threshold
+
+    @property
+    def posture_now(self) -> Array:
+        """(N, 19) each env's posture offset now: the constant part plus the swing with its legs' sweep."""
+        if self.posture is None:
+            return self.pose_offset
+        return self.pose_offset + self.pose_swing * swing_signal(leg_sweep(self.qpos[:, 7:]), self.sweep_rms)[:, None]
 
     @property
     def q_base(self) -> Array:
-        """(N, 19) the pose actions are taken around: the default pose plus each env's posture offset."""
-        return self.q_default + self.pose_offset
+        """(N, 19) the pose actions are taken around: the default pose plus each env's posture now."""
+        return self.q_default + self.posture_now
 
     def _reset_ids(self, ids: NDArray[np.int64]) -> None:
         if len(ids) == 0:
@@ -165,12 +191,13 @@ class H1Env:
         for buf in (self.actions, self.actions_last, self.actions_last2, self.tau_last, self.tau_last2, self.qd_last):
             buf[ids] = 0.0
         self.step_count[ids] = 0
+        self.sweep_rms[ids] = SWEEP_RMS_INIT
         self.air_time[ids] = 0
         self.contact_last[ids] = True
         self.push[ids] = 0
         self._sample_commands(ids)
         if self.posture is not None:
-            self.state[ids, 8 : 1 + self.nq] += self.pose_offset[ids]
+            self.state[ids, 8 : 1 + self.nq] += self.posture_now[ids]
         self.from_reference[ids] = False
         if self.reference_states is not None:
             self._reference_init(ids)
@@ -215,26 +242,41 @@ class H1Env:
     # ------------------------------------------------------------------ derived quantities
     def _gait(self) -> tuple[Array, Array]:
         phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
-        standing = np.linalg.norm(self.commands, axis=1) < self.cfg.rewards.stand_still_threshold
         rc = self.cfg.rewards
         stance, ref = stance_and_reference(
-            phase, standing, self.q_default, rc.ref_joint_scale, self.commands[:, 0], rc.ref_stride_gain, rc.ref_stride_max
+            phase,
+            self._standing(),
+            self.q_default,
+            rc.ref_joint_scale,
+            self.commands[:, 0],
+            rc.ref_stride_gain,
+            rc.ref_stride_max,
         )
-        return stance, ref + self.pose_offset
+        return stance, ref + self.posture_now
 
     def _kinematics(self, ids: NDArray[np.int64] | None = None) -> Kinematics:
-        """Kinematics of all envs, or of envs ``ids`` only (rows in that order)."""
+        """Kinematics of all envs, or of envs ``ids`` only (rows in that order).
+
+        Base quantities come from the state. Foot quantities come from the sensors where the backend gives
+        them (the forward pass of the last physics step, or of a reset), else from FK of the state."""
         qpos, qvel = (self.qpos, self.qvel) if ids is None else (self.qpos[ids], self.qvel[ids])
         sens = self.sens if ids is None else self.sens[ids]
         n = qpos.shape[0]
         quat = qpos[:, 3:7]
         lin_w, ang_b = qvel[:, 0:3], qvel[:, 3:6]
         hq = yaw_quat(yaw_of(quat))
-        poses = forward_kinematics(self.tree, qpos, list(self.feet.bodies))
-        twists = body_velocities(self.tree, poses, qvel)
-        sole = site_positions(self.tree, poses, self._soles)
-        rel_h = quat_rotate_inv(np.repeat(hq[:, None], 2, 1), sole - qpos[:, None, :3])
         sl = self.layout
+        if self.kinematics_from_sensors:
+            feet_z = self.feet.heights_of_feet(
+                sens[:, sl.foot_pos_w].reshape(n, 2, 3), matrix_from_quat(sens[:, sl.foot_quat_w].reshape(n, 2, 4))
+            )
+            sole, sole_vel = sens[:, sl.sole_pos_w].reshape(n, 2, 3), sens[:, sl.sole_vel_w].reshape(n, 2, 3)
+        else:
+            poses = forward_kinematics(self.tree, qpos, list(self.feet.bodies))
+            feet_z = self.feet.sole_heights(poses.pos_w, poses.rot_w)
+            sole = site_positions(self.tree, poses, self._soles)
+            sole_vel = site_velocities(self.tree, poses, body_velocities(self.tree, poses, qvel), self._soles)
+        rel_h = quat_rotate_inv(np.repeat(hq[:, None], 2, 1), sole - qpos[:, None, :3])
         return Kinematics(
             quat_w=quat,
             lin_vel_w=lin_w,
@@ -244,8 +286,8 @@ class H1Env:
             ang_vel_w=quat_rotate(quat, ang_b),
             gravity_b=quat_rotate_inv(quat, np.broadcast_to([0.0, 0.0, -1.0], (n, 3))),
             roll_pitch=roll_pitch_of(quat),
-            feet_z=self.feet.sole_heights(poses.pos_w, poses.rot_w),
-            sole_vel_w=site_velocities(self.tree, poses, twists, self._soles),
+            feet_z=feet_z,
+            sole_vel_w=sole_vel,
             feet_y_h=rel_h[:, :, 1],
             contact_force=sens[:, sl.touch],
             tau=sens[:, sl.torque],
@@ -302,6 +344,7 @@ class H1Env:
         self.state[:, 1 + self.nq : 1 + self.nq + 2] += kick
         self.state, self.sens = self.backend.rollout(self.state, ctrl)
         self.step_count += 1
+        self.sweep_rms = update_sweep_rms(self.sweep_rms, leg_sweep(self.qpos[:, 7:]), self.dt)
 
     def _step_data(self, k: Kinematics, gait: tuple[Array, Array], fell: NDArray[np.bool_]) -> StepData:
         """Contact bookkeeping (air time, first contacts) and the reward inputs of this step."""

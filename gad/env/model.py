@@ -8,17 +8,31 @@ import mujoco
 import numpy as np
 
 from gad.env.config import EnvConfig
-from motionkit.robot import FOOT_BODIES, H1_JOINTS, NUM_JOINTS, h1_spec, load_h1
+from motionkit.robot import FOOT_BODIES, H1_JOINTS, NUM_JOINTS, SOLE_SITES, h1_spec, load_h1
 
 
 @dataclass(frozen=True)
 class SensorLayout:
-    """Slices of the sensordata vector. Sensors are computed before the last physics step's
-    integration, so they hold the contact and actuator forces *applied* during that step;
-    positions and velocities after the step come from FK of the state instead."""
+    """Slices of the sensordata vector. Sensors are computed in the forward pass before the last physics
+    step's integration: they hold the contact and actuator forces *applied* during that step, and the foot
+    poses and sole velocities of that same instant (one physics step before the returned state)."""
 
     touch: slice  # (2,) normal contact force per foot (N)
     torque: slice  # (19,) actuator forces (N m)
+    foot_pos_w: slice  # (2 * 3,) world position of each foot body (left, right)
+    foot_quat_w: slice  # (2 * 4,) world orientation of each foot body, wxyz
+    sole_pos_w: slice  # (2 * 3,) world position of each sole site
+    sole_vel_w: slice  # (2 * 3,) world linear velocity of each sole site
+
+
+def _layout() -> SensorLayout:
+    """The slices of the sensors :func:`build_model` adds, in the order it adds them."""
+    sizes = {"touch": 2, "torque": NUM_JOINTS, "foot_pos_w": 6, "foot_quat_w": 8, "sole_pos_w": 6, "sole_vel_w": 6}
+    start, out = 0, {}
+    for name, size in sizes.items():
+        out[name] = slice(start, start + size)
+        start += size
+    return SensorLayout(**out)
 
 
 def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) -> tuple[mujoco.MjModel, SensorLayout]:
@@ -71,9 +85,18 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
         spec.add_sensor(
             name=f"{j}_tau", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=j
         )
+    frames = (
+        (mujoco.mjtSensor.mjSENS_FRAMEPOS, mujoco.mjtObj.mjOBJ_XBODY, FOOT_BODIES),
+        (mujoco.mjtSensor.mjSENS_FRAMEQUAT, mujoco.mjtObj.mjOBJ_XBODY, FOOT_BODIES),
+        (mujoco.mjtSensor.mjSENS_FRAMEPOS, mujoco.mjtObj.mjOBJ_SITE, SOLE_SITES),
+        (mujoco.mjtSensor.mjSENS_FRAMELINVEL, mujoco.mjtObj.mjOBJ_SITE, SOLE_SITES),
+    )
+    for kind, obj, names in frames:
+        for name in names:
+            spec.add_sensor(name=f"{name}_{int(kind)}", type=kind, objtype=obj, objname=name)
     model = spec.compile()
-    layout = SensorLayout(slice(0, 2), slice(2, 2 + NUM_JOINTS))
-    if model.nsensordata != 2 + NUM_JOINTS:
+    layout = _layout()
+    if model.nsensordata != layout.sole_vel_w.stop:
         raise RuntimeError(f"sensor layout mismatch: {model.nsensordata} values")
     return model, layout
 
