@@ -15,7 +15,41 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from _common import shared_data
+
+from motionkit.retarget.mink_ik import MinkSolver
+from motionkit.robot import default_qpos
+
+FEET_AND_PELVIS = ("pelvis", "left_ankle_link", "right_ankle_link")
+
+
+def solve_naive(solver: MinkSolver, pos: np.ndarray, quat: np.ndarray, *, tol: float = 1e-4, max_iters: int = 50) -> np.ndarray:
+    """The GMR-like baseline with the solver's own tasks: per frame, stage 1 drives pelvis and feet only,
+    stage 2 every task, each iterated until the task error stops decreasing by ``tol``. No speed limits,
+    no contacts. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq)."""
+    import mink
+
+    out = np.zeros((pos.shape[0], solver.h1.nq))
+    q0 = default_qpos(solver.h1)
+    q0[:3] = pos[0, solver.pelvis]
+    solver.configuration.update(q0)
+    stage1 = [k for k, tg in enumerate(solver.cfg.targets) if tg.robot_frame in FEET_AND_PELVIS]
+    limits = solver.limits[:1]
+    for i in range(pos.shape[0]):
+        solver.set_targets(pos[i], quat[i])
+        for stage in (stage1, list(range(len(solver.tasks)))):
+            tasks = [solver.tasks[k] for k in stage] + [solver.posture]
+            prev = np.inf
+            for _ in range(max_iters):
+                v = mink.solve_ik(solver.configuration, tasks, 1.0, solver="daqp", damping=solver.cfg.damping, limits=limits)
+                solver.configuration.integrate_inplace(v, 1.0)
+                err = sum(float(np.linalg.norm(solver.tasks[k].compute_error(solver.configuration))) for k in stage)
+                if prev - err < tol:
+                    break
+                prev = err
+        out[i] = solver.configuration.q
+    return out
 
 
 def main() -> None:
@@ -27,7 +61,6 @@ def main() -> None:
     from motionkit.formats import write_motion
     from motionkit.ingest import load_bvh
     from motionkit.retarget import preset_for, retarget
-    from motionkit.retarget.mink_ik import MinkSolver
     from motionkit.retarget.pipeline import trim_tpose
     from motionkit.retarget.targets import build_targets
     from motionkit.robot import load_h1
@@ -47,7 +80,7 @@ def main() -> None:
     tg = build_targets(motion, cfg, h1)
     solver = MinkSolver(h1, cfg)
     t0 = time.perf_counter()
-    solver.solve_naive(tg.positions_w, tg.quats_w, motion.fps)
+    solve_naive(solver, tg.positions_w, tg.quats_w)
     t_naive = time.perf_counter() - t0
     print(f"clip {a.clip}, {n} frames, one process, one core")
     print(f"  default pipeline (BVH -> CSV): {n / t_ours:8.0f} frames/s  ({t_ours:.2f} s)")

@@ -9,6 +9,7 @@ from collections.abc import Callable
 from importlib import metadata
 
 from gad.errors import GadError
+from motionkit import __version__
 from motionkit.errors import MotionkitError
 
 
@@ -38,8 +39,6 @@ def version() -> str:
     try:
         return metadata.version("motionkit")
     except metadata.PackageNotFoundError:
-        from motionkit import __version__
-
         return __version__
 
 

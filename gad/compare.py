@@ -19,6 +19,7 @@ from gad.checkpoint import PRETRAINED_TEACHER, resolve_teacher
 from gad.env.commands import LOCO_COMMANDS
 from gad.evaluate import HEADER, evaluate_policy
 from gad.policy import load_policy
+from gad.style_gap import report_rows, style_reports
 
 DISTILL_ROWS = ("teacher", "dagger", "gad-sd")
 COMPARE_ROWS = ("sd-motion", "sd-full", "dagger-style", "gad")
@@ -88,8 +89,6 @@ def style_columns(
 ) -> dict[str, dict[str, float]]:
     """Method -> mean style FD and mean G over ``clips`` (3 seeds x ``envs`` envs x ``steps`` steps per style)."""
     import numpy as np
-
-    from gad.style_gap import report_rows, style_reports
 
     pols = dict(paths)
     if "teacher" not in pols:

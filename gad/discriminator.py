@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from gad import distributed
 from gad.networks import RunningNorm, mlp
 from motionkit.features import AMP_DIM
 
@@ -133,7 +134,6 @@ class Discriminator(nn.Module):
 
     def update(self, real: tuple, fake: tuple) -> dict[str, float]:
         """One optimiser step; the normaliser is fed the raw features of both batches first."""
-        from gad import distributed
 
         with torch.no_grad():
             self.norm.update(distributed.gather_rows(self._pick(torch.cat([real[0], fake[0]]))))

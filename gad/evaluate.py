@@ -24,10 +24,11 @@ import torch
 
 from gad.argtypes import add_version, positive_int, run_command
 from gad.env import EnvConfig, H1Env
-from gad.env.commands import LOCO_COMMANDS, CommandRanges, final_ranges_sampler, fixed_sampler
+from gad.env.commands import LOCO_COMMANDS, PAPER_COMMANDS, CommandRanges, final_ranges_sampler, fixed_sampler
 from gad.env.config import EVAL_TRACKING_SIGMA, RewardConfig
 from gad.env.rewards import leg_energy, track_exp, velocity_errors
 from gad.policy import Policy, load_policy
+from motionkit.io_utils import atomic_write_text
 
 _W = RewardConfig().stage1
 TRACK_W = _W["tracking_lin_vel"]
@@ -114,7 +115,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(a: argparse.Namespace) -> None:
-    from gad.env.commands import PAPER_COMMANDS
 
     rng = PAPER_COMMANDS[a.commands]
     policies = [(c, load_policy(c)) for c in a.checkpoints]  # every checkpoint checked before the first evaluation
@@ -126,8 +126,6 @@ def run(a: argparse.Namespace) -> None:
         print(r.row(name), flush=True)
         out[c] = {"name": name, **r.__dict__}
     if a.json:
-        from motionkit.io_utils import atomic_write_text
-
         atomic_write_text(Path(a.json), json.dumps(out, indent=1))
 
 

@@ -27,10 +27,12 @@ from gad.showcase import rollout_motion
 from gad.student import StudentConfig, train_student
 from gad.style_gap import style_commands
 from gad.style_metric import Asymmetry, gait_asymmetry
+from motionkit import render
 from motionkit.dataset import build_dataset, input_entry, load_dataset
 from motionkit.errors import MotionkitError
 from motionkit.formats import write_motion
 from motionkit.ingest import load_bvh
+from motionkit.plots import pyplot, save_figure
 from motionkit.retarget import retarget
 from motionkit.segment import SegmentConfig
 from motionkit.synthetic import GaitConfig, write_gait_bvh
@@ -118,8 +120,6 @@ def measure(student: str, dataset: str, teacher: str | None = None) -> LimpRepor
 def figure(student: str, dataset: str, out: str | Path, teacher: str | None = None, frames: int = 6) -> Path:
     """The paper's limp figure as a PNG: the longest limp clip, the teacher and the student at the clips' command,
     one labelled row each, every row seen from the same side of its walking direction."""
-    from motionkit import render
-    from motionkit.plots import pyplot, save_figure
 
     ds = load_dataset(dataset)
     entry = max(ds.manifest["clips"], key=lambda e: e["frames"])

@@ -23,10 +23,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gad.argtypes import add_version, positive_int, run_command
+from gad.env import EnvConfig, H1Env
 from gad.errors import GadError
-from gad.policy import Policy
+from gad.policy import Policy, load_policy
+from motionkit import viz
 from motionkit.errors import MotionkitError
+from motionkit.render import write_mp4
 from motionkit.robot_motion import RobotMotion
+from motionkit.segment import velocity_profile
 
 Command = tuple[float, float, float]
 
@@ -116,8 +120,6 @@ def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7) ->
     """Run ``policy`` in one push-free env following ``schedule`` (the command is re-read every step)."""
     from dataclasses import replace
 
-    from gad.env import EnvConfig, H1Env
-
     base = EnvConfig()
     cfg = EnvConfig(
         num_envs=1,
@@ -148,7 +150,6 @@ def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7) ->
 def mean_forward_speed(motion: RobotMotion) -> float:
     """Mean forward velocity in the heading frame (m/s; negative when walking backwards), the channel the
     styles are binned on (:func:`motionkit.segment.velocity_profile`, unsmoothed)."""
-    from motionkit.segment import velocity_profile
 
     if motion.num_frames < 2:
         return 0.0
@@ -177,14 +178,11 @@ def summary(name: str, played: Played, schedule: Schedule) -> list[str]:
 
 def write_outputs(name: str, played: Played, out_dir: Path, video: bool) -> list[str]:
     """Write ``<name>.rrd`` (and ``<name>.mp4``) under ``out_dir``; the lines saying where and how to open them."""
-    from motionkit import viz
 
     rrd = out_dir / f"{name}.rrd"
     viz.record(rrd, rollout=played.motion, rollout_command=played.commands)
     lines = [f"wrote {rrd.resolve()}", f"  {viz.open_hint(rrd)}"]
     if video:
-        from motionkit.render import write_mp4
-
         mp4 = out_dir / f"{name}.mp4"
         try:
             write_mp4(played.motion, mp4)
@@ -215,7 +213,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(a: argparse.Namespace) -> None:
-    from gad.policy import load_policy
 
     command = parse_command(a.command)
     schedule = load_schedule(a.schedule, command) if a.schedule else Schedule.constant(command)

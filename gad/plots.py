@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from gad.compare import PAPER_RESULTS
 from gad.logger import read_log
-from motionkit.plots import pyplot
+from motionkit.plots import pyplot, save_figure, style_colour
 
 CURVES = (
     ("ep_rew_tracking_lin_vel", "linear tracking (training reading, per s of episode)"),
@@ -43,7 +44,6 @@ def _smooth(y: np.ndarray, k: int = 20) -> np.ndarray:
 
 def learning_curves(runs: dict[str, str | Path], path: str | Path) -> Path:
     """Tracking and episode length vs environment steps for each run (``{label: run folder or log.csv}``)."""
-    from motionkit.plots import save_figure
 
     plt = pyplot()
     fig, axes = plt.subplots(1, len(CURVES), figsize=(5 * len(CURVES), 4))
@@ -67,7 +67,6 @@ def comparison_bars(
     results: dict[str, dict[str, float]], path: str | Path, paper: dict[str, dict[str, float]] | None = None
 ) -> Path:
     """The paper's metrics as grouped bars per method (``results[method][metric]``), paper values hatched."""
-    from motionkit.plots import save_figure
 
     plt = pyplot()
     methods = list(results)
@@ -100,7 +99,6 @@ def tradeoff_points(specs: list[str]) -> list[dict]:
 
 def tradeoff_plot(points: list[dict], path: str | Path) -> Path:
     """The paper's trade-off: gap closed G per style and linear tracking against the dataset weight."""
-    from motionkit.plots import save_figure, style_colour
 
     plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.6))
@@ -141,8 +139,6 @@ def main(argv: list[str] | None = None) -> int:
     elif a.what == "tradeoff":
         print(f"wrote {tradeoff_plot(tradeoff_points(a.points), a.out)}")
     else:
-        from gad.compare import PAPER_RESULTS
-
         paper = None if a.no_paper else PAPER_RESULTS
         print(f"wrote {comparison_bars(json.loads(Path(a.results).read_text()), a.out, paper)}")
     return 0

@@ -2,7 +2,7 @@
 
 ``OnPolicyRunner`` collects ``steps_per_env`` steps from all envs, lets a
 ``Method`` shape rewards and add auxiliary losses, runs PPO, moves the curricula
-(command ranges, reward stage) on the measured tracking, logs a row per iteration
+(:class:`gad.curricula.Curricula`: command ranges, reward stage, balance aid) on what it measured, logs a row per iteration
 (:class:`gad.logger.RunLogger`) and writes resumable checkpoints (model, optimisers,
 normalisers, curricula, RNG states; tensors and plain values only, loadable with
 ``weights_only=True``). SIGINT/SIGTERM end the run with a checkpoint; a non-finite loss
@@ -21,6 +21,8 @@ import numpy as np
 import torch
 
 from gad import distributed
+from gad.checkpoint import load_checkpoint
+from gad.curricula import Curricula
 from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import H1Env
 from gad.errors import TrainingError
@@ -96,25 +98,23 @@ class IterationStats:
     falls: int = 0
 
 
-def _tracking_weights(env: H1Env) -> tuple[float, float]:
-    w = env.cfg.rewards.stage1
-    return float(w.get("tracking_lin_vel", 0.0)), float(w.get("tracking_ang_vel", 0.0))
-
-
 class OnPolicyRunner:
     def __init__(
-        self, env: H1Env, ac: ActorCritic, method: Method, run: RunConfig, ppo: PPOConfig | None = None, meta: dict | None = None
+        self,
+        env: H1Env,
+        ac: ActorCritic,
+        method: Method,
+        run: RunConfig,
+        ppo: PPOConfig | None = None,
+        meta: dict | None = None,
+        curricula: Curricula | None = None,
     ) -> None:
-        if run.stage2 not in ("auto", "iteration", "never"):
-            raise ValueError(f"RunConfig.stage2 must be auto, iteration or never, not {run.stage2!r}")
-        if run.assist not in ("off", "linear", "adaptive"):
-            raise ValueError(f"RunConfig.assist must be off, linear or adaptive, not {run.assist!r}")
+        """``curricula`` (default: :class:`gad.curricula.Curricula` of ``run``) moves the env after each iteration."""
+        self.curricula = curricula or Curricula(run)
         ppo = ppo or PPOConfig()
         self.env, self.ac, self.method, self.run, self.ppo_cfg = env, ac, method, run, ppo
         self.ppo = PPO(ac, ppo)
         self.it = 0
-        self.stage2_start: int | None = None
-        self.ep_frac_ema: float | None = None
         self.meta = meta or {}
         self.dir = Path(run.log_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -136,7 +136,7 @@ class OnPolicyRunner:
                 "model": self.ac.state_dict(),
                 "optimizer": self.ppo.state_dict(),
                 "iteration": self.it,
-                "stage2_start": -1 if self.stage2_start is None else self.stage2_start,
+                **self.curricula.state_dict(),
                 "commands": cmd.state_dict() if isinstance(cmd, CurriculumSampler) else {},
                 "assist": self.env.assist_scale,
                 "method": self.method.state_dict(),
@@ -150,14 +150,12 @@ class OnPolicyRunner:
         return path
 
     def load(self, path: str | Path) -> None:
-        from gad.checkpoint import load_checkpoint
 
         ck = load_checkpoint(path)
         self.ac.load_state_dict(ck["model"])
         self.ppo.load_state_dict(ck["optimizer"])
         self.it = int(ck["iteration"])
-        s2 = int(ck.get("stage2_start", -1))
-        self.stage2_start = None if s2 < 0 else s2
+        self.curricula.load_state_dict(ck)
         if isinstance(self.env.command_source, CurriculumSampler) and ck.get("commands"):
             self.env.command_source.load_state_dict(ck["commands"])
         self.env.set_assist(float(ck.get("assist", 0.0)))
@@ -213,51 +211,6 @@ class OnPolicyRunner:
             last_v = ac.value(m.critic_obs(obs))
         return st, last_v, stats
 
-    def _curricula(self, stats: IterationStats) -> dict[str, float]:
-        """Widen the command ranges and switch the reward stage on what the finished episodes measured."""
-        eps = stats.episodes
-        w_lin, w_ang = _tracking_weights(self.env)
-        lin = float(np.mean(eps["rew_tracking_lin_vel"])) / w_lin if eps.get("rew_tracking_lin_vel") and w_lin else 0.0
-        ang = float(np.mean(eps["rew_tracking_ang_vel"])) / w_ang if eps.get("rew_tracking_ang_vel") and w_ang else 0.0
-        r = self.run
-        fall_rate = 1000.0 * stats.falls / (self.env.n * r.steps_per_env)  # falls per env per 1000 steps
-        lin, ang, fall_rate = (distributed.mean_scalar(x) for x in (lin, ang, fall_rate))  # one decision for all replicas
-        self._update_assist(fall_rate)
-        aided = self.env.assist_scale > 0
-        src = self.env.command_source
-        if isinstance(src, CurriculumSampler) and eps and not aided:
-            src.update(self.it, lin, ang)
-        if eps.get("length"):  # smoothed over iterations: one iteration's few episodes are noisy
-            frac = float(np.mean(eps["length"])) / self.env.cfg.episode_steps
-            self.ep_frac_ema = frac if self.ep_frac_ema is None else 0.9 * self.ep_frac_ema + 0.1 * frac
-        if self.stage2_start is None and r.stage2 != "never" and self.it >= r.stage2_iter and not (aided and r.stage2 == "auto"):
-            ep_frac = self.ep_frac_ema or 0.0
-            if r.stage2 == "iteration" or (ep_frac >= r.stage2_episode_frac and lin >= r.stage2_tracking):
-                self.save("stage1_last.pt")  # the stability-stage policy, kept if mobility training goes wrong
-                self.stage2_start = self.it
-        if self.stage2_start is not None:
-            self.env.set_stage(2, min(1.0, (self.it - self.stage2_start + 1) / max(1, r.stage2_ramp)))
-        out = {
-            "track_lin_frac": lin,
-            "track_ang_frac": ang,
-            "stage": float(self.env.stage),
-            "stage2_scale": self.env.stage2_scale,
-        }
-        out["ep_frac_ema"] = self.ep_frac_ema if self.ep_frac_ema is not None else float("nan")
-        out["assist"] = self.env.assist_scale
-        out["falls_per_1000"] = fall_rate
-        if isinstance(src, CurriculumSampler):
-            b = src.ranges.bounds()
-            out.update({"cmd_vx_lo": b[0, 0], "cmd_vx_hi": b[0, 1], "cmd_vy_hi": b[1, 1], "cmd_wz_hi": b[2, 1]})
-        return out
-
-    def _update_assist(self, fall_rate: float) -> None:
-        r = self.run
-        if r.assist == "linear":
-            self.env.set_assist(max(0.0, 1.0 - self.it / max(1, r.assist_iterations)))
-        elif r.assist == "adaptive" and fall_rate < r.assist_max_falls:
-            self.env.set_assist(max(0.0, self.env.assist_scale - r.assist_step))
-
     def _check_finite(self, logs: dict[str, float]) -> None:
         bad = [k for k, v in logs.items() if isinstance(v, float) and not np.isfinite(v)]
         bad += [n for n, p in self.ac.named_parameters() if not torch.isfinite(p).all()]
@@ -280,8 +233,7 @@ class OnPolicyRunner:
         torch.set_num_threads(self.run.torch_threads)
         if distributed.rank() == 0:
             print(self.summary(), flush=True)
-        if self.run.assist != "off" and self.it == 0:
-            self.env.set_assist(1.0)
+        self.curricula.start(self.env, self.it)
         ok, it0 = False, self.it
         try:
             while self.it < self.run.iterations and self._stop_signal is None:
@@ -303,7 +255,7 @@ class OnPolicyRunner:
                 t2 = time.perf_counter()
                 self.it += 1
                 row = self._row(st, stats, logs, t1 - t0, t2 - t1, t0 - t_begin)
-                row.update(self._curricula(stats))
+                row.update(self.curricula.update(self.env, self.it, stats, lambda: self.save("stage1_last.pt")))
                 if logger is not None:
                     logger.write(row, step=int(row["steps"]) * distributed.world_size())
                 if (self.it % 10 == 0 or self.it == 1) and distributed.rank() == 0:

@@ -19,7 +19,10 @@ from gad.argtypes import add_version, positive_int, run_command
 from gad.env.commands import LOCO_COMMANDS
 from gad.errors import GadError
 from gad.play import Schedule, mean_forward_speed, play
-from gad.policy import Policy
+from gad.policy import Policy, load_policy
+from motionkit import render, viz
+from motionkit.dataset import load_dataset
+from motionkit.io_utils import atomic_write_bytes
 from motionkit.robot_motion import RobotMotion
 
 
@@ -47,8 +50,6 @@ def style_showcase(
     """Record ``policy`` at ``style``'s command next to the style's longest clip of ``dataset`` (and, given
     ``source``, a function of the clip's manifest entry returning its source :class:`motionkit.motion.Motion`
     or None, the human take it was retargeted from); ``notes`` (markdown, e.g. the style metric) go on a panel."""
-    from motionkit import render, viz
-    from motionkit.io_utils import atomic_write_bytes
 
     entry = clip_style(dataset, style)
     clip = dataset.clip(entry)
@@ -86,8 +87,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(a: argparse.Namespace) -> None:
-    from gad.policy import load_policy
-    from motionkit.dataset import load_dataset
 
     pol = load_policy(a.checkpoint)
     ds = load_dataset(a.dataset)

@@ -37,6 +37,7 @@ from gad.runner import OnPolicyRunner
 from gad.student_config import StudentConfig
 from gad.styles import StyleSampler, StyleTable, check_dataset, mocap_set
 from gad.teacher_data import TeacherStream
+from motionkit.dataset import load_dataset
 from motionkit.features import AMP_DIM, layout_slices
 from motionkit.robot import NUM_JOINTS, per_joint
 
@@ -249,7 +250,6 @@ class StyleData:
 
 def style_data(cfg: StudentConfig, dataset: str) -> StyleData:
     """Load and check ``dataset`` for ``cfg`` (its clips, the env's rate and layout)."""
-    from motionkit.dataset import load_dataset
 
     ds = load_dataset(dataset)
     clips = tuple(ds.select(list(cfg.clips)))

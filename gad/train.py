@@ -65,7 +65,7 @@ def _parser(kind: str) -> argparse.ArgumentParser:
         p.add_argument(
             "--dataset",
             default=None,
-            help="motionkit dataset id (or unique prefix) or folder (default: the only dataset under processed/datasets)",
+            help="motionkit dataset id (or unique prefix) or folder (default: the only dataset under $MOTIONKIT_DATASETS, $MOTIONKIT_HOME/datasets or processed/datasets)",
         )
         p.add_argument("--clips", default="slow,medium,fast,back", help="styles to use from the dataset")
         p.add_argument(
@@ -152,20 +152,19 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
 
 def default_dataset() -> str:
     """The only dataset under motionkit's default root; with none or several, a GadError saying what to pass."""
-    from motionkit.dataset import DEFAULT_ROOT, list_datasets
+    from motionkit.dataset import dataset_root, list_datasets
 
-    found, _broken = list_datasets(DEFAULT_ROOT)
+    root = dataset_root()
+    found, _broken = list_datasets(root)
     ids = [m["id"] for m in found]
     if len(ids) == 1:
-        print(f"dataset: {ids[0]} (the only one under {DEFAULT_ROOT})")
+        print(f"dataset: {ids[0]} (the only one under {root})")
         return ids[0]
     if not ids:
-        elsewhere = sorted(str(p.parent) for p in Path(DEFAULT_ROOT).parent.glob("*/datasets/*/manifest.json"))
-        hint = f" (one elsewhere under {DEFAULT_ROOT.parent}: --dataset {elsewhere[0]})" if elsewhere else ""
-        raise GadError(
-            f"no dataset under {DEFAULT_ROOT}: make one with `motionkit segment --by velocity ...` or pass --dataset{hint}"
-        )
-    raise GadError(f"{len(ids)} datasets under {DEFAULT_ROOT} ({', '.join(ids)}): pass --dataset ID")
+        elsewhere = sorted(str(p.parent) for p in root.parent.glob("*/datasets/*/manifest.json"))
+        hint = f" (one elsewhere under {root.parent}: --dataset {elsewhere[0]})" if elsewhere else ""
+        raise GadError(f"no dataset under {root}: make one with `motionkit segment --by velocity ...` or pass --dataset{hint}")
+    raise GadError(f"{len(ids)} datasets under {root} ({', '.join(ids)}): pass --dataset ID")
 
 
 if __name__ == "__main__":

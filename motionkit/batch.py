@@ -5,7 +5,7 @@ raises: any exception becomes a failed :class:`JobResult` naming the file, so fa
 process boundaries as text and a batch always finishes with a summary. Outputs are skipped when
 their stamp (``<out_dir>/.motionkit/<name>.key``) records the same key: the SHA-256 of the input
 file, the resolved options, the output format and the motionkit version (not file times).
-Pool workers end with their parent (``PR_SET_PDEATHSIG`` on Linux).
+Jobs run through :func:`motionkit.parallel.parallel_map`.
 """
 
 from __future__ import annotations
@@ -13,18 +13,20 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
-import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
 
+from motionkit import __version__
+from motionkit.config_io import apply_overrides, load_config_file
 from motionkit.errors import MotionkitError
+from motionkit.formats import SUFFIX, write_motion
+from motionkit.ingest import load_bvh
 from motionkit.io_utils import atomic_write_text, sha256_file
+from motionkit.parallel import parallel_map
+from motionkit.retarget import PRESETS, preset_for, retarget
 
-EXECUTORS = ("local", "process", "ray")
 STAMP_DIR = ".motionkit"
 
 
@@ -73,8 +75,6 @@ class JobResult:
 def config_hash(options: RetargetOptions) -> str:
     """SHA-256 of every preset's resolved RetargetConfig under ``options`` (a file gets one of them), of the
     options themselves and of the motionkit version: a changed default, file or override changes it."""
-    from motionkit import __version__
-    from motionkit.retarget import PRESETS
 
     resolved = {name: resolve_config(name, options).to_json() for name in sorted(PRESETS)}
     body = json.dumps({"options": options.to_json(), "resolved": resolved, "version": __version__}, sort_keys=True)
@@ -101,9 +101,6 @@ def resolve_config(source_name: str | None, options: RetargetOptions, fps: float
     config file, then overrides, then flags."""
     import dataclasses
 
-    from motionkit.config_io import apply_overrides, load_config_file
-    from motionkit.retarget import preset_for
-
     cfg = preset_for(source_name, fps)
     if options.config_file:
         cfg = load_config_file(options.config_file, cfg)
@@ -119,10 +116,6 @@ def run_job(job: Job) -> JobResult:
     """Retarget one file and write it; never raises (the error text comes back in the result)."""
     t0 = time.perf_counter()
     try:
-        from motionkit.formats import write_motion
-        from motionkit.ingest import load_bvh
-        from motionkit.retarget import retarget
-
         motion = load_bvh(job.src, mapping=job.options.mapping)
         cfg = resolve_config(motion.mapping.name if motion.mapping else None, job.options, motion.fps)
         r = retarget(motion, cfg)
@@ -137,22 +130,6 @@ def run_job(job: Job) -> JobResult:
         return JobResult(job.src, job.out, False, seconds=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
 
 
-def _die_with_parent() -> None:
-    """Pool initializer: the kernel sends SIGTERM to this worker when its parent dies (Linux)."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        try:
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
-        except OSError:
-            pass
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-
-
-T = TypeVar("T")
-R = TypeVar("R")
-
-
 def run_jobs(jobs: list[Job], executor: str = "local", workers: int = 1, address: str | None = None) -> Iterator[JobResult]:
     """Results as they complete (any order)."""
 
@@ -160,63 +137,6 @@ def run_jobs(jobs: list[Job], executor: str = "local", workers: int = 1, address
         return JobResult(j.src, j.out, False, error=why)
 
     yield from parallel_map(run_job, jobs, lost, executor, workers, address)
-
-
-def parallel_map(
-    fn: Callable[[T], R],
-    items: list[T],
-    lost: Callable[[T, str], R],
-    executor: str = "local",
-    workers: int = 1,
-    address: str | None = None,
-) -> Iterator[R]:
-    """``fn(item)`` for each item, results as they complete (any order), in this process, a process
-    pool or Ray tasks (one per item, retried on worker loss). ``fn`` must be a module-level function
-    that never raises; ``lost(item, why)`` makes the result of an item whose worker died."""
-    if executor not in EXECUTORS:
-        raise MotionkitError(f"unknown executor {executor!r}; choose from {', '.join(EXECUTORS)}")
-    if executor == "local" or (executor == "process" and (workers <= 1 or len(items) <= 1)):
-        for it in items:
-            yield fn(it)
-        return
-    if executor == "process":
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(min(workers, len(items)), initializer=_die_with_parent) as ex:
-            futs = {ex.submit(fn, it): it for it in items}
-            for f in as_completed(futs):
-                try:
-                    yield f.result()
-                except Exception as exc:  # noqa: BLE001 - a worker killed by the OS (memory, signal)
-                    yield lost(futs[f], f"worker lost: {type(exc).__name__}: {exc}")
-        return
-    yield from _run_ray(fn, items, lost, workers, address)
-
-
-def _run_ray(fn: Callable[[T], R], items: list[T], lost: Callable[[T, str], R], workers: int, address: str | None) -> Iterator[R]:
-    try:
-        import ray
-    except ImportError:
-        raise MotionkitError("the ray executor needs Ray: pip install 'motionkit[ray]'") from None
-    started = False
-    if not ray.is_initialized():
-        kw: dict = {"address": address} if address else {"num_cpus": max(1, workers)}
-        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kw)
-        started = True
-    try:
-        remote = ray.remote(num_cpus=1, max_retries=3, retry_exceptions=False)(fn)
-        pending = {remote.remote(it): it for it in items}
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            ref = done[0]
-            it = pending.pop(ref)
-            try:
-                yield ray.get(ref)
-            except Exception as exc:  # noqa: BLE001 - a task whose worker died past its retries
-                yield lost(it, f"ray task failed: {type(exc).__name__}: {exc}")
-    finally:
-        if started:
-            ray.shutdown()
 
 
 def parse_shard(text: str | None) -> tuple[int, int] | None:
@@ -235,7 +155,6 @@ def parse_shard(text: str | None) -> tuple[int, int] | None:
 
 def plan_jobs(srcs: list[Path], out_dir: Path, options: RetargetOptions, force: bool = False) -> tuple[list[Job], int]:
     """Jobs for the sources whose outputs are missing or stale, and the number already up to date."""
-    from motionkit.formats import SUFFIX
 
     jobs, skipped = [], 0
     cfg_hash = config_hash(options)

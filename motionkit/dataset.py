@@ -22,11 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo, dataset_id_of
+from motionkit import __version__
+from motionkit.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo, InputInfo, StyleInfo, dataset_id_of
 from motionkit.errors import DatasetError, MotionkitError
 from motionkit.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT, TransitionBuffer, normalisation, transitions
 from motionkit.formats import motion_npz_bytes, read_motion
 from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file, umask
+from motionkit.parallel import parallel_map
 from motionkit.robot import H1_JOINTS
 from motionkit.robot_motion import RobotMotion
 from motionkit.segment import (
@@ -41,6 +43,21 @@ from motionkit.segment import (
 )
 
 DEFAULT_ROOT = Path("processed/datasets")
+"""Where datasets go when neither ``$MOTIONKIT_DATASETS`` nor ``$MOTIONKIT_HOME`` is set (relative to the working folder)."""
+
+
+def dataset_root(root: str | Path | None = None) -> Path:
+    """The datasets folder: ``root`` if given, else ``$MOTIONKIT_DATASETS``, else ``$MOTIONKIT_HOME/datasets``,
+    else :data:`DEFAULT_ROOT`."""
+    if root is not None:
+        return Path(root)
+    if os.environ.get("MOTIONKIT_DATASETS"):
+        return Path(os.environ["MOTIONKIT_DATASETS"])
+    if os.environ.get("MOTIONKIT_HOME"):
+        return Path(os.environ["MOTIONKIT_HOME"]) / "datasets"
+    return DEFAULT_ROOT
+
+
 STYLE_ALIASES = {
     "slow_forward": "slow",
     "medium_forward": "medium",
@@ -141,7 +158,6 @@ def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 5
     Inputs are taken in a canonical order (by content hash, then name), so the id does not depend
     on the order they were listed in. Raises DatasetError when no clip is found.
     """
-    from motionkit import __version__
 
     inputs = sorted(inputs, key=lambda x: (x[2], x[0]))
     segs = _segments(inputs, cfg)
@@ -152,34 +168,38 @@ def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 5
     overlap = overlaps(summary, cfg.by)
     text = format_summary(summary)
     files["summary.txt"] = (text + "\n").encode()
-    manifest = {
-        "schema_version": SCHEMA_VERSION,
-        "motionkit_version": __version__,
-        "robot": "unitree_h1",
-        "joint_names": list(H1_JOINTS),
-        "quaternion_order": "wxyz",
-        "units": {"length": "m", "angle": "rad", "time": "s", "up": "+z"},
-        "feature_fps": feature_fps,
-        "conditioning": {"channel": cfg.by},
-        "amp_feature": {"version": AMP_FEATURE_VERSION, "dim": AMP_DIM, "layout": [[n, k] for n, k in AMP_LAYOUT]},
-        "config": json.loads(cfg.to_json()),
-        "config_sha256": sha256_bytes(cfg.to_json().encode()),
-        "inputs": [{"name": name, "sha256": sha, "fps": m.fps, "frames": m.num_frames} for name, m, sha in inputs],
-        "styles": {
-            s.style: {
-                "bin": {"vx": list(b.vx), "vy": list(b.vy), "wz": list(b.wz)},
-                "clips": s.clips,
-                "seconds": round(s.seconds, 6),
-                "transitions": amp_counts.get(s.style, 0),
-                "ranges": {c: list(r) for c, r in s.ranges.items()},
-            }
+    info = DatasetInfo(
+        dataset_id="",
+        schema_version=SCHEMA_VERSION,
+        motionkit_version=__version__,
+        robot="unitree_h1",
+        joint_names=H1_JOINTS,
+        quaternion_order="wxyz",
+        feature_fps=feature_fps,
+        amp_version=AMP_FEATURE_VERSION,
+        amp_dim=AMP_DIM,
+        amp_layout=tuple(AMP_LAYOUT),
+        channel=cfg.by,
+        styles={
+            s.style: StyleInfo(
+                s.style,
+                {"vx": tuple(b.vx), "vy": tuple(b.vy), "wz": tuple(b.wz)},
+                {c: tuple(r) for c, r in s.ranges.items()},
+                s.clips,
+                round(s.seconds, 6),
+                amp_counts.get(s.style, 0),
+            )
             for s, b in zip(summary, cfg.styles, strict=True)
         },
-        "overlaps": [list(p) for p in overlap],
-        "non_locomotion": non_locomotion_report(inputs, cfg),
-        "clips": clips_meta,
-        "files": {name: sha256_bytes(data) for name, data in sorted(files.items())},
-    }
+        files={name: sha256_bytes(data) for name, data in sorted(files.items())},
+        config=json.loads(cfg.to_json()),
+        config_sha256=sha256_bytes(cfg.to_json().encode()),
+        inputs=tuple(InputInfo(name, sha, m.fps, m.num_frames) for name, m, sha in inputs),
+        overlaps=tuple((a, b) for a, b in overlap),
+        non_locomotion=non_locomotion_report(inputs, cfg),
+        clips=tuple(clips_meta),
+    )
+    manifest = info.to_manifest()
     manifest["dataset_id"] = dataset_id_of(manifest)
     return DatasetPlan(manifest, files, summary, text, overlap)
 
@@ -207,14 +227,14 @@ def write_plan(plan: DatasetPlan, final: Path) -> None:
 def build_dataset(
     inputs: list[Input],
     cfg: SegmentConfig,
-    root: str | Path = DEFAULT_ROOT,
+    root: str | Path | None = None,
     feature_fps: float = 50.0,
     out: str | Path | None = None,
 ) -> BuildResult:
     """Plan and write a dataset atomically. ``out`` overrides ``root/<id>``."""
     plan = plan_dataset(inputs, cfg, feature_fps)
     did = plan.manifest["dataset_id"]
-    final = Path(out) if out is not None else Path(root) / did
+    final = Path(out) if out is not None else dataset_root(root) / did
     if final.exists():
         if (final / "manifest.json").is_file() and _read_manifest(final).get("dataset_id") == did:
             return BuildResult(final, did, plan.manifest, plan.summary_text, False)
@@ -233,7 +253,7 @@ def _read_manifest(path: Path) -> dict:
     return m
 
 
-def resolve_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT) -> tuple[Path, str | None]:
+def resolve_dataset(ref: str | Path, root: str | Path | None = None) -> tuple[Path, str | None]:
     """(folder, id asked for) from a folder path, or an exact id or unique id prefix under ``root``.
 
     The id asked for is the folder name when the path's name is an id, else None (a custom ``--out``).
@@ -244,7 +264,7 @@ def resolve_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT) -> tuple[P
         return p, (p.name if ID_PATTERN.match(p.name) else None)
     if not re.fullmatch(r"[0-9a-f]{1,16}", text):
         raise DatasetError(f"no dataset {text!r}: not a folder with manifest.json, and not a dataset id (hex digits)")
-    r = Path(root)
+    r = dataset_root(root)
     cands = [d for d in sorted(r.iterdir()) if d.name.startswith(text) and ID_PATTERN.match(d.name)] if r.is_dir() else []
     cands = [d for d in cands if (d / "manifest.json").is_file()]
     if len(cands) == 1:
@@ -299,7 +319,7 @@ class Dataset:
         return read_motion(self.path / entry["file"])
 
 
-def load_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT, verify: bool = True) -> Dataset:
+def load_dataset(ref: str | Path, root: str | Path | None = None, verify: bool = True) -> Dataset:
     """Read and verify a dataset: schema known and valid, id as asked and matching the content, file hashes match."""
     path, asked = resolve_dataset(ref, root)
     man = _read_manifest(path)
@@ -330,9 +350,9 @@ def load_dataset(ref: str | Path, root: str | Path = DEFAULT_ROOT, verify: bool 
     return Dataset(path, man, amp)
 
 
-def list_datasets(root: str | Path = DEFAULT_ROOT) -> tuple[list[dict], list[tuple[str, str]]]:
-    """(readable datasets, [(folder, problem)] of broken ones) under ``root``."""
-    r = Path(root)
+def list_datasets(root: str | Path | None = None) -> tuple[list[dict], list[tuple[str, str]]]:
+    """(readable datasets, [(folder, problem)] of broken ones) under ``root`` (:func:`dataset_root`)."""
+    r = dataset_root(root)
     out, broken = [], []
     for d in sorted(r.iterdir()) if r.is_dir() else []:
         if not d.is_dir() or d.name.startswith(".") or not (d / "manifest.json").exists():
@@ -379,8 +399,7 @@ def read_inputs(
     files: list[Path], allow_pickle: bool = False, executor: str = "local", workers: int = 1, address: str | None = None
 ) -> tuple[list[Input], list[tuple[str, str]]]:
     """(entries in file order, [(file, why)] of those that failed), read in this process, a process
-    pool or Ray tasks (:func:`motionkit.batch.parallel_map`)."""
-    from motionkit.batch import parallel_map
+    pool or Ray tasks (:func:`motionkit.parallel.parallel_map`)."""
 
     def lost(task: tuple[str, bool], why: str) -> InputRead:
         return InputRead(task[0], None, why)

@@ -2,15 +2,17 @@
 
 :func:`DatasetInfo.from_manifest` validates a manifest dict and returns frozen records;
 every missing key or wrong type is a :class:`~motionkit.errors.DatasetError` that names
-the key. Schema versions: 1 (conditioning channel only inside the segment config) and 2
-(an explicit ``conditioning`` entry); both are read.
+the key. :meth:`DatasetInfo.to_manifest` writes the record back as the manifest dict (the dataset
+build writes its manifest through it), so the schema is defined here once. Schema versions: 1
+(conditioning channel only inside the segment config) and 2 (an explicit ``conditioning`` entry);
+both are read, version 2 is written.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from motionkit.errors import DatasetError
@@ -33,8 +35,22 @@ class StyleInfo:
 
 
 @dataclass(frozen=True)
+class InputInfo:
+    """One input motion of a dataset."""
+
+    name: str
+    sha256: str  # of the input file
+    fps: float
+    frames: int
+
+
+UNITS = {"length": "m", "angle": "rad", "time": "s", "up": "+z"}
+"""The units every dataset's arrays are in."""
+
+
+@dataclass(frozen=True)
 class DatasetInfo:
-    """Everything a trainer checks before using a dataset."""
+    """Everything a trainer checks before using a dataset, and the rest of its manifest."""
 
     dataset_id: str
     schema_version: int
@@ -49,6 +65,45 @@ class DatasetInfo:
     channel: str  # the velocity channel the styles are binned on (vx, vy or wz)
     styles: dict[str, StyleInfo]
     files: dict[str, str]  # relative path -> sha256
+    config: dict = field(default_factory=dict)  # the segment config as JSON values (motionkit.segment.SegmentConfig)
+    config_sha256: str = ""
+    inputs: tuple[InputInfo, ...] = ()
+    overlaps: tuple[tuple[str, str], ...] = ()  # style pairs whose measured ranges overlap
+    non_locomotion: dict = field(default_factory=dict)  # clip -> what the locomotion filter dropped and why
+    clips: tuple[dict, ...] = ()  # per clip file: style, source, frame range, velocity ranges, hashes
+    units: dict = field(default_factory=lambda: dict(UNITS))
+
+    def to_manifest(self) -> dict:
+        """The manifest dict of this record (schema version 2; ``dataset_id`` as held)."""
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "motionkit_version": self.motionkit_version,
+            "robot": self.robot,
+            "joint_names": list(self.joint_names),
+            "quaternion_order": self.quaternion_order,
+            "units": dict(self.units),
+            "feature_fps": self.feature_fps,
+            "conditioning": {"channel": self.channel},
+            "amp_feature": {"version": self.amp_version, "dim": self.amp_dim, "layout": [[n, k] for n, k in self.amp_layout]},
+            "config": self.config,
+            "config_sha256": self.config_sha256,
+            "inputs": [{"name": i.name, "sha256": i.sha256, "fps": i.fps, "frames": i.frames} for i in self.inputs],
+            "styles": {
+                n: {
+                    "bin": {c: list(r) for c, r in st.bin.items()},
+                    "clips": st.clips,
+                    "seconds": st.seconds,
+                    "transitions": st.transitions,
+                    "ranges": {c: list(r) for c, r in st.ranges.items()},
+                }
+                for n, st in self.styles.items()
+            },
+            "overlaps": [list(p) for p in self.overlaps],
+            "non_locomotion": self.non_locomotion,
+            "clips": list(self.clips),
+            "files": dict(self.files),
+            "dataset_id": self.dataset_id,
+        }
 
     @property
     def nonempty_styles(self) -> tuple[str, ...]:
@@ -100,6 +155,15 @@ class DatasetInfo:
             channel=channel,
             styles=styles,
             files=dict(_get(m, "files", dict, where)),
+            config=dict(m.get("config", {})),
+            config_sha256=str(m.get("config_sha256", "")),
+            inputs=tuple(
+                InputInfo(str(i["name"]), str(i["sha256"]), float(i["fps"]), int(i["frames"])) for i in m.get("inputs", [])
+            ),
+            overlaps=tuple((str(a), str(b)) for a, b in m.get("overlaps", [])),
+            non_locomotion=dict(m.get("non_locomotion", {})),
+            clips=tuple(m.get("clips", [])),
+            units=dict(m.get("units", UNITS)),
         )
 
 

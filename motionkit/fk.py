@@ -39,7 +39,7 @@ def _qrot(q: Array, v: Array) -> Array:
     return np.stack([vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)])
 
 
-def forward_kinematics(parents: NDArray[np.int64], local_quat: Array, local_pos: Array) -> tuple[Array, Array]:
+def skeleton_transforms(parents: NDArray[np.int64], local_quat: Array, local_pos: Array) -> tuple[Array, Array]:
     """World transforms of a kinematic tree, vectorised over frames.
 
     parents (J,) in topological order (parents first), -1 for roots;

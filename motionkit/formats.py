@@ -26,10 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from motionkit.errors import MotionFormatError
+from motionkit.features import resample
 from motionkit.io_utils import atomic_write_bytes, atomic_write_text, npz_bytes
-from motionkit.robot import H1_JOINTS
+from motionkit.kinematics import body_velocities, forward_kinematics
+from motionkit.robot import H1_JOINTS, h1_tree
 from motionkit.robot_motion import RobotMotion
-from motionkit.rotations import wxyz_to_xyzw, xyzw_to_wxyz
+from motionkit.rotations import angular_velocity_w, quat_rotate_inv, wxyz_to_xyzw, xyzw_to_wxyz
 
 FORMATS = ("npz", "unitree-csv", "gmr-pkl", "mjlab-npz")
 SUFFIX = {"npz": ".npz", "unitree-csv": ".csv", "gmr-pkl": ".pkl", "mjlab-npz": ".mjlab.npz"}
@@ -63,8 +65,6 @@ def write_motion(motion: RobotMotion, path: str | Path, fmt: str = "npz", log=No
     if fmt == "unitree-csv":
         m = motion
         if abs(motion.fps - UNITREE_CSV_FPS) > 1e-6:
-            from motionkit.features import resample
-
             m = resample(motion, UNITREE_CSV_FPS)
             if log is not None:
                 log(f"{path.name}: resampled {motion.fps:g} Hz -> {UNITREE_CSV_FPS:g} Hz (Unitree CSV is 30 Hz)")
@@ -150,9 +150,6 @@ def read_unitree_csv(path: str | Path, fps: float | None = None) -> RobotMotion:
 
 
 def _gmr_dict(motion: RobotMotion) -> dict:
-    from motionkit.kinematics import forward_kinematics
-    from motionkit.robot import h1_tree
-    from motionkit.rotations import quat_rotate_inv
 
     tree = h1_tree()
     poses = forward_kinematics(tree, motion.qpos())
@@ -171,16 +168,11 @@ def _gmr_dict(motion: RobotMotion) -> dict:
 
 def mjlab_bodies() -> tuple[str, ...]:
     """The body order of mjlab's arrays: the robot's bodies in MJCF order, pelvis first (no world)."""
-    from motionkit.robot import h1_tree
 
     return h1_tree().body_names[1:]
 
 
 def _mjlab_dict(motion: RobotMotion, fps: float = 50.0) -> dict:
-    from motionkit.features import resample
-    from motionkit.kinematics import body_velocities, forward_kinematics
-    from motionkit.robot import h1_tree
-    from motionkit.rotations import angular_velocity_w, quat_rotate_inv
 
     m = resample(motion, fps)
     dt = 1.0 / fps

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from motionkit.automap import HUMAN_HEIGHT, fit_units, infer_mapping, infer_units, standing_height
 from motionkit.bvh import UP_AXES, BvhData, read_bvh
 from motionkit.errors import SkeletonMappingError
 from motionkit.fk import pose_bvh
@@ -40,8 +41,6 @@ def choose_mapping(data: BvhData, mapping: str | Path | SkeletonMapping | None =
     joints are all present (its unit re-inferred when it would not give a human height); else one
     inferred from names and topology. Raises SkeletonMappingError (listing candidates) when none holds."""
     import dataclasses
-
-    from motionkit.automap import HUMAN_HEIGHT, fit_units, infer_mapping, standing_height
 
     names = [j.name for j in data.joints]
     if mapping is not None:
@@ -90,8 +89,6 @@ def load_bvh(
     if m is not None:
         scale, up = m.unit_scale, m.up_axis
     else:
-        from motionkit.automap import infer_units
-
         unit, scale, up = infer_units(data)
         meta["units_inferred"] = unit
     scale = unit_scale if unit_scale is not None else scale

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from motionkit.features import layout_slices
+from motionkit.io_utils import atomic_write_bytes
 from motionkit.robot_motion import RobotMotion
 from motionkit.segment import CHANNELS, SegmentConfig, segment_motion, velocity_profile
 
@@ -76,7 +78,6 @@ FEATURE_PANELS = (
 
 def amp_feature_plot(amp: dict[str, np.ndarray], styles: list[str] | tuple[str, ...], path: str | Path) -> Path:
     """Histograms of a few AMP features per style (``amp`` as in a dataset's amp.npz)."""
-    from motionkit.features import layout_slices
 
     plt = pyplot()
     sl = layout_slices()
@@ -96,8 +97,6 @@ def amp_feature_plot(amp: dict[str, np.ndarray], styles: list[str] | tuple[str, 
 
 def save_figure(fig, path: str | Path) -> Path:
     import io
-
-    from motionkit.io_utils import atomic_write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)

@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from motionkit.errors import MotionkitError
+from motionkit.formats import read_motion
 from motionkit.io_utils import atomic_write, atomic_write_bytes
+from motionkit.robot import h1_spec
 from motionkit.robot_motion import RobotMotion
 from motionkit.rotations import yaw_of
 
@@ -46,8 +48,6 @@ def iter_frames(
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
-    from motionkit.robot import h1_spec
-
     spec = h1_spec(floor=True)
     spec.visual.headlight.ambient = [0.5, 0.5, 0.5]
     spec.visual.headlight.diffuse = [0.6, 0.6, 0.6]
@@ -81,7 +81,6 @@ def filmstrip(motion: RobotMotion, n: int = 6, **kw) -> np.ndarray:
 
 def render_files(inputs: list[str], out: str | Path, frames: int = 6) -> list[Path]:
     """CLI helper: one filmstrip PNG per motion file (``out`` is a .png path or a folder)."""
-    from motionkit.formats import read_motion
 
     out = Path(out)
     paths = []

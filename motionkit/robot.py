@@ -20,6 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import RobotModelError
+from motionkit.kinematics import KinematicTree, forward_kinematics, site_positions
+from motionkit.rotations import quat_rotate
 
 if TYPE_CHECKING:
     import mujoco
@@ -235,7 +237,6 @@ class ArmGeometry:
 
 @functools.lru_cache(maxsize=4)
 def arm_geometry(path: str | None = None) -> ArmGeometry:
-    from motionkit.kinematics import forward_kinematics, site_positions
 
     tree = h1_tree(path)
     q = default_qpos(load_h1(path), 0.0)
@@ -252,7 +253,6 @@ def arm_geometry(path: str | None = None) -> ArmGeometry:
 @functools.lru_cache(maxsize=4)
 def h1_tree(path: str | None = None) -> KinematicTree:
     """The H1's :class:`~motionkit.kinematics.KinematicTree` (cached), for :func:`motionkit.kinematics.forward_kinematics`."""
-    from motionkit.kinematics import KinematicTree
 
     return KinematicTree.from_model(load_h1(path).model)
 
@@ -320,8 +320,6 @@ class FootGeometry:
     def from_model(cls, model: mujoco.MjModel) -> FootGeometry:
         import mujoco
 
-        from motionkit.rotations import quat_rotate
-
         pts, rad = [], []
         for name in FOOT_BODIES:
             b = model.body(name).id
@@ -357,7 +355,6 @@ def standing_base_height(
     The simulator's reset height and the nominal pelvis-to-sole height of the base-height reward.
     ``tree`` and ``feet`` (built from ``model`` when None) let a caller that resets often reuse them.
     """
-    from motionkit.kinematics import KinematicTree, forward_kinematics
 
     joint_pos = np.asarray(joint_pos, dtype=np.float64)
     q = np.zeros((*joint_pos.shape[:-1], model.nq))

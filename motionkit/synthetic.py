@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.fk import euler_quats_soa, forward_kinematics
+from motionkit.fk import euler_quats_soa, skeleton_transforms
+from motionkit.io_utils import atomic_write_text
 
 # (name, parent, offset in cm, Y-up rest pose = T-pose, forward +Z, left +X)
 LAFAN_LIKE: tuple[tuple[str, str | None, tuple[float, float, float]], ...] = (
@@ -187,7 +188,7 @@ def _fk_cm(root_cm: np.ndarray, eul_rad: np.ndarray) -> np.ndarray:
     q = euler_quats_soa("ZYX", eul_rad.transpose(2, 1, 0)).transpose(2, 1, 0)
     lp = np.broadcast_to(offsets, root_cm.shape[:1] + offsets.shape).copy()
     lp[:, 0] = root_cm
-    pos, _ = forward_kinematics(parents, q, lp)
+    pos, _ = skeleton_transforms(parents, q, lp)
     return pos
 
 
@@ -231,6 +232,5 @@ def gait_bvh_text(cfg: GaitConfig = GaitConfig()) -> str:
 
 def write_gait_bvh(path: str | Path, cfg: GaitConfig = GaitConfig()) -> Path:
     """Write :func:`gait_bvh_text` to ``path`` atomically and return the path."""
-    from motionkit.io_utils import atomic_write_text
 
     return atomic_write_text(Path(path), gait_bvh_text(cfg))

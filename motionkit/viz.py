@@ -17,9 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from motionkit.errors import MotionkitError
+from motionkit.formats import read_motion
+from motionkit.ingest import load_bvh
+from motionkit.kinematics import forward_kinematics, geom_poses
 from motionkit.motion import Motion
+from motionkit.robot import h1_tree, load_h1
 from motionkit.robot_motion import RobotMotion
 from motionkit.rotations import wxyz_to_xyzw
+from motionkit.segment import velocity_profile
 
 VIEWS = ("source", "retargeted", "policy")
 BACKGROUND = (58, 60, 68)
@@ -117,8 +122,6 @@ def _robot_geoms(h1):
 
 def log_robot(rr, motion: RobotMotion, root: str) -> np.ndarray:
     """H1 meshes (static) and their per-frame poses; returns geom world positions (T, G, 3) for checks."""
-    from motionkit.kinematics import forward_kinematics, geom_poses
-    from motionkit.robot import h1_tree, load_h1
 
     h1 = load_h1()
     geoms = _robot_geoms(h1)
@@ -142,7 +145,6 @@ def log_robot(rr, motion: RobotMotion, root: str) -> np.ndarray:
 
 def log_plots(rr, motion: RobotMotion, name: str, command: np.ndarray | None = None) -> None:
     """Actual (and commanded) forward/lateral/yaw velocity and foot contacts."""
-    from motionkit.segment import velocity_profile
 
     prof = velocity_profile(motion, 0.2)
     idx = _time_columns(rr, motion.num_frames, motion.fps)
@@ -206,8 +208,6 @@ def record(
 
 def record_from_files(inputs: list[str], out: str | Path, source: str | None = None, rollout: str | None = None) -> dict:
     """CLI helper: a BVH becomes the source view, a motion file the retargeted view."""
-    from motionkit.formats import read_motion
-    from motionkit.ingest import load_bvh
 
     src_m = load_bvh(source) if source else None
     ret = None

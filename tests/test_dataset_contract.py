@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motionkit.dataset import build_dataset, input_entry, list_datasets, load_dataset
+from motionkit.dataset import DEFAULT_ROOT, build_dataset, dataset_root, input_entry, list_datasets, load_dataset
 from motionkit.dataset_info import DatasetInfo
 from motionkit.errors import DatasetError
 from motionkit.features import motion_features, resample, transitions
@@ -225,3 +225,27 @@ def test_segment_cli_finishes_the_rest_when_one_input_is_bad(tmp_path, capsys):
     out = capsys.readouterr()
     assert code == 1 and "truncated.npz" in out.err and "corrupt.pkl" in out.err
     assert "2 input(s) failed" in out.out and len(list_datasets(tmp_path / "ds")[0]) == 1
+
+
+def test_the_manifest_is_written_and_read_through_one_record(tmp_path):
+    """A built manifest is exactly its record's ``to_manifest()``: one definition of the schema."""
+    r = build_dataset(_entries(tmp_path, FOUR), SegmentConfig(), root=tmp_path / "ds")
+    on_disk = json.loads((r.path / "manifest.json").read_text())
+    assert DatasetInfo.from_manifest(on_disk).to_manifest() == on_disk
+    v1 = DatasetInfo.from_manifest(json.loads((GOLDEN / "manifest_v1.json").read_text()), "golden v1")
+    again = DatasetInfo.from_manifest(v1.to_manifest())  # an old manifest is rewritten in the current schema
+    assert again.schema_version == 2 and again.channel == v1.channel and again.styles == v1.styles
+
+
+def test_dataset_root_follows_the_environment(tmp_path, monkeypatch):
+    monkeypatch.delenv("MOTIONKIT_DATASETS", raising=False)
+    monkeypatch.delenv("MOTIONKIT_HOME", raising=False)
+    assert dataset_root() == DEFAULT_ROOT and dataset_root(tmp_path) == tmp_path
+    monkeypatch.setenv("MOTIONKIT_HOME", str(tmp_path / "home"))
+    assert dataset_root() == tmp_path / "home" / "datasets"
+    monkeypatch.setenv("MOTIONKIT_DATASETS", str(tmp_path / "ds"))
+    assert dataset_root() == tmp_path / "ds"
+    r = build_dataset(_entries(tmp_path, FOUR), SegmentConfig())  # no root: the environment's
+    assert r.path.parent == tmp_path / "ds"
+    assert [d["id"] for d in list_datasets()[0]] == [r.dataset_id]
+    assert load_dataset(r.dataset_id[:6]).info.dataset_id == r.dataset_id

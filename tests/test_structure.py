@@ -22,16 +22,29 @@ def _modules() -> dict[str, Path]:
     return out
 
 
+def _type_checking_only(tree: ast.AST) -> set[int]:
+    """ids of the import nodes under ``if TYPE_CHECKING:`` (never run)."""
+    out: set[int] = set()
+    for n in ast.walk(tree):
+        if isinstance(n, ast.If) and isinstance(n.test, ast.Name) and n.test.id == "TYPE_CHECKING":
+            out |= {id(m) for b in n.body for m in ast.walk(b)}
+    return out
+
+
 def _imports(tree: ast.AST, top_level_only: bool) -> set[str]:
+    """Modules a file imports when run, each with its parent packages (importing a.b.c runs a and a.b)."""
     nodes = tree.body if top_level_only else list(ast.walk(tree))  # type: ignore[attr-defined]
+    skip = _type_checking_only(tree)
     out: set[str] = set()
     for n in nodes:
+        if id(n) in skip:
+            continue
         if isinstance(n, ast.Import):
             out |= {a.name for a in n.names}
         elif isinstance(n, ast.ImportFrom) and n.module and n.level == 0:
             out.add(n.module)
             out |= {f"{n.module}.{a.name}" for a in n.names}
-    return out
+    return out | {".".join(m.split(".")[:k]) for m in out for k in range(1, m.count(".") + 1)}
 
 
 def test_motionkit_never_imports_gad():
@@ -49,7 +62,8 @@ def test_no_import_cycle():
     mods = _modules()
     graph = {}
     for name, f in mods.items():
-        deps = {m for m in _imports(ast.parse(f.read_text()), top_level_only=False) if m in mods and m != name}
+        imports = _imports(ast.parse(f.read_text()), top_level_only=False)
+        deps = {m for m in imports if m in mods and m != name and not name.startswith(m + ".")}  # own packages: already running
         graph[name] = deps
     state: dict[str, int] = {}
     stack: list[str] = []
@@ -84,3 +98,26 @@ def test_no_function_over_60_lines():
 def test_no_module_over_400_lines():
     long = {name: n for name, f in _modules().items() if (n := len(f.read_text().splitlines())) > 400}
     assert not long, long
+
+
+CLI_ENTRY_POINTS = ("motionkit.cli", "gad.train")
+"""Modules whose function-level imports keep ``--help`` fast (they import a stage only when it runs)."""
+
+
+def test_own_modules_are_imported_at_the_top_outside_the_cli_entry_points():
+    """Function-level imports are for heavy third-party libraries (mujoco, torch, rerun, ...); one of the
+    project's own modules inside a function hides a dependency (at most 10 allowed)."""
+    inside = []
+    for name, f in _modules().items():
+        if name.startswith(CLI_ENTRY_POINTS):
+            continue
+        tree = ast.parse(f.read_text())
+        skip = _type_checking_only(tree)
+        for fn in ast.walk(tree):
+            if isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+                for n in ast.walk(fn):
+                    if id(n) in skip or not isinstance(n, ast.Import | ast.ImportFrom):
+                        continue
+                    mods = [a.name for a in n.names] if isinstance(n, ast.Import) else [n.module or ""]
+                    inside += [f"{name}.{fn.name}: {m}" for m in mods if m.split(".")[0] in PACKAGES]
+    assert len(inside) <= 10, inside

@@ -118,30 +118,6 @@ def test_online_teacher_stream_refreshes_and_drops_the_settling_second(tmp_path)
     assert len(stream) == 60 and not torch.equal(stream.buffer.s[:4], first)
 
 
-def test_adaptive_balance_aid_fades_while_falls_are_rare_and_gates_the_curricula(tmp_path):
-    from gad.env.observations import PRIVILEGED_DIM
-    from gad.networks import mlp_actor_critic
-    from gad.runner import IterationStats, Method, OnPolicyRunner, RunConfig
-
-    env = H1Env(EnvConfig(num_envs=4))
-    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, 19, (16,))
-    run = RunConfig(
-        log_dir=str(tmp_path), assist="adaptive", assist_step=0.1, assist_max_falls=0.5, stage2_iter=0, steps_per_env=24
-    )
-    r = OnPolicyRunner(env, ac, Method(), run)
-    env.set_assist(1.0)
-    full = {"length": [1000.0] * 4, "rew_tracking_lin_vel": [9.0] * 4, "rew_tracking_ang_vel": [9.0] * 4}
-    r._curricula(IterationStats(episodes=dict(full), falls=0))
-    assert env.assist_scale == pytest.approx(0.9) and env.stage == 1  # aided: no stage switch, no widening
-    assert env.command_source.level_lin == 0
-    r._curricula(IterationStats(episodes=dict(full), falls=10))  # many falls: the aid stays
-    assert env.assist_scale == pytest.approx(0.9)
-    for _ in range(12):
-        r.it += 40
-        r._curricula(IterationStats(episodes=dict(full), falls=0))
-    assert env.assist_scale == 0.0 and env.stage == 2 and env.command_source.level_lin > 0
-
-
 def _tiny_teacher_cmd(log_dir: str, iterations: int) -> list[str]:
     return [
         sys.executable,

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gad.env.model import SensorLayout
+from motionkit.robot import FOOT_BODIES, foot_geoms
 
 Array = NDArray[np.float64]
 BACKENDS = ("cpu", "mjx")
@@ -159,8 +160,6 @@ def make_backend(cfg, models: list[mujoco.MjModel], variant: NDArray[np.int64], 
     if cfg.backend == "cpu":
         return CPUBackend([models[v] for v in variant], cfg.nthread, cfg.decimation)
     if cfg.backend == "mjx":
-        from motionkit.robot import FOOT_BODIES, foot_geoms
-
         m = models[0]
         feet = [[int(g) for g in foot_geoms(m) if m.geom_bodyid[g] == m.body(b).id] for b in FOOT_BODIES]
         return MJXBackend(models, variant, layout, feet)

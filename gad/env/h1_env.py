@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import replace
-from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -26,28 +25,17 @@ from gad.env.backend import make_backend
 from gad.env.commands import CommandSource, CurriculumSampler
 from gad.env.config import EnvConfig
 from gad.env.gait import SWEEP_RMS_INIT, gait_phase, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
+from gad.env.kinematics import state_kinematics
 from gad.env.model import model_variants
-from gad.env.records import EpisodeStats, Kinematics, StepInfo, StepResult
+from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, StepResult
 from gad.env.reference_init import ReferenceStates, state_from_amp
 from gad.env.rewards import StepData, compute_rewards
 from motionkit.features import amp_features_from_state
-from motionkit.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
+from motionkit.kinematics import KinematicTree
 from motionkit.robot import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
-from motionkit.rotations import matrix_from_quat, quat_rotate, quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
+from motionkit.rotations import quat_rotate, yaw_quat
 
 Array = NDArray[np.float64]
-
-
-class PostureSource(Protocol):
-    """Per-env offsets of the pose actions are taken around (:class:`gad.posture.StylePosture`)."""
-
-    def __call__(self, commands: Array) -> Array:
-        """(N, 3) commands -> (N, 19) constant offsets."""
-        ...
-
-    def swing_of(self, commands: Array) -> Array:
-        """(N, 3) commands -> (N, 19) amplitudes of the offsets that follow the gait clock's leg sweep."""
-        ...
 
 
 CONTACT_FORCE_N = 5.0
@@ -255,43 +243,11 @@ class H1Env:
         return stance, ref + self.posture_now
 
     def _kinematics(self, ids: NDArray[np.int64] | None = None) -> Kinematics:
-        """Kinematics of all envs, or of envs ``ids`` only (rows in that order).
-
-        Base quantities come from the state. Foot quantities come from the sensors where the backend gives
-        them (the forward pass of the last physics step, or of a reset), else from FK of the state."""
+        """Kinematics of all envs, or of envs ``ids`` only (rows in that order); see :func:`state_kinematics`."""
         qpos, qvel = (self.qpos, self.qvel) if ids is None else (self.qpos[ids], self.qvel[ids])
         sens = self.sens if ids is None else self.sens[ids]
-        n = qpos.shape[0]
-        quat = qpos[:, 3:7]
-        lin_w, ang_b = qvel[:, 0:3], qvel[:, 3:6]
-        hq = yaw_quat(yaw_of(quat))
-        sl = self.layout
-        if self.kinematics_from_sensors:
-            feet_z = self.feet.heights_of_feet(
-                sens[:, sl.foot_pos_w].reshape(n, 2, 3), matrix_from_quat(sens[:, sl.foot_quat_w].reshape(n, 2, 4))
-            )
-            sole, sole_vel = sens[:, sl.sole_pos_w].reshape(n, 2, 3), sens[:, sl.sole_vel_w].reshape(n, 2, 3)
-        else:
-            poses = forward_kinematics(self.tree, qpos, list(self.feet.bodies))
-            feet_z = self.feet.sole_heights(poses.pos_w, poses.rot_w)
-            sole = site_positions(self.tree, poses, self._soles)
-            sole_vel = site_velocities(self.tree, poses, body_velocities(self.tree, poses, qvel), self._soles)
-        rel_h = quat_rotate_inv(np.repeat(hq[:, None], 2, 1), sole - qpos[:, None, :3])
-        return Kinematics(
-            quat_w=quat,
-            lin_vel_w=lin_w,
-            lin_vel_b=quat_rotate_inv(quat, lin_w),
-            lin_vel_h=quat_rotate_inv(hq, lin_w),
-            ang_vel_b=ang_b,
-            ang_vel_w=quat_rotate(quat, ang_b),
-            gravity_b=quat_rotate_inv(quat, np.broadcast_to([0.0, 0.0, -1.0], (n, 3))),
-            roll_pitch=roll_pitch_of(quat),
-            feet_z=feet_z,
-            sole_vel_w=sole_vel,
-            feet_y_h=rel_h[:, :, 1],
-            contact_force=sens[:, sl.touch],
-            tau=sens[:, sl.torque],
-        )
+        fk = None if self.kinematics_from_sensors else (self.tree, self._soles)
+        return state_kinematics(qpos, qvel, sens, self.layout, self.feet, fk)
 
     def _refresh(self, k: Kinematics, ids: NDArray[np.int64]) -> Kinematics:
         """``k`` with the rows of envs ``ids`` recomputed (after their reset)."""

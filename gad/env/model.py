@@ -77,6 +77,16 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
         a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         a.forcerange = [-limits[k], limits[k]]
+    _add_sensors(spec)
+    model = spec.compile()
+    layout = _layout()
+    if model.nsensordata != layout.sole_vel_w.stop:
+        raise RuntimeError(f"sensor layout mismatch: {model.nsensordata} values")
+    return model, layout
+
+
+def _add_sensors(spec: mujoco.MjSpec) -> None:
+    """The sensors of :class:`SensorLayout`, in its order."""
     for side in ("left", "right"):  # order fixes the SensorLayout slices
         spec.add_sensor(
             name=f"{side}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{side}_touch"
@@ -94,11 +104,6 @@ def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) 
     for kind, obj, names in frames:
         for name in names:
             spec.add_sensor(name=f"{name}_{int(kind)}", type=kind, objtype=obj, objname=name)
-    model = spec.compile()
-    layout = _layout()
-    if model.nsensordata != layout.sole_vel_w.stop:
-        raise RuntimeError(f"sensor layout mismatch: {model.nsensordata} values")
-    return model, layout
 
 
 def model_variants(cfg: EnvConfig, rng: np.random.Generator) -> tuple[list[mujoco.MjModel], np.ndarray, np.ndarray, SensorLayout]:

@@ -1,8 +1,10 @@
-"""Named records the H1 env returns and keeps: kinematics of a state, a step's result and diagnostics."""
+"""Named records the H1 env returns and keeps (kinematics of a state, a step's result and diagnostics) and the
+interface of a style posture it is handed."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -67,3 +69,15 @@ class StepResult:
     amp_s: torch.Tensor  # (N, 47) AMP state before the step
     amp_s_next: torch.Tensor  # (N, 47) AMP state after the step, before any reset
     info: StepInfo
+
+
+class PostureSource(Protocol):
+    """Per-env offsets of the pose actions are taken around (:class:`gad.posture.StylePosture`)."""
+
+    def __call__(self, commands: Array) -> Array:
+        """(N, 3) commands -> (N, 19) constant offsets."""
+        ...
+
+    def swing_of(self, commands: Array) -> Array:
+        """(N, 3) commands -> (N, 19) amplitudes of the offsets that follow the gait clock's leg sweep."""
+        ...

@@ -9,14 +9,17 @@ policy visits the states where a dataset discriminator pays (DeepMimic, AMP). Fr
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from gad.styles import StyleTable
 from motionkit.features import AMP_DIM, layout_slices
 from motionkit.robot import NUM_JOINTS
 from motionkit.rotations import euler_to_matrix, quat_from_matrix, quat_rotate
+
+if TYPE_CHECKING:  # gad.styles builds on the env's command ranges: a type only here
+    from gad.styles import StyleTable
 
 Array = NDArray[np.float64]
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from motionkit.errors import MotionkitError
 
+ROOT_HELP = "datasets folder (default: $MOTIONKIT_DATASETS, else $MOTIONKIT_HOME/datasets, else processed/datasets)"
+
 
 def progress(i: int, n: int, label: str, t0: float) -> None:
     if not sys.stderr.isatty() and i not in (n,) and i % max(1, n // 10):

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from motionkit.cli._common import expand, positive
+from motionkit.cli._common import ROOT_HELP, expand, positive
 from motionkit.errors import MotionkitError
 
 
@@ -55,12 +55,12 @@ def cmd_segment(a: argparse.Namespace) -> int:
 
 
 def cmd_dataset(a: argparse.Namespace) -> int:
-    from motionkit.dataset import list_datasets, load_dataset
+    from motionkit.dataset import dataset_root, list_datasets, load_dataset
 
     if a.action == "list":
         rows, broken = list_datasets(a.root)
         if not rows and not broken:
-            print(f"no datasets under {a.root}")
+            print(f"no datasets under {dataset_root(a.root)}")
         for r in rows:
             styles = ", ".join(f"{k} {n}" for k, n in r["styles"].items() if n)
             print(f"{r['id']}  {r['inputs']} inputs  clips: {styles}  {r['path']}")
@@ -86,7 +86,7 @@ def seg_args(s) -> None:
     s.add_argument("--by", default="velocity", help="channel the styles are binned on: velocity (forward), lateral or yaw_rate")
     s.add_argument("--allow-pickle", action="store_true", help="allow reading GMR pickle inputs you trust")
     s.add_argument("--config", default=None, help="segment config TOML (bins, window, durations)")
-    s.add_argument("--root", default="processed/datasets", help="datasets folder")
+    s.add_argument("--root", default=None, help=ROOT_HELP)
     s.add_argument("--out", default=None, help="dataset folder (default ROOT/<id>)")
     s.add_argument("--fps", type=float, default=50.0, help="AMP feature rate")
     s.add_argument("--workers", type=int, default=1, help="parallel readers (process pool, or Ray CPUs)")
@@ -105,10 +105,10 @@ def add_parsers(sub) -> None:
     s = sub.add_parser("dataset", help="list / show / build datasets")
     ds = s.add_subparsers(dest="action", required=True)
     d1 = ds.add_parser("list")
-    d1.add_argument("--root", default="processed/datasets")
+    d1.add_argument("--root", default=None, help=ROOT_HELP)
     d2 = ds.add_parser("show")
     d2.add_argument("id")
-    d2.add_argument("--root", default="processed/datasets")
+    d2.add_argument("--root", default=None, help=ROOT_HELP)
     d3 = ds.add_parser("build")
     seg_args(d3)
     s.set_defaults(fn=cmd_dataset)

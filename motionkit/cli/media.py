@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from motionkit.cli._common import ROOT_HELP
 from motionkit.errors import MotionkitError
 from motionkit.synthetic import GAIT_STYLES
 
@@ -97,7 +98,7 @@ def add_parsers(sub) -> None:
     p1.add_argument("--allow-pickle", action="store_true")
     p2 = ps.add_parser("features", help="AMP feature distributions per style of a dataset")
     p2.add_argument("input", help="dataset id or folder")
-    p2.add_argument("--root", default="processed/datasets")
+    p2.add_argument("--root", default=None, help=ROOT_HELP)
     p2.add_argument("--out", required=True)
     s.set_defaults(fn=cmd_plot)
     s = sub.add_parser("synth", help="write a synthetic walking BVH")

@@ -46,7 +46,7 @@ class MinkSolver:
             vel = {n: float(v) * cfg.velocity_limit_scale for n, v in zip(h1.joint_names, h1.velocity_limits, strict=True)}
             self.limits.append(mink.VelocityLimit(h1.model, vel))
         names = [t.robot_frame for t in cfg.targets]
-        self._pelvis = names.index("pelvis") if "pelvis" in names else 0
+        self.pelvis = names.index("pelvis") if "pelvis" in names else 0
         q0 = default_qpos(h1)
         self.configuration.update(q0)
         target = q0.copy()
@@ -54,7 +54,7 @@ class MinkSolver:
             target[h1.model.jnt_qposadr[h1.model.joint(name).id]] = v
         self.posture.set_target(target)
 
-    def _set_targets(self, pos: Array, quat: Array) -> None:
+    def set_targets(self, pos: Array, quat: Array) -> None:
         self._set_poses(np.concatenate([quat, pos], axis=-1))
 
     def _set_poses(self, wxyz_xyz: Array) -> None:
@@ -73,12 +73,12 @@ class MinkSolver:
 
     def reset(self, pos: Array, quat: Array) -> None:
         """Start a clip: put the base on the first pelvis target and converge without speed limits."""
-        k = self._pelvis
+        k = self.pelvis
         q0 = default_qpos(self.h1)
         q0[:3] = pos[k]
         q0[3:7] = quat[k]
         self.configuration.update(q0)
-        self._set_targets(pos, quat)
+        self.set_targets(pos, quat)
         saved = self.limits
         self.limits = saved[:1]
         try:
@@ -97,36 +97,5 @@ class MinkSolver:
         for i in range(1, t):
             self._set_poses(poses[i])
             self.step(dt, self.cfg.iterations)
-            out[i] = self.configuration.q
-        return out
-
-    def solve_naive(self, pos: Array, quat: Array, fps: float, *, tol: float = 1e-4, max_iters: int = 50) -> Array:
-        """Baseline like GMR: two-stage frame tasks iterated to convergence per frame.
-
-        Stage 1 drives pelvis and feet only, stage 2 all tasks; each stage iterates
-        until the task error stops decreasing by ``tol``. No speed limits, no contacts.
-        """
-        mink = self._mink
-        t = pos.shape[0]
-        out = np.zeros((t, self.h1.nq))
-        q0 = default_qpos(self.h1)
-        q0[:3] = pos[0, self._pelvis]
-        self.configuration.update(q0)
-        stage1 = [
-            k for k, tg in enumerate(self.cfg.targets) if tg.robot_frame in ("pelvis", "left_ankle_link", "right_ankle_link")
-        ]
-        limits = self.limits[:1]
-        for i in range(t):
-            self._set_targets(pos[i], quat[i])
-            for stage in (stage1, list(range(len(self.tasks)))):
-                tasks = [self.tasks[k] for k in stage] + [self.posture]
-                prev = np.inf
-                for _ in range(max_iters):
-                    v = mink.solve_ik(self.configuration, tasks, 1.0, solver="daqp", damping=self.cfg.damping, limits=limits)
-                    self.configuration.integrate_inplace(v, 1.0)
-                    err = sum(float(np.linalg.norm(self.tasks[k].compute_error(self.configuration))) for k in stage)
-                    if prev - err < tol:
-                        break
-                    prev = err
             out[i] = self.configuration.q
         return out

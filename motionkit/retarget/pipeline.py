@@ -12,11 +12,15 @@ from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from motionkit.errors import RetargetError
+from motionkit.io_utils import sha256_file
+from motionkit.kinematics import KinematicTree, forward_kinematics, site_positions
 from motionkit.measure import is_tpose
 from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig, preset_for
-from motionkit.retarget.targets import Targets, build_targets
-from motionkit.robot import H1Model, load_h1
+from motionkit.retarget.mink_ik import MinkSolver
+from motionkit.retarget.placo_ik import PlacoSolver
+from motionkit.retarget.targets import Targets, build_targets, neutral_correction, source_frames
+from motionkit.robot import FootGeometry, H1Model, h1_tree, load_h1
 from motionkit.robot_motion import RobotMotion
 from motionkit.rotations import make_continuous
 
@@ -35,8 +39,6 @@ def trim_tpose(motion: Motion, cfg: RetargetConfig) -> tuple[Motion, int]:
 
 def sole_heights(h1: H1Model, qpos: Array) -> Array:
     """(T, 2) lowest point of each foot's collision capsules (m)."""
-    from motionkit.kinematics import forward_kinematics
-    from motionkit.robot import FootGeometry, h1_tree
 
     feet = FootGeometry.from_model(h1.model)
     poses = forward_kinematics(h1_tree(), qpos, list(feet.bodies))
@@ -45,7 +47,6 @@ def sole_heights(h1: H1Model, qpos: Array) -> Array:
 
 def tracking_errors(h1: H1Model, qpos: Array, targets: Targets, cfg: RetargetConfig) -> Array:
     """(T,) largest distance of a position-weighted robot frame of ``cfg.valid_groups`` from its target (m)."""
-    from motionkit.kinematics import KinematicTree, forward_kinematics, site_positions
 
     tree = KinematicTree.from_model(h1.model)
     poses = forward_kinematics(tree, qpos)
@@ -96,8 +97,6 @@ def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | No
     cfg = cfg or preset_for(motion.mapping.name if motion.mapping else None, motion.fps)
     neutral = None
     if motion.num_frames and is_tpose(motion, 0):  # the take's T-pose is the human's neutral stance
-        from motionkit.retarget.targets import neutral_correction, source_frames
-
         frames = source_frames(motion.slice(0, 1), cfg.trunk_up, cfg.toe_down_gain)
         neutral = {k: v for k, v in neutral_correction(frames, 0).items() if k in ("pelvis", "torso")}
     motion, start = trim_tpose(motion, cfg)
@@ -127,20 +126,14 @@ def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | No
 def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model) -> Array:
     """Run the configured IK backend over the targets. -> (T, nq) qpos."""
     if cfg.backend == "mink":
-        from motionkit.retarget.mink_ik import MinkSolver
-
         return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps)
     if cfg.backend == "placo":
-        from motionkit.retarget.placo_ik import PlacoSolver
-
         return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps)
     raise RetargetError(f"unknown IK backend {cfg.backend!r} (mink or placo)")
 
 
 def _source_hash(path: str) -> str:
     from pathlib import Path
-
-    from motionkit.io_utils import sha256_file
 
     p = Path(path)
     return sha256_file(p) if p.is_file() else ""

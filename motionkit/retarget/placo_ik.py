@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from motionkit.retarget.config import RetargetConfig
 from motionkit.robot import H1Model, default_qpos
-from motionkit.rotations import matrix_from_quat
+from motionkit.rotations import matrix_from_quat, quat_from_matrix
 from motionkit.urdf import cached_urdf_path
 
 Array = NDArray[np.float64]
@@ -49,9 +49,9 @@ class PlacoSolver:
             extra.configure(f"posture_{name}", "soft", c**2 - cfg.posture_weight**2)
         self.solver.add_regularization_task(cfg.damping)
         names = [t.robot_frame for t in cfg.targets]
-        self._pelvis = names.index("pelvis") if "pelvis" in names else 0
+        self.pelvis = names.index("pelvis") if "pelvis" in names else 0
 
-    def _set_targets(self, pos: Array, quat: Array) -> None:
+    def set_targets(self, pos: Array, quat: Array) -> None:
         rot = matrix_from_quat(quat)
         for pt, ot, p, r in zip(self.pos_tasks, self.ori_tasks, pos, rot, strict=True):
             if pt is not None:
@@ -69,7 +69,6 @@ class PlacoSolver:
         self.robot.update_kinematics()
 
     def _qpos(self) -> Array:
-        from motionkit.rotations import quat_from_matrix
 
         t = self.robot.get_T_world_fbase()
         q = np.zeros(self.h1.nq)
@@ -91,16 +90,16 @@ class PlacoSolver:
         for n, v in zip(self.h1.joint_names, self.h1.velocity_limits * self.cfg.velocity_limit_scale, strict=True):
             self.robot.set_velocity_limit(n, float(v))
         q0 = default_qpos(self.h1)
-        q0[:3] = pos[0, self._pelvis]
-        q0[3:7] = quat[0, self._pelvis]
+        q0[:3] = pos[0, self.pelvis]
+        q0[3:7] = quat[0, self.pelvis]
         self._set_qpos(q0)
         out = np.zeros((t, self.h1.nq))
-        self._set_targets(pos[0], quat[0])
+        self.set_targets(pos[0], quat[0])
         self._iterate(self.cfg.first_frame_iterations, 1.0, False)
         out[0] = self._qpos()
         h = 1.0 / fps / self.cfg.iterations
         for i in range(1, t):
-            self._set_targets(pos[i], quat[i])
+            self.set_targets(pos[i], quat[i])
             self._iterate(self.cfg.iterations, h, True)
             out[i] = self._qpos()
         return out

@@ -34,9 +34,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.kinematics import forward_kinematics
+from motionkit.measure import is_tpose
 from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig, preset_for
 from motionkit.retarget.contacts import clean_mask, floor_level
+from motionkit.retarget.targets import build_targets
 from motionkit.robot import FOOT_BODIES, FootGeometry, H1Model, h1_tree, load_h1
 from motionkit.robot_motion import RobotMotion
 from motionkit.rotations import quat_rotate_inv, yaw_quat
@@ -123,7 +125,6 @@ def human_tilts(source: Motion) -> dict[str, Array]:
 def human_neutral(source: Motion, tilts: dict[str, Array]) -> dict[str, Array]:
     """The human's neutral (2,) pitch/roll of trunk and pelvis: from the take's T-pose frame (frame 0)
     when it has one; else upright for the trunk and the median pelvis-to-trunk offset for the pelvis."""
-    from motionkit.measure import is_tpose
 
     if source.num_frames and is_tpose(source, 0):
         return {k: v[0] for k, v in human_tilts(source.slice(0, 1)).items()}
@@ -251,7 +252,6 @@ def evaluate(
     ``source_start`` is the source frame of the motion's first frame (default: the motion's
     ``meta['source_start_frame']``, 0 for motions made elsewhere).
     """
-    from motionkit.retarget.targets import build_targets
 
     h1 = h1 or load_h1()
     take = source

@@ -16,8 +16,8 @@ from motionkit.measure import human_height
 from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig
 from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet
-from motionkit.robot import FOOT_SOLE_DEPTH, H1Model
-from motionkit.rotations import frame_from_y_z, quat_from_axis_angle, quat_mul, quat_rotate
+from motionkit.robot import FOOT_SOLE_DEPTH, H1Model, arm_geometry
+from motionkit.rotations import frame_from_y_z, quat_conj, quat_from_axis_angle, quat_mul, quat_rotate, yaw_of, yaw_quat
 
 Array = NDArray[np.float64]
 
@@ -73,7 +73,6 @@ def source_frames(motion: Motion, trunk_up: str = "neck", toe_down_gain: float =
 def neutral_correction(frames: dict[str, Array], frame: int) -> dict[str, Array]:
     """Per frame kind, the (4,) rotation that takes frame ``frame`` (a neutral stance) to upright
     in its own heading: right-multiplying a target by it makes that stance give an upright H1."""
-    from motionkit.rotations import quat_conj, yaw_of, yaw_quat
 
     out = {}
     for k, q in frames.items():
@@ -110,7 +109,6 @@ def human_arm_length(motion: Motion) -> float:
 def rerooted_arms(motion: Motion, hip_t: Array, torso_q: Array) -> dict[str, Array]:
     """Shoulder, elbow and wrist targets (T, 3) of both arms: the H1's shoulders on the human trunk frame,
     the human's shoulder-to-elbow and shoulder-to-wrist vectors scaled by the arm-length ratio."""
-    from motionkit.robot import arm_geometry
 
     geo = arm_geometry()
     k = geo.arm_length / human_arm_length(motion)

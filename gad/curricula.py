@@ -1,0 +1,103 @@
+"""The curricula a run moves after every iteration: command ranges, reward stage, balance aid.
+
+A :class:`Curricula` is handed to :class:`gad.runner.OnPolicyRunner` (built from its
+:class:`~gad.runner.RunConfig` by default). After each collection it reads what the finished episodes
+measured (tracking as a fraction of its maximum, episode length, falls) and
+
+- lowers the balance aid (``RunConfig.assist``: ``linear`` over ``assist_iterations``; ``adaptive`` by
+  ``assist_step`` after every iteration with fewer than ``assist_max_falls`` falls per env per 1000 steps);
+- while no aid is on, widens a :class:`~gad.env.commands.CurriculumSampler`'s command ranges on the
+  measured tracking, and switches the reward to stage 2 (``stage2``: ``auto`` once the smoothed episode
+  length reaches ``stage2_episode_frac`` after ``stage2_iter``; ``iteration`` at ``stage2_iter``), ramping
+  the stage-2 weights in over ``stage2_ramp`` iterations.
+
+Its state (the stage switch iteration, the smoothed episode length) goes into the checkpoint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gad import distributed
+from gad.env.commands import CurriculumSampler
+from gad.env.h1_env import H1Env
+
+if TYPE_CHECKING:  # the runner imports this module
+    from gad.runner import IterationStats, RunConfig
+
+STAGE2_MODES = ("auto", "iteration", "never")
+ASSIST_MODES = ("off", "linear", "adaptive")
+
+
+def tracking_weights(env: H1Env) -> tuple[float, float]:
+    """Stage-1 weights of the linear and angular tracking terms (what a tracking fraction divides by)."""
+    w = env.cfg.rewards.stage1
+    return float(w.get("tracking_lin_vel", 0.0)), float(w.get("tracking_ang_vel", 0.0))
+
+
+class Curricula:
+    """Moves ``env``'s command ranges, reward stage and balance aid as ``run`` says (see the module doc)."""
+
+    def __init__(self, run: RunConfig) -> None:
+        if run.stage2 not in STAGE2_MODES:
+            raise ValueError(f"RunConfig.stage2 must be auto, iteration or never, not {run.stage2!r}")
+        if run.assist not in ASSIST_MODES:
+            raise ValueError(f"RunConfig.assist must be off, linear or adaptive, not {run.assist!r}")
+        self.run = run
+        self.stage2_start: int | None = None
+        self.ep_frac_ema: float | None = None
+
+    def start(self, env: H1Env, it: int) -> None:
+        """A fresh run with an aid starts at its full strength."""
+        if self.run.assist != "off" and it == 0:
+            env.set_assist(1.0)
+
+    def state_dict(self) -> dict:
+        return {"stage2_start": -1 if self.stage2_start is None else self.stage2_start}
+
+    def load_state_dict(self, d: dict) -> None:
+        s2 = int(d.get("stage2_start", -1))
+        self.stage2_start = None if s2 < 0 else s2
+
+    def update(self, env: H1Env, it: int, stats: IterationStats, before_stage2: Callable[[], object]) -> dict[str, float]:
+        """Move the curricula after iteration ``it``; ``before_stage2()`` runs once, just before the switch
+        (the runner keeps the stability-stage policy). Returns the log columns."""
+        eps, r = stats.episodes, self.run
+        w_lin, w_ang = tracking_weights(env)
+        lin = float(np.mean(eps["rew_tracking_lin_vel"])) / w_lin if eps.get("rew_tracking_lin_vel") and w_lin else 0.0
+        ang = float(np.mean(eps["rew_tracking_ang_vel"])) / w_ang if eps.get("rew_tracking_ang_vel") and w_ang else 0.0
+        fall_rate = 1000.0 * stats.falls / (env.n * r.steps_per_env)  # falls per env per 1000 steps
+        lin, ang, fall_rate = (distributed.mean_scalar(x) for x in (lin, ang, fall_rate))  # one decision for all replicas
+        self._update_assist(env, it, fall_rate)
+        aided = env.assist_scale > 0
+        src = env.command_source
+        if isinstance(src, CurriculumSampler) and eps and not aided:
+            src.update(it, lin, ang)
+        if eps.get("length"):  # smoothed over iterations: one iteration's few episodes are noisy
+            frac = float(np.mean(eps["length"])) / env.cfg.episode_steps
+            self.ep_frac_ema = frac if self.ep_frac_ema is None else 0.9 * self.ep_frac_ema + 0.1 * frac
+        if self.stage2_start is None and r.stage2 != "never" and it >= r.stage2_iter and not (aided and r.stage2 == "auto"):
+            ep_frac = self.ep_frac_ema or 0.0
+            if r.stage2 == "iteration" or (ep_frac >= r.stage2_episode_frac and lin >= r.stage2_tracking):
+                before_stage2()
+                self.stage2_start = it
+        if self.stage2_start is not None:
+            env.set_stage(2, min(1.0, (it - self.stage2_start + 1) / max(1, r.stage2_ramp)))
+        out = {"track_lin_frac": lin, "track_ang_frac": ang, "stage": float(env.stage), "stage2_scale": env.stage2_scale}
+        out["ep_frac_ema"] = self.ep_frac_ema if self.ep_frac_ema is not None else float("nan")
+        out["assist"] = env.assist_scale
+        out["falls_per_1000"] = fall_rate
+        if isinstance(src, CurriculumSampler):
+            b = src.ranges.bounds()
+            out.update({"cmd_vx_lo": b[0, 0], "cmd_vx_hi": b[0, 1], "cmd_vy_hi": b[1, 1], "cmd_wz_hi": b[2, 1]})
+        return out
+
+    def _update_assist(self, env: H1Env, it: int, fall_rate: float) -> None:
+        r = self.run
+        if r.assist == "linear":
+            env.set_assist(max(0.0, 1.0 - it / max(1, r.assist_iterations)))
+        elif r.assist == "adaptive" and fall_rate < r.assist_max_falls:
+            env.set_assist(max(0.0, env.assist_scale - r.assist_step))
