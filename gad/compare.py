@@ -45,18 +45,24 @@ PAPER_RESULTS: dict[str, dict[str, float]] = {
 """The values the paper reports (Tables distill and comparison; the distillation table has no energy)."""
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.compare``."""
     p = argparse.ArgumentParser(
         prog="python -m gad.compare", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("checkpoints", nargs="+")
-    p.add_argument("--episodes", type=int, default=32)
-    p.add_argument("--seed", type=int, default=12345)
-    p.add_argument("--json", default=None)
+    p.add_argument("checkpoints", nargs="+", help="teacher and student checkpoints (the first is the teacher)")
+    p.add_argument("--episodes", type=int, default=32, help="episodes per checkpoint (default %(default)s)")
+    p.add_argument("--seed", type=int, default=12345, help="evaluation seed (default %(default)s)")
+    p.add_argument("--json", default=None, help="also write the table as JSON here")
     p.add_argument("--dataset", default=None, help="add style columns against this motionkit dataset's clips")
     p.add_argument("--clips", default="slow,medium,fast,back", help="styles of the style columns")
     p.add_argument("--style-envs", type=int, default=8, help="envs per seed and style of the style columns")
     p.add_argument("--style-steps", type=int, default=300, help="steps per env of the style columns")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     a = p.parse_args(argv)
     results = {}
     paths = {}

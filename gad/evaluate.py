@@ -103,14 +103,22 @@ def evaluate_policy(
 HEADER = f"{'Method':16s} {'LinTrack':>8s} {'AngTrack':>8s} {'Survival':>9s} {'Energy':>9s}"
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.evaluate``."""
     p = argparse.ArgumentParser(prog="python -m gad.evaluate", description="Evaluate checkpoints with the paper's metrics.")
     add_version(p)
-    p.add_argument("checkpoints", nargs="+")
-    p.add_argument("--episodes", type=positive_int, default=32)
-    p.add_argument("--seed", type=int, default=12345)
-    p.add_argument("--commands", default="distill", choices=("teacher", "distill", "styleloco"))
+    p.add_argument("checkpoints", nargs="+", help="teacher or student checkpoints")
+    p.add_argument("--episodes", type=positive_int, default=32, help="episodes per checkpoint (default %(default)s)")
+    p.add_argument("--seed", type=int, default=12345, help="evaluation seed (default %(default)s)")
+    p.add_argument(
+        "--commands", default="distill", choices=("teacher", "distill", "styleloco"), help="command ranges (default %(default)s)"
+    )
     p.add_argument("--json", default=None, help="write results here")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     return run_command(run, p.parse_args(argv))
 
 

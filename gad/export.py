@@ -190,7 +190,8 @@ def default_out(checkpoint: str, fmt: str) -> Path:
     return p.with_name(p.name.removesuffix(".pt") + FORMATS[fmt])
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.export``."""
     p = argparse.ArgumentParser(
         prog="python -m gad.export", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -198,6 +199,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("checkpoint", help="a teacher or student checkpoint")
     p.add_argument("--format", default="onnx", choices=tuple(FORMATS), help="default: %(default)s")
     p.add_argument("--out", default=None, help="exported file (default: beside the checkpoint, .onnx or .torchscript.pt)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     a = p.parse_args(argv)
     try:
         out = Path(a.out) if a.out else default_out(a.checkpoint, a.format)

@@ -138,24 +138,30 @@ def figure(student: str, dataset: str, out: str | Path, teacher: str | None = No
     return save_figure(fig, out)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.limp``."""
     p = argparse.ArgumentParser(
         prog="python -m gad.limp", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     sub = p.add_subparsers(dest="cmd", required=True)
     d = sub.add_parser("dataset", help="make the synthetic limp dataset")
-    d.add_argument("--out", default="processed/limp")
+    d.add_argument("--out", default="processed/limp", help="folder of the synthetic takes and the dataset (default %(default)s)")
     t = sub.add_parser("train", help="train a GAD student on it from the committed teacher")
-    t.add_argument("--out", default="processed/limp")
-    t.add_argument("--minutes", type=float, default=20.0)
-    t.add_argument("--envs", type=int, default=64)
+    t.add_argument("--out", default="processed/limp", help="folder made by `dataset` (default %(default)s)")
+    t.add_argument("--minutes", type=float, default=20.0, help="wall-clock training minutes (default %(default)s)")
+    t.add_argument("--envs", type=int, default=64, help="parallel envs (default %(default)s)")
     t.add_argument("--resume", default=None, help="continue this checkpoint for another --minutes")
     m = sub.add_parser("measure", help="asymmetry of a student beside its clips and its teacher")
-    m.add_argument("student")
-    m.add_argument("--dataset", required=True)
-    m.add_argument("--teacher", default=None)
-    m.add_argument("--json", default=None)
+    m.add_argument("student", help="the limp student checkpoint")
+    m.add_argument("--dataset", required=True, help="the limp dataset (id or folder)")
+    m.add_argument("--teacher", default=None, help="teacher checkpoint (default: the student's own)")
+    m.add_argument("--json", default=None, help="also write the measures as JSON here")
     m.add_argument("--png", default=None, help="also the figure: clip, teacher and student filmstrips")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     a = p.parse_args(argv)
 
     try:

@@ -197,7 +197,8 @@ def write_outputs(name: str, played: Played, out_dir: Path, video: bool) -> list
     return lines
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.play``."""
     p = argparse.ArgumentParser(
         prog="python -m gad.play", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -206,9 +207,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--command", default="1.0,0,0", help="vx,vy,wz (m/s, m/s, rad/s; default %(default)s)")
     p.add_argument("--schedule", default=None, help='JSON list of {"t": seconds, "command": [vx, vy, wz]}')
     p.add_argument("--steps", type=positive_int, default=500, help="control steps at 50 Hz (default %(default)s)")
-    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--seed", type=int, default=7, help="env seed (default %(default)s)")
     p.add_argument("--out", default="play", help="output folder (default %(default)s)")
     p.add_argument("--video", action="store_true", help="also an mp4 of MuJoCo offscreen renders")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     return run_command(run, p.parse_args(argv))
 
 

@@ -117,21 +117,27 @@ def tradeoff_plot(points: list[dict], path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.plots``."""
     p = argparse.ArgumentParser(
         prog="python -m gad.plots", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     sub = p.add_subparsers(dest="what", required=True)
     c = sub.add_parser("curves", help="learning curves of run folders")
     c.add_argument("runs", nargs="+", help="run folders (label = folder name) or LABEL=FOLDER")
-    c.add_argument("--out", required=True)
+    c.add_argument("--out", required=True, help="PNG to write")
     b = sub.add_parser("compare", help="bars of a gad.compare --json file")
-    b.add_argument("results")
-    b.add_argument("--out", required=True)
+    b.add_argument("results", help="a gad.compare --json file")
+    b.add_argument("--out", required=True, help="PNG to write")
     b.add_argument("--no-paper", action="store_true", help="leave out the paper's reported values")
     t = sub.add_parser("tradeoff", help="G per style and linear tracking against the dataset weight")
     t.add_argument("points", nargs="+", help="W:EVAL_JSON:STYLE_JSON per student")
-    t.add_argument("--out", required=True)
+    t.add_argument("--out", required=True, help="PNG to write")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     a = p.parse_args(argv)
     if a.what == "curves":
         runs = dict(r.split("=", 1) if "=" in r else (Path(r).name, r) for r in a.runs)

@@ -73,16 +73,22 @@ def clip_style(dataset, style: str) -> dict:
     return max(clips, key=lambda c: c["frames"])
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.showcase``."""
     p = argparse.ArgumentParser(
         prog="python -m gad.showcase", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     add_version(p)
-    p.add_argument("checkpoint")
+    p.add_argument("checkpoint", help="a student (or teacher) checkpoint")
     p.add_argument("--dataset", required=True, help="motionkit dataset id or folder")
     p.add_argument("--style", action="append", help="style(s); default: every style of the dataset")
-    p.add_argument("--out", default="showcase")
-    p.add_argument("--steps", type=positive_int, default=500)
+    p.add_argument("--out", default="showcase", help="output folder (default %(default)s)")
+    p.add_argument("--steps", type=positive_int, default=500, help="control steps per style at 50 Hz (default %(default)s)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     return run_command(run, p.parse_args(argv))
 
 

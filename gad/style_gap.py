@@ -261,7 +261,8 @@ def print_feature_gaps(real: Array, fake: Array, top: int) -> dict:
     return {"gaps": [asdict(g) for g in gaps], "separability": sep}
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.style_gap``."""
     p = argparse.ArgumentParser(prog="python -m gad.style_gap", description=__doc__.split("\n\n")[0])
     p.add_argument("policies", nargs="+", help="teacher or student checkpoints")
     p.add_argument("--dataset", required=True, help="motionkit dataset id or folder")
@@ -283,7 +284,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = _parser()
+    p = build_parser()
     a = p.parse_args(argv)
     if a.steps <= a.skip:
         p.error(f"--steps {a.steps} must exceed --skip {a.skip}")

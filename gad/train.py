@@ -23,7 +23,8 @@ from gad.errors import GadError
 from gad.methods import METHODS
 
 
-def _parser(kind: str) -> argparse.ArgumentParser:
+def build_parser(kind: str = "student") -> argparse.ArgumentParser:
+    """The command line of ``python -m gad.train`` (``kind`` teacher: ``python -m gad.train teacher``)."""
     p = argparse.ArgumentParser(
         prog="python -m gad.train" + (" teacher" if kind == "teacher" else ""),
         description=__doc__,
@@ -37,9 +38,9 @@ def _parser(kind: str) -> argparse.ArgumentParser:
     p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device")
     p.add_argument("--threads", type=positive, default=2, help="simulator threads")
     p.add_argument("--backend", default="cpu", choices=("cpu", "mjx"), help="simulator: MuJoCo on CPU threads, or MJX (gad[gpu])")
-    p.add_argument("--log-dir", default=None)
+    p.add_argument("--log-dir", default=None, help="checkpoints and logs (default runs/teacher or runs/METHOD)")
     p.add_argument("--resume", default=None, help="checkpoint to resume from")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="training seed (default %(default)s)")
     p.add_argument("--stage2", default=None, choices=("auto", "iteration", "never"), help="reward-stage switch")
     p.add_argument("--stage2-iter", type=int, default=None, help="switch iteration (or the earliest, with auto)")
     p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds of wall time")
@@ -58,7 +59,7 @@ def _parser(kind: str) -> argparse.ArgumentParser:
         help="override a config field, e.g. env.rewards.penalty_budget=20 or ppo.entropy_coef=0.01",
     )
     if kind == "student":
-        p.add_argument("--method", default="gad", choices=METHODS)
+        p.add_argument("--method", default="gad", choices=METHODS, help="student method (default %(default)s)")
         p.add_argument(
             "--teacher", default=str(PRETRAINED_TEACHER), help=f"teacher checkpoint (default: the committed {PRETRAINED_TEACHER})"
         )
@@ -74,8 +75,8 @@ def _parser(kind: str) -> argparse.ArgumentParser:
             choices=("recommended", "paper"),
             help="recommended: the defaults (warm start, style posture, bounded style critic); paper: the paper's exact form",
         )
-        p.add_argument("--w-teacher", type=float, default=None)
-        p.add_argument("--w-dataset", type=float, default=None)
+        p.add_argument("--w-teacher", type=float, default=None, help="weight of the teacher discriminator's reward")
+        p.add_argument("--w-dataset", type=float, default=None, help="weight of the dataset (style) discriminator's reward")
         p.add_argument(
             "--warmstart", type=non_negative_int, default=None, help="DAgger warm-start iterations before the RL objective"
         )
@@ -85,7 +86,7 @@ def _parser(kind: str) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     kind = "teacher" if argv[:1] == ["teacher"] else "student"
-    a = _parser(kind).parse_args(argv[1:] if kind == "teacher" else argv)
+    a = build_parser(kind).parse_args(argv[1:] if kind == "teacher" else argv)
     from motionkit.errors import MotionkitError
 
     try:

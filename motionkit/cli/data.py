@@ -107,7 +107,7 @@ def add_parsers(sub) -> None:
     d1 = ds.add_parser("list")
     d1.add_argument("--root", default=None, help=ROOT_HELP)
     d2 = ds.add_parser("show")
-    d2.add_argument("id")
+    d2.add_argument("id", help="dataset id, unique id prefix or folder")
     d2.add_argument("--root", default=None, help=ROOT_HELP)
     d3 = ds.add_parser("build")
     seg_args(d3)
