@@ -10,8 +10,8 @@ import sys
 import time
 from pathlib import Path
 
-from motionkit.automap import infer_mapping
-from motionkit.bvh import read_bvh
+from motionkit.source.automap import infer_mapping
+from motionkit.source.bvh import read_bvh
 
 
 def main() -> None:

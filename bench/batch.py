@@ -22,7 +22,7 @@ def main() -> None:
     files = sorted(src.glob("*.bvh"))
     if not files:
         raise SystemExit(f"no BVH files in {src}")
-    from motionkit.batch import RetargetOptions, run_batch
+    from motionkit.retarget.batch import RetargetOptions, run_batch
 
     times, hashes = {}, {}
     import ray

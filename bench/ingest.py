@@ -9,8 +9,8 @@ import time
 
 from _common import shared_data
 
-from motionkit.bvh import parse_bvh_text
-from motionkit.ingest import bvh_to_motion
+from motionkit.source.bvh import parse_bvh_text
+from motionkit.source.ingest import bvh_to_motion
 
 
 def main() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from _common import shared_data
 
 from motionkit.retarget.mink_ik import MinkSolver
-from motionkit.robot import default_qpos
+from motionkit.robot.h1 import default_qpos
 
 FEET_AND_PELVIS = ("pelvis", "left_ankle_link", "right_ankle_link")
 
@@ -58,12 +58,12 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=1500)
     p.add_argument("--profile", action="store_true")
     a = p.parse_args()
-    from motionkit.formats import write_motion
-    from motionkit.ingest import load_bvh
+    from motionkit.data.formats import write_motion
     from motionkit.retarget import preset_for, retarget
     from motionkit.retarget.pipeline import trim_tpose
     from motionkit.retarget.targets import build_targets
-    from motionkit.robot import load_h1
+    from motionkit.robot.h1 import load_h1
+    from motionkit.source.ingest import load_bvh
 
     src = shared_data() / "lafan1" / f"{a.clip}.bvh"
     h1 = load_h1()

@@ -15,9 +15,9 @@ from _common import shared_data
 
 
 def _retarget(args):
-    from motionkit.formats import write_motion
-    from motionkit.ingest import load_bvh
+    from motionkit.data.formats import write_motion
     from motionkit.retarget import retarget
+    from motionkit.source.ingest import load_bvh
 
     src, out = args
     write_motion(retarget(load_bvh(src)), out)
@@ -28,8 +28,8 @@ def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--workers", type=int, default=2)
     a = p.parse_args()
-    from motionkit.dataset import build_dataset, input_entry
-    from motionkit.segment import SegmentConfig
+    from motionkit.data.dataset import build_dataset, input_entry
+    from motionkit.data.segment import SegmentConfig
 
     with tempfile.TemporaryDirectory() as d:
         files = sorted((shared_data() / "lafan1").glob("*.bvh"))

@@ -13,10 +13,10 @@ import numpy as np
 
 
 def main() -> None:
-    from motionkit.ingest import load_bvh
     from motionkit.retarget import retarget
-    from motionkit.synthetic import GaitConfig, write_gait_bvh
-    from motionkit.viz import record
+    from motionkit.source.ingest import load_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
+    from motionkit.views.viz import record
 
     with tempfile.TemporaryDirectory() as d:
         src = load_bvh(write_gait_bvh(Path(d) / "g.bvh", GaitConfig(duration=5000 / 30.0 + 1.1)))

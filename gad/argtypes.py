@@ -8,8 +8,8 @@ import sys
 from collections.abc import Callable
 from importlib import metadata
 
+import motionkit
 from gad.errors import GadError
-from motionkit import __version__
 from motionkit.errors import MotionkitError
 
 
@@ -39,7 +39,7 @@ def version() -> str:
     try:
         return metadata.version("motionkit")
     except metadata.PackageNotFoundError:
-        return __version__
+        return motionkit.__version__
 
 
 def add_version(p: argparse.ArgumentParser) -> None:

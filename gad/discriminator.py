@@ -24,7 +24,7 @@ from torch import nn
 
 from gad import distributed
 from gad.networks import RunningNorm, mlp
-from motionkit.features import AMP_DIM
+from motionkit.data.features import AMP_DIM
 
 
 @dataclass(frozen=True)

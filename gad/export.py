@@ -31,7 +31,7 @@ from gad.errors import GadError
 from gad.policy import Policy, load_policy
 from motionkit.errors import MotionkitError
 from motionkit.io_utils import atomic_write, atomic_write_text
-from motionkit.robot import H1_JOINTS, NUM_JOINTS
+from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
 FORMATS = {"onnx": ".onnx", "torchscript": ".torchscript.pt"}
 """Export formats and the suffix of their default file name."""

@@ -4,7 +4,7 @@
     python -m gad.limp train --out processed/limp --minutes 20      # a GAD student from the committed teacher
     python -m gad.limp measure checkpoints/limp_student.pt --dataset processed/limp/datasets/<id>
 
-The limp (:mod:`motionkit.synthetic`, style ``limp``) has a stiff right knee and a shorter stance on that
+The limp (:mod:`motionkit.source.synthetic`, style ``limp``) has a stiff right knee and a shorter stance on that
 side. :func:`measure` rolls a policy at the clips' command (three push-free 500-step episodes) and reports its left/right asymmetry (stance-time
 ratio, knee flexion range ratio, :class:`gad.style_metric.Asymmetry`) beside the clips' and the teacher's;
 ``moved`` is how far the student went from the teacher's value towards the clips' (1 = all the way).
@@ -27,15 +27,15 @@ from gad.showcase import rollout_motion
 from gad.student import StudentConfig, train_student
 from gad.style_gap import style_commands
 from gad.style_metric import Asymmetry, gait_asymmetry
-from motionkit import render
-from motionkit.dataset import build_dataset, input_entry, load_dataset
+from motionkit.data.dataset import build_dataset, input_entry, load_dataset
+from motionkit.data.formats import write_motion
+from motionkit.data.segment import SegmentConfig
 from motionkit.errors import MotionkitError
-from motionkit.formats import write_motion
-from motionkit.ingest import load_bvh
-from motionkit.plots import pyplot, save_figure
 from motionkit.retarget import retarget
-from motionkit.segment import SegmentConfig
-from motionkit.synthetic import GaitConfig, write_gait_bvh
+from motionkit.source.ingest import load_bvh
+from motionkit.source.synthetic import GaitConfig, write_gait_bvh
+from motionkit.views import render
+from motionkit.views.plots import pyplot, save_figure
 
 SPEEDS = (0.5, 0.7, 0.9)
 """Forward speeds (m/s) of the synthetic limp walks: all in the ``slow`` style bin."""

@@ -26,11 +26,11 @@ from gad.argtypes import add_version, positive_int, run_command
 from gad.env import EnvConfig, H1Env
 from gad.errors import GadError
 from gad.policy import Policy, load_policy
-from motionkit import viz
+from motionkit.data.segment import velocity_profile
 from motionkit.errors import MotionkitError
-from motionkit.render import write_mp4
-from motionkit.robot_motion import RobotMotion
-from motionkit.segment import velocity_profile
+from motionkit.robot.motion import RobotMotion
+from motionkit.views import viz
+from motionkit.views.render import write_mp4
 
 Command = tuple[float, float, float]
 
@@ -149,7 +149,7 @@ def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7) ->
 
 def mean_forward_speed(motion: RobotMotion) -> float:
     """Mean forward velocity in the heading frame (m/s; negative when walking backwards), the channel the
-    styles are binned on (:func:`motionkit.segment.velocity_profile`, unsmoothed)."""
+    styles are binned on (:func:`motionkit.data.segment.velocity_profile`, unsmoothed)."""
 
     if motion.num_frames < 2:
         return 0.0

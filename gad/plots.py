@@ -15,7 +15,7 @@ import numpy as np
 
 from gad.compare import PAPER_RESULTS
 from gad.logger import read_log
-from motionkit.plots import pyplot, save_figure, style_colour
+from motionkit.views.plots import pyplot, save_figure, style_colour
 
 CURVES = (
     ("ep_rew_tracking_lin_vel", "linear tracking (training reading, per s of episode)"),

@@ -16,7 +16,7 @@ from gad.env.observations import PRIVILEGED_DIM, STUDENT_DIM, Observation
 from gad.errors import CheckpointError
 from gad.networks import ActorCritic, StudentActor, mlp_actor_critic
 from gad.posture import StylePosture
-from motionkit.robot import NUM_JOINTS
+from motionkit.robot.h1 import NUM_JOINTS
 
 TEACHER_HIDDEN = (256, 128, 64)
 """Hidden sizes of the teacher's actor and critic (a checkpoint's meta may name others)."""

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from gad.env.gait import leg_sweep
 from gad.styles import StyleTable
-from motionkit.robot import H1_JOINTS, NUM_JOINTS
+from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
 Array = NDArray[np.float64]
 

@@ -30,7 +30,7 @@ from gad.logger import RUN_COLUMNS, RunLogger, print_row
 from gad.method import Method
 from gad.networks import ActorCritic
 from gad.ppo import PPO, PPOConfig, Storage
-from motionkit.robot import NUM_JOINTS
+from motionkit.robot.h1 import NUM_JOINTS
 
 
 @dataclass(frozen=True)

@@ -20,10 +20,10 @@ from gad.env.commands import LOCO_COMMANDS
 from gad.errors import GadError
 from gad.play import Schedule, mean_forward_speed, play
 from gad.policy import Policy, load_policy
-from motionkit import render, viz
-from motionkit.dataset import load_dataset
+from motionkit.data.dataset import load_dataset
 from motionkit.io_utils import atomic_write_bytes
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.motion import RobotMotion
+from motionkit.views import render, viz
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ def style_showcase(
     policy: Policy, dataset, style: str, out_dir: str | Path, steps: int = 500, source=None, notes: str | None = None
 ) -> Showcase:
     """Record ``policy`` at ``style``'s command next to the style's longest clip of ``dataset`` (and, given
-    ``source``, a function of the clip's manifest entry returning its source :class:`motionkit.motion.Motion`
+    ``source``, a function of the clip's manifest entry returning its source :class:`motionkit.source.motion.Motion`
     or None, the human take it was retargeted from); ``notes`` (markdown, e.g. the style metric) go on a panel."""
 
     entry = clip_style(dataset, style)

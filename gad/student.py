@@ -37,9 +37,9 @@ from gad.runner import OnPolicyRunner
 from gad.student_config import StudentConfig
 from gad.styles import StyleSampler, StyleTable, check_dataset, mocap_set
 from gad.teacher_data import TeacherStream
-from motionkit.dataset import load_dataset
-from motionkit.features import AMP_DIM, layout_slices
-from motionkit.robot import NUM_JOINTS, per_joint
+from motionkit.data.dataset import load_dataset
+from motionkit.data.features import AMP_DIM, layout_slices
+from motionkit.robot.h1 import NUM_JOINTS, per_joint
 
 DISC_LOGS = ("total", "lsq", "gp", "d_real", "d_fake")
 

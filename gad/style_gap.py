@@ -8,7 +8,7 @@ discriminator:
 - :func:`feature_gaps`: per feature, the standardised mean difference (policy - mocap) / pooled std
   (Cohen's d), largest first;
 - :func:`separability`: held-out balanced accuracy of a least-squares linear classifier on all
-  features and on each feature group of :data:`motionkit.features.AMP_LAYOUT` (0.5 = indistinguishable,
+  features and on each feature group of :data:`motionkit.data.features.AMP_LAYOUT` (0.5 = indistinguishable,
   1.0 = separable by a hyperplane, which a discriminator MLP then finds at once).
 
 ``python -m gad.style_gap POLICY.pt [MORE.pt ...] --dataset ID`` rolls each policy at each style's command
@@ -38,11 +38,11 @@ from gad.posture import StylePosture
 from gad.student_config import StudentConfig
 from gad.style_metric import StyleScore, descriptor, gait_summary, gap_closed, score_style, standardiser
 from gad.styles import StyleSampler, StyleTable, check_dataset
-from motionkit.dataset import load_dataset
+from motionkit.data.dataset import load_dataset
+from motionkit.data.features import AMP_DIM, AMP_LAYOUT, layout_slices
+from motionkit.data.segment import velocity_profile
 from motionkit.errors import MotionkitError
-from motionkit.features import AMP_DIM, AMP_LAYOUT, layout_slices
-from motionkit.robot import H1_JOINTS, NUM_JOINTS
-from motionkit.segment import velocity_profile
+from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
 Array = NDArray[np.float64]
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.features import AMP_DIM, layout_slices
-from motionkit.robot import H1_JOINTS, NUM_JOINTS
+from motionkit.data.features import AMP_DIM, layout_slices
+from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
 Array = NDArray[np.float64]
 

@@ -1,6 +1,6 @@
 """Styles of a motionkit dataset as gad uses them: checks, conditioning, command sampling, mocap samples.
 
-The dataset's typed manifest (:class:`motionkit.dataset_info.DatasetInfo`) says which velocity
+The dataset's typed manifest (:class:`motionkit.data.dataset_info.DatasetInfo`) says which velocity
 channel its styles are binned on; a student's style condition is the style whose measured range on
 that channel is nearest to the command. :func:`check_dataset` refuses a dataset whose features
 the simulator cannot produce (rate, layout, joints).
@@ -17,9 +17,9 @@ from numpy.typing import NDArray
 from gad.discriminator import ExpertSet
 from gad.env.commands import CHANNELS, CommandRanges
 from gad.errors import DatasetMismatch
-from motionkit.dataset_info import DatasetInfo
-from motionkit.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT
-from motionkit.robot import H1_JOINTS
+from motionkit.data.dataset_info import DatasetInfo
+from motionkit.data.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT
+from motionkit.robot.h1 import H1_JOINTS
 
 Array = NDArray[np.float64]
 

@@ -12,7 +12,7 @@ from gad.networks import ActorCritic
 from gad.policy import TEACHER_HIDDEN, teacher_network
 from gad.ppo import PPOConfig
 from gad.runner import OnPolicyRunner, RunConfig
-from motionkit.robot import per_joint
+from motionkit.robot.h1 import per_joint
 
 
 @dataclass(frozen=True)

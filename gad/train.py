@@ -153,7 +153,7 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
 
 def default_dataset() -> str:
     """The only dataset under motionkit's default root; with none or several, a GadError saying what to pass."""
-    from motionkit.dataset import dataset_root, list_datasets
+    from motionkit.data.catalog import dataset_root, list_datasets
 
     root = dataset_root()
     found, _broken = list_datasets(root)

@@ -31,7 +31,7 @@ def _step(title: str, t0: float) -> float:
 
 
 def make_sources(out: Path, seconds: float, lafan1: str | None) -> dict[str, Path]:
-    from motionkit.synthetic import GaitConfig, write_gait_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
     sources = {
         f"synthetic_{name}": write_gait_bvh(
@@ -48,11 +48,11 @@ def make_sources(out: Path, seconds: float, lafan1: str | None) -> dict[str, Pat
 
 def retarget_all(sources: dict[str, Path], rt_dir: Path) -> tuple[dict, dict[str, Path]]:
     """Retarget and evaluate every source; prints the quality table."""
-    from motionkit.formats import write_motion
-    from motionkit.ingest import load_bvh
-    from motionkit.measure import human_height
+    from motionkit.data.formats import write_motion
     from motionkit.retarget import retarget
     from motionkit.retarget.quality import evaluate
+    from motionkit.source.ingest import load_bvh
+    from motionkit.source.measure import human_height
 
     motions, robot, rows = {}, {}, []
     t_rt, frames = 0.0, 0
@@ -77,10 +77,10 @@ def retarget_all(sources: dict[str, Path], rt_dir: Path) -> tuple[dict, dict[str
 
 
 def build(robot: dict[str, Path], out: Path):
-    from motionkit import plots
-    from motionkit.dataset import build_dataset, input_entry, load_dataset
-    from motionkit.formats import read_motion
-    from motionkit.segment import SegmentConfig
+    from motionkit.data.dataset import build_dataset, input_entry, load_dataset
+    from motionkit.data.formats import read_motion
+    from motionkit.data.segment import SegmentConfig
+    from motionkit.views import plots
 
     cfg = SegmentConfig(min_duration_s=1.5)
     ds = build_dataset([input_entry(p) for p in robot.values()], cfg, root=out / "datasets")
@@ -155,8 +155,8 @@ def style_notes(teacher: Path, student: Path, loaded) -> dict[tuple[str, str], s
 
 def source_of(loaded, sources: dict[str, Path]):
     """A clip's manifest entry -> the human take's frames it was cut from (the retarget records its first frame)."""
-    from motionkit.formats import read_motion
-    from motionkit.ingest import load_bvh
+    from motionkit.data.formats import read_motion
+    from motionkit.source.ingest import load_bvh
 
     def get(entry: dict):
         name = entry["source"].removesuffix(".npz")
@@ -202,7 +202,7 @@ def limp_figure(out: Path) -> None:
     from gad.policy import load_policy
     from gad.showcase import style_showcase
     from gad.style_gap import report_rows, style_reports
-    from motionkit.dataset import load_dataset
+    from motionkit.data.dataset import load_dataset
 
     if not LIMP_STUDENT.is_file():
         print(f"     ({LIMP_STUDENT} missing: `python -m gad.limp train` makes it)")

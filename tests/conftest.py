@@ -37,11 +37,11 @@ def two_style_dataset(tmp_path_factory) -> Path:
     """A tiny synthetic motionkit dataset with styles ``slow`` (0.6 m/s) and ``fast`` (3 m/s)."""
     import numpy as np
 
-    from motionkit.dataset import build_dataset, input_entry
-    from motionkit.formats import write_motion
-    from motionkit.robot_motion import RobotMotion
+    from motionkit.data.dataset import build_dataset, input_entry
+    from motionkit.data.formats import write_motion
+    from motionkit.data.segment import SegmentConfig
+    from motionkit.robot.motion import RobotMotion
     from motionkit.rotations import yaw_quat
-    from motionkit.segment import SegmentConfig
 
     root = tmp_path_factory.mktemp("two_style")
     inputs = []

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motionkit.automap import infer_mapping, mapping_toml
-from motionkit.bvh import BvhData, BvhJoint, format_bvh, parse_bvh_text, read_bvh
 from motionkit.errors import SkeletonMappingError
-from motionkit.ingest import load_bvh
-from motionkit.joint_names import normalise
-from motionkit.mapping import CANONICAL_JOINTS, builtin_mappings, detect_mapping
-from motionkit.synthetic import GaitConfig, gait_bvh_text
+from motionkit.source.automap import infer_mapping, mapping_toml
+from motionkit.source.bvh import BvhData, BvhJoint, format_bvh, parse_bvh_text, read_bvh
+from motionkit.source.ingest import load_bvh
+from motionkit.source.joint_names import normalise
+from motionkit.source.mapping import CANONICAL_JOINTS, builtin_mappings, detect_mapping
+from motionkit.source.synthetic import GaitConfig, gait_bvh_text
 
 LAFAN = builtin_mappings()["lafan1"].joints  # canonical -> LaFAN1-style name (the synthetic skeleton's)
 
@@ -129,7 +129,7 @@ def test_naming_families_map_correctly_in_any_unit(family, unit, factor, tmp_pat
     p.write_text(format_bvh(d))
     m = load_bvh(p)
     assert m.mapping is not None and m.mapping.origin == "inferred" and m.mapping.joints == inf.mapping.joints
-    from motionkit.measure import human_height
+    from motionkit.source.measure import human_height
 
     assert 1.5 < human_height(m) < 1.95
 
@@ -173,7 +173,7 @@ def test_ambiguous_input_is_an_error_listing_candidates():
 
 
 def load_bvh_from(d: BvhData, mapping):
-    from motionkit.ingest import bvh_to_motion
+    from motionkit.source.ingest import bvh_to_motion
 
     m = bvh_to_motion(d, mapping.unit_scale, mapping.up_axis)
     return dataclasses.replace(m, mapping=mapping)
@@ -204,7 +204,7 @@ def test_normalise_reads_prefixes_and_side_markers():
 
 def test_mapping_suggest_cli_writes_a_loadable_toml(tmp_path, capsys):
     from motionkit.cli import main
-    from motionkit.mapping import load_mapping
+    from motionkit.source.mapping import load_mapping
 
     p = tmp_path / "mixamo.bvh"
     p.write_text(format_bvh(_rename(_synthetic(), FAMILIES["mixamo"])))

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from motionkit.batch import RetargetOptions, parse_shard, plan_jobs, run_batch
+import motionkit.retarget.batch as batch
 from motionkit.errors import MotionkitError
-from motionkit.synthetic import GaitConfig, write_gait_bvh
+from motionkit.retarget.batch import Job, RetargetOptions, job_key, parse_shard, plan_jobs, run_batch, run_job
+from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
 
 def _inputs(tmp_path: Path, n: int = 3, bad: bool = True) -> Path:
@@ -152,15 +153,12 @@ def test_ray_executor_matches_the_process_pool(tmp_path):
 
 def test_any_exception_in_a_job_becomes_a_named_failure(tmp_path, monkeypatch):
     """A crash that is no motionkit error (a bug, a library error) fails that file only, with its type."""
-    import motionkit.retarget as rt
-    from motionkit.batch import Job, job_key, run_job
-
     src = _inputs(tmp_path, n=1, bad=False) / "walk0.bvh"
 
     def boom(*a, **k):
         raise ValueError("simulated crash inside the retarget")
 
-    monkeypatch.setattr(rt, "retarget", boom)
+    monkeypatch.setattr(batch, "retarget", boom)  # the retarget a job calls
     r = run_job(Job(str(src), str(tmp_path / "o.npz"), job_key(src, RetargetOptions()), RetargetOptions()))
     assert not r.ok and r.error.startswith("ValueError: simulated crash") and r.src == str(src)
     assert not (tmp_path / "o.npz").exists()

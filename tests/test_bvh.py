@@ -9,14 +9,14 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import motionkit
-from motionkit.bvh import parse_bvh_text
 from motionkit.errors import BvhError, MotionkitError, SkeletonMappingError
-from motionkit.fk import euler_quats_soa
-from motionkit.ingest import bvh_to_motion, load_bvh
-from motionkit.mapping import MAPPINGS_DIR
-from motionkit.measure import human_height
 from motionkit.rotations import euler_to_matrix, matrix_from_quat, quat_from_matrix
-from motionkit.synthetic import GaitConfig, gait_bvh_text, write_gait_bvh
+from motionkit.source.bvh import parse_bvh_text
+from motionkit.source.fk import euler_quats_soa
+from motionkit.source.ingest import bvh_to_motion, load_bvh
+from motionkit.source.mapping import MAPPINGS_DIR
+from motionkit.source.measure import human_height
+from motionkit.source.synthetic import GaitConfig, gait_bvh_text, write_gait_bvh
 
 TWO_JOINT = """HIERARCHY
 ROOT root
@@ -167,7 +167,7 @@ def test_mapping_naming_missing_joint(tmp_path):
 def test_mapping_file_must_name_all_canonical_joints(tmp_path):
     bad = tmp_path / "short.toml"
     bad.write_text('name = "x"\nunit_scale = 0.01\n[joints]\npelvis = "Hips"\n')
-    from motionkit.mapping import load_mapping
+    from motionkit.source.mapping import load_mapping
 
     with pytest.raises(SkeletonMappingError, match="missing"):
         load_mapping(bad)

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from motionkit.errors import MotionkitError
-from motionkit.ingest import load_bvh
-from motionkit.synthetic import GaitConfig, gait_bvh_text
+from motionkit.source.ingest import load_bvh
+from motionkit.source.synthetic import GaitConfig, gait_bvh_text
 
 MUTANTS = int(os.environ.get("MOTIONKIT_FUZZ_MUTANTS", "2000"))
 FRAMES = 12

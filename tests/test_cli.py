@@ -50,10 +50,10 @@ def test_version_falls_back_to_the_source_trees_version(monkeypatch):
 
 def test_evaluate_checks_the_source_against_the_recorded_take(tmp_path, capsys):
     from motionkit.cli import main
-    from motionkit.formats import write_motion
-    from motionkit.ingest import load_bvh
+    from motionkit.data.formats import write_motion
     from motionkit.retarget import retarget
-    from motionkit.synthetic import GaitConfig, write_gait_bvh
+    from motionkit.source.ingest import load_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
     take = write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(duration=1.5))
     other = write_gait_bvh(tmp_path / "other.bvh", GaitConfig(duration=1.5, speed=0.5))
@@ -101,7 +101,7 @@ def test_gad_console_scripts_point_at_the_module_mains():
 
 def test_human_readable_output_has_no_python_reprs(tmp_path, capsys):
     from motionkit.cli import main
-    from motionkit.synthetic import GaitConfig, write_gait_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
     bvh = tmp_path / "walk.bvh"
     bvh.write_text(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(duration=1.0)).read_text().replace("Hips", "Pelvis_x"))

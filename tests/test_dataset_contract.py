@@ -10,14 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motionkit.dataset import DEFAULT_ROOT, build_dataset, dataset_root, input_entry, list_datasets, load_dataset
-from motionkit.dataset_info import DatasetInfo
+from motionkit.data.catalog import DEFAULT_ROOT, dataset_root, list_datasets
+from motionkit.data.dataset import build_dataset, input_entry, load_dataset
+from motionkit.data.dataset_info import DatasetInfo
+from motionkit.data.features import motion_features, resample, transitions
+from motionkit.data.formats import write_motion
+from motionkit.data.segment import SegmentConfig, StyleBin, segment_motion
 from motionkit.errors import DatasetError
-from motionkit.features import motion_features, resample, transitions
-from motionkit.formats import write_motion
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import yaw_quat
-from motionkit.segment import SegmentConfig, StyleBin, segment_motion
 
 GOLDEN = Path(__file__).parent / "golden"
 FPS = 30.0
@@ -93,7 +94,7 @@ def test_id_does_not_depend_on_input_order(tmp_path):
 
 def test_rehashed_manifest_in_another_ids_folder_is_refused(tmp_path):
     """Edit a manifest, re-hash its id, put it where another id lives: the id asked for must be the manifest's."""
-    from motionkit.dataset import dataset_id_of
+    from motionkit.data.dataset import dataset_id_of
 
     r = build_dataset(_entries(tmp_path, FOUR), SegmentConfig(), root=tmp_path / "ds")
     fake = tmp_path / "ds" / "0123456789abcdef"
@@ -195,7 +196,7 @@ def test_contact_label_glitches_cut_the_clip():
 
 def test_interrupted_write_leaves_no_dataset_and_no_temp_folder(tmp_path, monkeypatch):
     """The write fails after the temporary folder exists (mid-copy): nothing partial is left."""
-    import motionkit.dataset as dsmod
+    import motionkit.data.dataset as dsmod
 
     e = _entries(tmp_path, FOUR)
     seen: list[Path] = []

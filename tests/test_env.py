@@ -13,8 +13,8 @@ from gad.env.config import RewardConfig
 from gad.env.observations import PRIVILEGED_DIM, PRIVILEGED_LAYOUT, STUDENT_DIM, STUDENT_LAYOUT
 from gad.env.rewards import TERMS, StepData, active_weights, combine, compute_rewards
 from gad.logger import TIMING_COLUMNS
-from motionkit.features import AMP_DIM
-from motionkit.robot import standing_base_height
+from motionkit.data.features import AMP_DIM
+from motionkit.robot.h1 import standing_base_height
 
 
 def _data(n=3, **kw) -> StepData:
@@ -243,8 +243,8 @@ def test_balance_aid_holds_the_robot_up_and_is_off_by_default():
 def test_env_amp_features_are_the_dataset_features_of_its_own_rollout():
     """Seam between gad and motionkit: a rollout recorded as a RobotMotion gives the env's features
     (positions exactly; velocities up to the dataset's central differences)."""
-    from motionkit.features import layout_slices, motion_features
-    from motionkit.robot_motion import RobotMotion
+    from motionkit.data.features import layout_slices, motion_features
+    from motionkit.robot.motion import RobotMotion
 
     env = H1Env(EnvConfig(num_envs=1, seed=3, random_start_step=False))
     qs, feats = [], []

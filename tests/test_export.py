@@ -108,7 +108,7 @@ def test_student_spec_describes_the_env_observation_and_action(tiny_student, tmp
     from gad.env.config import EnvConfig
     from gad.env.observations import STUDENT_DIM, STUDENT_LAYOUT, student_obs
     from gad.posture import StylePosture
-    from motionkit.robot import H1_JOINTS
+    from motionkit.robot.h1 import H1_JOINTS
 
     out = tmp_path / "s.onnx"
     assert main([str(tiny_student), "--out", str(out)]) == 0

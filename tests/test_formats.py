@@ -11,10 +11,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from motionkit.data.formats import read_motion, sidecar_path, write_motion
 from motionkit.errors import MotionFormatError
-from motionkit.formats import read_motion, sidecar_path, write_motion
-from motionkit.robot import load_h1
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.h1 import load_h1
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import quat_from_axis_angle, quat_mul, yaw_quat
 
 
@@ -56,7 +56,7 @@ def test_mjlab_npz_as_mjlab_motion_loader_reads_it(tmp_path):
     fps = float(data["fps"][0])
     assert fps == 50.0 and data["joint_pos"].shape[1] == 19
     # the same frames through MuJoCo: resample the source motion to 50 Hz, FK of its qpos
-    from motionkit.features import resample
+    from motionkit.data.features import resample
 
     ref = _mujoco_bodies(resample(m, fps).qpos())
     for b, k in zip(tracked, idx, strict=True):

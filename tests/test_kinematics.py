@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from motionkit.kinematics import KinematicTree, body_velocities, forward_kinematics
-from motionkit.robot import FOOT_BODIES, load_h1
+from motionkit.robot.h1 import FOOT_BODIES, load_h1
+from motionkit.robot.kinematics import KinematicTree, body_velocities, forward_kinematics
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,10 @@ import pytest
 
 from gad.limp import LimpReport, make_dataset, measure
 from gad.style_metric import Asymmetry, gait_asymmetry
-from motionkit.ingest import load_bvh
 from motionkit.retarget import retarget
-from motionkit.robot import H1_JOINTS
-from motionkit.synthetic import GaitConfig, write_gait_bvh
+from motionkit.robot.h1 import H1_JOINTS
+from motionkit.source.ingest import load_bvh
+from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
 TEACHER = "checkpoints/teacher_h1.pt"
 

@@ -32,7 +32,7 @@ def _labels_of_last_figure(monkeypatch):
 
 
 def _motion():
-    from motionkit.robot_motion import RobotMotion
+    from motionkit.robot.motion import RobotMotion
     from motionkit.rotations import yaw_quat
 
     t = np.arange(300) / 30.0
@@ -45,8 +45,8 @@ def _motion():
 
 
 def test_velocity_profile_plot(tmp_path, monkeypatch):
-    from motionkit.plots import velocity_profile_plot
-    from motionkit.segment import SegmentConfig
+    from motionkit.data.segment import SegmentConfig
+    from motionkit.views.plots import velocity_profile_plot
 
     seen = _labels_of_last_figure(monkeypatch)
     p = velocity_profile_plot(_motion(), SegmentConfig(), tmp_path / "profile.png")
@@ -57,9 +57,9 @@ def test_velocity_profile_plot(tmp_path, monkeypatch):
 
 def test_amp_feature_plot_and_cli(tmp_path, monkeypatch, capsys):
     from motionkit.cli import main
-    from motionkit.dataset import build_dataset, input_entry
-    from motionkit.formats import write_motion
-    from motionkit.segment import SegmentConfig
+    from motionkit.data.dataset import build_dataset, input_entry
+    from motionkit.data.formats import write_motion
+    from motionkit.data.segment import SegmentConfig
 
     seen = _labels_of_last_figure(monkeypatch)
     e = input_entry(write_motion(_motion(), tmp_path / "m.npz"))
@@ -116,7 +116,7 @@ def test_comparison_cli_marks_the_papers_values(tmp_path, monkeypatch):
 
 
 def test_a_style_has_one_colour_in_every_plot():
-    from motionkit.plots import STYLE_COLOURS, style_colour
+    from motionkit.views.plots import STYLE_COLOURS, style_colour
 
     assert style_colour("fast") == STYLE_COLOURS[2] and style_colour("turn_left") == style_colour("left")
     assert style_colour("limp") == style_colour("limp") and style_colour("limp") in STYLE_COLOURS

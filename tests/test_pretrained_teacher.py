@@ -44,7 +44,7 @@ def test_committed_teacher_tracks_and_survives(teacher):
 def test_committed_teacher_walks_at_a_fixed_command(teacher, vx):
     """At a fixed command it walks that way (signed speed in the heading frame, not the net distance) without falling."""
     from gad.showcase import mean_forward_speed
-    from motionkit.robot_motion import RobotMotion
+    from motionkit.robot.motion import RobotMotion
 
     r, rec = evaluate_policy(teacher, episodes=4, seed=3, max_steps=250, record_env=0, fixed_command=(vx, 0.0, 0.0))
     assert r.survival == 250

@@ -8,16 +8,16 @@ import mujoco
 import numpy as np
 import pytest
 
+from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
 from motionkit.errors import MotionFormatError, RetargetError
-from motionkit.formats import read_motion, read_unitree_csv, write_motion
-from motionkit.ingest import load_bvh
-from motionkit.mapping import CANONICAL_JOINTS, SkeletonMapping
-from motionkit.motion import Motion
 from motionkit.retarget import preset_for, retarget
 from motionkit.retarget.contacts import clean_mask, lock_weights, runs
 from motionkit.retarget.quality import evaluate
-from motionkit.robot import load_h1
-from motionkit.synthetic import GaitConfig, write_gait_bvh
+from motionkit.robot.h1 import load_h1
+from motionkit.source.ingest import load_bvh
+from motionkit.source.mapping import CANONICAL_JOINTS, SkeletonMapping
+from motionkit.source.motion import Motion
+from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
 # canonical joint <- (H1 body or site, offset in its frame)
 ROBOT_POINTS = {

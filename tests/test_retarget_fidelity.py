@@ -8,10 +8,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from motionkit.ingest import load_bvh
 from motionkit.retarget import preset_for, retarget
 from motionkit.retarget.quality import evaluate, human_foot_heights
-from motionkit.synthetic import GaitConfig, write_gait_bvh
+from motionkit.source.ingest import load_bvh
+from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from motionkit.errors import RobotModelError
-from motionkit.robot import H1_JOINTS, H1_SITES, load_h1, resolve_h1_mjcf
-from motionkit.urdf import cached_urdf_path
+from motionkit.robot.h1 import H1_JOINTS, H1_SITES, load_h1, resolve_h1_mjcf
+from motionkit.robot.urdf import cached_urdf_path
 
 
 def test_h1_facts():

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from motionkit.dataset import build_dataset, load_dataset, plan_dataset
+from motionkit.data.dataset import build_dataset, load_dataset, plan_dataset
+from motionkit.data.features import AMP_DIM, layout_slices, motion_features, resample, transitions
+from motionkit.data.formats import write_motion
+from motionkit.data.segment import SegmentConfig, segment_motion, velocity_profile
 from motionkit.errors import DatasetError, MotionFormatError
-from motionkit.features import AMP_DIM, layout_slices, motion_features, resample, transitions
-from motionkit.formats import write_motion
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import quat_mul, yaw_quat
-from motionkit.segment import SegmentConfig, segment_motion, velocity_profile
 
 FPS = 30.0
 
@@ -117,7 +117,7 @@ def _inputs(tmp_path):
     for name, v in (("slow.npz", 0.6), ("medium.npz", 1.5), ("fast.npz", 3.0), ("back.npz", -0.7)):
         m = straight_motion(lambda t, v=v: np.full_like(t, v), 5.0)
         p = write_motion(m, tmp_path / "in" / name)
-        from motionkit.dataset import input_entry
+        from motionkit.data.dataset import input_entry
 
         out.append(input_entry(p))
     return out
@@ -206,7 +206,7 @@ def _take_with(event: str, seconds: float = 9.0, fps: float = 30.0):
     """A 1.5 m/s walk (alternating contacts, 0.1 s double support) with a jump or a fall at 4-5 s."""
     import numpy as np
 
-    from motionkit.robot_motion import RobotMotion
+    from motionkit.robot.motion import RobotMotion
     from motionkit.rotations import quat_mul, yaw_quat
 
     n = int(seconds * fps)
@@ -234,9 +234,9 @@ def _take_with(event: str, seconds: float = 9.0, fps: float = 30.0):
 def test_non_locomotion_is_kept_out_of_the_style_clips_and_recorded(event, tmp_path):
     import dataclasses
 
-    from motionkit.dataset import build_dataset, input_entry
-    from motionkit.formats import write_motion
-    from motionkit.segment import SegmentConfig, non_locomotion, segment_motion
+    from motionkit.data.dataset import build_dataset, input_entry
+    from motionkit.data.formats import write_motion
+    from motionkit.data.segment import SegmentConfig, non_locomotion, segment_motion
 
     m = _take_with(event)
     cfg = SegmentConfig(min_duration_s=1.0)

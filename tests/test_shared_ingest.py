@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motionkit.ingest import load_bvh
-from motionkit.measure import bone_lengths, human_height, is_tpose
+from motionkit.source.ingest import load_bvh
+from motionkit.source.measure import bone_lengths, human_height, is_tpose
 
 
 def test_every_shared_bvh_parses(shared):

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from motionkit.formats import read_motion, read_unitree_csv, write_motion
+from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
 
 
 def _retarget_to(args: tuple[str, str]) -> str:
-    from motionkit.ingest import load_bvh
     from motionkit.retarget import retarget
+    from motionkit.source.ingest import load_bvh
 
     src, out = args
     write_motion(retarget(load_bvh(src)), out)
@@ -30,8 +30,8 @@ def retargeted(shared, tmp_path_factory) -> dict[str, Path]:
 
 
 def test_every_shared_file_meets_limit_and_penetration_targets(shared, retargeted):
-    from motionkit.ingest import load_bvh
     from motionkit.retarget.quality import evaluate
+    from motionkit.source.ingest import load_bvh
 
     assert len(retargeted) >= 19
     for f in sorted(shared.rglob("*.bvh")):
@@ -44,8 +44,8 @@ def test_every_shared_file_meets_limit_and_penetration_targets(shared, retargete
 @pytest.mark.parametrize("take", ["walk4_subject1", "dance1_subject1"])
 def test_quality_against_unitree(shared, retargeted, take):
     """Issue 12's targets with Unitree's own retarget of the same frames as the peer, same evaluator."""
-    from motionkit.ingest import load_bvh
     from motionkit.retarget.quality import evaluate
+    from motionkit.source.ingest import load_bvh
 
     src = load_bvh(shared / "lafan1" / f"{take}.bvh")
     ours = read_motion(retargeted[take])
@@ -65,8 +65,8 @@ def test_quality_against_unitree(shared, retargeted, take):
 
 
 def test_walks_segment_into_all_four_styles(retargeted, tmp_path):
-    from motionkit.dataset import build_dataset, input_entry
-    from motionkit.segment import SegmentConfig
+    from motionkit.data.dataset import build_dataset, input_entry
+    from motionkit.data.segment import SegmentConfig
 
     inputs = [input_entry(retargeted[n]) for n in ("walk3_subject4_walk", "walk1_subject1_walk", "run2_subject4_run")]
     res = build_dataset(inputs, SegmentConfig(), root=tmp_path)

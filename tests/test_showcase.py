@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gad.showcase import mean_forward_speed
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import yaw_quat
 
 

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from gad.discriminator import DiscConfig, Discriminator, lsq_loss, style_reward
-from motionkit.features import AMP_DIM
+from motionkit.data.features import AMP_DIM
 
 
 def test_lsq_loss_and_reward_by_hand():

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gad.style_gap import feature_gaps, feature_names, main, separability
-from motionkit.features import AMP_DIM, layout_slices
+from motionkit.data.features import AMP_DIM, layout_slices
 
 
 def _states(seed: int, n: int = 4000) -> np.ndarray:

@@ -16,8 +16,8 @@ from gad.env.gait import swing_signal
 from gad.env.reference_init import ReferenceStates, state_from_amp
 from gad.posture import UPPER_BODY, StylePosture, joint_indices, swing_amplitudes
 from gad.styles import StyleTable
-from motionkit.features import AMP_DIM, layout_slices
-from motionkit.robot import NUM_JOINTS
+from motionkit.data.features import AMP_DIM, layout_slices
+from motionkit.robot.h1 import NUM_JOINTS
 
 TABLE = StyleTable(
     ("slow", "fast"), "vx", {"slow": {"vx": (0.3, 1.0), "vy": (-0.2, 0.2), "wz": (-0.5, 0.5)}, "fast": {"vx": (2.0, 3.0), "vy": (-0.2, 0.2), "wz": (-0.5, 0.5)}}

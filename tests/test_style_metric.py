@@ -15,8 +15,8 @@ from gad.style_metric import (
     score_style,
     standardiser,
 )
-from motionkit.features import AMP_DIM, layout_slices
-from motionkit.robot import H1_JOINTS
+from motionkit.data.features import AMP_DIM, layout_slices
+from motionkit.robot.h1 import H1_JOINTS
 
 
 def test_identical_gaussians_are_at_distance_zero():

@@ -204,11 +204,11 @@ def test_user_errors_are_one_line_and_exit_2(args, needle, tmp_path):
     if "TEACHER" in args:
         train_teacher(smoke_config(str(tmp_path / "t"), envs=4, iterations=1))
     if "DATASET" in args:
-        from motionkit.dataset import build_dataset, input_entry
-        from motionkit.formats import write_motion
-        from motionkit.robot_motion import RobotMotion
+        from motionkit.data.dataset import build_dataset, input_entry
+        from motionkit.data.formats import write_motion
+        from motionkit.data.segment import SegmentConfig
+        from motionkit.robot.motion import RobotMotion
         from motionkit.rotations import yaw_quat
-        from motionkit.segment import SegmentConfig
 
         t = np.arange(120) / 30.0
         pos = np.stack([0.6 * t, 0 * t, 1 + 0 * t], -1)
@@ -229,11 +229,11 @@ def test_user_errors_are_one_line_and_exit_2(args, needle, tmp_path):
 def test_default_dataset_is_the_only_local_one(tmp_path, monkeypatch):
     from gad.errors import GadError
     from gad.train import default_dataset
-    from motionkit.dataset import build_dataset, input_entry
-    from motionkit.formats import write_motion
-    from motionkit.robot_motion import RobotMotion
+    from motionkit.data.dataset import build_dataset, input_entry
+    from motionkit.data.formats import write_motion
+    from motionkit.data.segment import SegmentConfig
+    from motionkit.robot.motion import RobotMotion
     from motionkit.rotations import yaw_quat
-    from motionkit.segment import SegmentConfig
 
     monkeypatch.chdir(tmp_path)
     with pytest.raises(GadError, match="no dataset under"):
@@ -260,7 +260,7 @@ def test_reference_gait_strides_with_the_command():
     """At vx = 0 the reference steps in place (humanoid-gym); forward, each stance hip sweeps front -> back
     (backward: the reverse), the ankle keeps the foot level, and the reference is continuous in phase."""
     from gad.env.gait import stance_and_reference
-    from motionkit.robot import H1_NOMINAL_POSE, joint_ids, per_joint
+    from motionkit.robot.h1 import H1_NOMINAL_POSE, joint_ids, per_joint
 
     q0 = np.array(per_joint(H1_NOMINAL_POSE, default=0.0))
     hip, knee, ankle = joint_ids("left_hip_pitch", "left_knee", "left_ankle")

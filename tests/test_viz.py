@@ -13,9 +13,9 @@ rr = pytest.importorskip("rerun")
 
 
 def _motions(tmp_path):
-    from motionkit.ingest import load_bvh
     from motionkit.retarget import preset_for, retarget
-    from motionkit.synthetic import GaitConfig, write_gait_bvh
+    from motionkit.source.ingest import load_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
     src = load_bvh(write_gait_bvh(tmp_path / "g.bvh", GaitConfig(duration=2.0)))
     r = retarget(src, dataclasses.replace(preset_for("lafan1"), skip_tpose=False))
@@ -36,7 +36,7 @@ def _chunks(path):
 
 
 def test_recording_round_trip(tmp_path):
-    from motionkit.viz import _robot_geoms, record
+    from motionkit.views.viz import _robot_geoms, record
 
     src, r = _motions(tmp_path)
     res = record(tmp_path / "clip.rrd", source=src, retargeted=r, rollout=r)
@@ -59,7 +59,7 @@ def test_recording_round_trip(tmp_path):
     assert rows["/source/skeleton/joints"] == src.num_frames
     assert rows["/retargeted/pelvis"] == r.num_frames
     # a sample transform equals the clip's FK
-    from motionkit.robot import load_h1
+    from motionkit.robot.h1 import load_h1
 
     h1 = load_h1()
     g, *_ = _robot_geoms(h1)[3]
@@ -80,7 +80,7 @@ def test_recording_round_trip(tmp_path):
 
 def test_subset_and_missing_input(tmp_path):
     from motionkit.errors import MotionkitError
-    from motionkit.viz import record
+    from motionkit.views.viz import record
 
     src, r = _motions(tmp_path)
     assert record(tmp_path / "s.rrd", source=src)["views"] == ["source"]
@@ -90,7 +90,7 @@ def test_subset_and_missing_input(tmp_path):
 
 @pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
 def test_png_render_differs_between_frames(tmp_path):
-    from motionkit.render import png_bytes, render_frames
+    from motionkit.views.render import png_bytes, render_frames
 
     _, r = _motions(tmp_path)
     a, b = render_frames(r, [0, r.num_frames - 1], width=96, height=120)
@@ -119,8 +119,8 @@ def test_view_render_synth_urdf_commands(tmp_path, capsys):
 
 
 def _rrd_of_a_motion(tmp_path):
-    from motionkit.formats import write_motion
-    from motionkit.robot_motion import RobotMotion
+    from motionkit.data.formats import write_motion
+    from motionkit.robot.motion import RobotMotion
     from motionkit.rotations import yaw_quat
 
     n = 20

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gad.env.model import SensorLayout
-from motionkit.robot import FOOT_BODIES, foot_geoms
+from motionkit.robot.h1 import FOOT_BODIES, foot_geoms
 
 Array = NDArray[np.float64]
 BACKENDS = ("cpu", "mjx")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gad.env.commands import LOCO_COMMANDS, CommandCurriculum, CommandRanges
-from motionkit.robot import H1_KD, H1_KP, H1_NOMINAL_POSE, per_joint
+from motionkit.robot.h1 import H1_KD, H1_KP, H1_NOMINAL_POSE, per_joint
 
 EVAL_TRACKING_SIGMA = 0.1
 """The paper's reading of the tracking terms (the "(+-0.1)" of Tables distill and comparison):

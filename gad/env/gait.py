@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.robot import joint_ids
+from motionkit.robot.h1 import joint_ids
 
 Array = NDArray[np.float64]
 

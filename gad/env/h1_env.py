@@ -5,7 +5,7 @@ actuators do the PD at the physics rate, with torque limits), one multi-threaded
 rollout call advances every env by ``decimation`` physics steps, then
 observations, rewards and resets are computed with numpy over the batch.
 Positions and velocities after the step (base, soles) come from the state and
-:mod:`motionkit.kinematics`; contact and actuator forces from the sensors of the
+:mod:`motionkit.robot.kinematics`; contact and actuator forces from the sensors of the
 last physics step. Torch tensors come out of :meth:`H1Env.step` as a :class:`StepResult`.
 """
 
@@ -30,9 +30,9 @@ from gad.env.model import model_variants
 from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, StepResult
 from gad.env.reference_init import ReferenceStates, state_from_amp
 from gad.env.rewards import StepData, compute_rewards
-from motionkit.features import amp_features_from_state
-from motionkit.kinematics import KinematicTree
-from motionkit.robot import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
+from motionkit.data.features import amp_features_from_state
+from motionkit.robot.h1 import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
+from motionkit.robot.kinematics import KinematicTree
 from motionkit.rotations import quat_rotate, yaw_quat
 
 Array = NDArray[np.float64]

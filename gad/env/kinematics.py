@@ -13,8 +13,8 @@ from numpy.typing import NDArray
 
 from gad.env.model import SensorLayout
 from gad.env.records import Kinematics
-from motionkit.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
-from motionkit.robot import FootGeometry
+from motionkit.robot.h1 import FootGeometry
+from motionkit.robot.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
 from motionkit.rotations import matrix_from_quat, quat_rotate, quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
 
 Array = NDArray[np.float64]

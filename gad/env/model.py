@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from gad.env.config import EnvConfig
-from motionkit.robot import FOOT_BODIES, H1_JOINTS, NUM_JOINTS, SOLE_SITES, h1_spec, load_h1
+from motionkit.robot.h1 import FOOT_BODIES, H1_JOINTS, NUM_JOINTS, SOLE_SITES, h1_spec, load_h1
 
 
 @dataclass(frozen=True)

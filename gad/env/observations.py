@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from motionkit.robot import NUM_JOINTS
+from motionkit.robot.h1 import NUM_JOINTS
 
 Array = NDArray[np.float64]
 

@@ -3,7 +3,7 @@
 A share of the episodes a student env resets starts in a random frame of the commanded style's clips
 (joint positions and velocities, root height, roll, pitch, root velocity; the heading random), so the
 policy visits the states where a dataset discriminator pays (DeepMimic, AMP). Frames are AMP states
-(:data:`motionkit.features.AMP_LAYOUT`).
+(:data:`motionkit.data.features.AMP_LAYOUT`).
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.features import AMP_DIM, layout_slices
-from motionkit.robot import NUM_JOINTS
+from motionkit.data.features import AMP_DIM, layout_slices
+from motionkit.robot.h1 import NUM_JOINTS
 from motionkit.rotations import euler_to_matrix, quat_from_matrix, quat_rotate
 
 if TYPE_CHECKING:  # gad.styles builds on the env's command ranges: a type only here

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gad.env.config import RewardConfig
-from motionkit.robot import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids
+from motionkit.robot.h1 import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids
 
 Array = NDArray[np.float64]
 

@@ -17,8 +17,8 @@ def _ranges(ranges: dict[str, tuple[float, float]]) -> str:
 def cmd_segment(a: argparse.Namespace) -> int:
     import dataclasses
 
-    from motionkit.dataset import build_dataset, read_inputs
-    from motionkit.segment import BY_ALIASES, SegmentConfig, load_segment_config
+    from motionkit.data.dataset import build_dataset, read_inputs
+    from motionkit.data.segment import BY_ALIASES, SegmentConfig, load_segment_config
 
     cfg = load_segment_config(a.config) if a.config else SegmentConfig()
     by = BY_ALIASES.get(a.by)
@@ -55,7 +55,8 @@ def cmd_segment(a: argparse.Namespace) -> int:
 
 
 def cmd_dataset(a: argparse.Namespace) -> int:
-    from motionkit.dataset import dataset_root, list_datasets, load_dataset
+    from motionkit.data.catalog import dataset_root, list_datasets
+    from motionkit.data.dataset import load_dataset
 
     if a.action == "list":
         rows, broken = list_datasets(a.root)

@@ -7,11 +7,11 @@ from pathlib import Path
 
 from motionkit.cli._common import ROOT_HELP
 from motionkit.errors import MotionkitError
-from motionkit.synthetic import GAIT_STYLES
+from motionkit.source.synthetic import GAIT_STYLES
 
 
 def cmd_view(a: argparse.Namespace) -> int:
-    from motionkit import viz
+    from motionkit.views import viz
 
     if len(a.inputs) == 1 and a.inputs[0].endswith(".rrd") and not a.out:
         return viz.open_viewer(a.inputs[0])
@@ -20,7 +20,7 @@ def cmd_view(a: argparse.Namespace) -> int:
     print(f"wrote {Path(out).resolve()} ({res['frames']} frames, {res['seconds']:.2f} s)")
     print(viz.open_hint(out))
     if a.png:
-        from motionkit import render
+        from motionkit.views import render
 
         paths = render.render_files(a.inputs, a.png, frames=a.frames)
         print("rendered " + ", ".join(map(str, paths)))
@@ -28,7 +28,7 @@ def cmd_view(a: argparse.Namespace) -> int:
 
 
 def cmd_render(a: argparse.Namespace) -> int:
-    from motionkit import render
+    from motionkit.views import render
 
     paths = render.render_files(a.inputs, a.out, frames=a.frames)
     print("rendered " + ", ".join(map(str, paths)))
@@ -36,13 +36,13 @@ def cmd_render(a: argparse.Namespace) -> int:
 
 
 def cmd_plot(a: argparse.Namespace) -> int:
-    from motionkit import plots
+    from motionkit.views import plots
 
     if a.what == "profile":
         import dataclasses
 
-        from motionkit.formats import read_motion
-        from motionkit.segment import BY_ALIASES, SegmentConfig, load_segment_config
+        from motionkit.data.formats import read_motion
+        from motionkit.data.segment import BY_ALIASES, SegmentConfig, load_segment_config
 
         cfg = load_segment_config(a.config) if a.config else SegmentConfig()
         if a.by not in BY_ALIASES:
@@ -50,7 +50,7 @@ def cmd_plot(a: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, by=BY_ALIASES[a.by])
         path = plots.velocity_profile_plot(read_motion(a.input, allow_pickle=a.allow_pickle), cfg, a.out, Path(a.input).name)
     else:
-        from motionkit.dataset import load_dataset
+        from motionkit.data.dataset import load_dataset
 
         ds = load_dataset(a.input, a.root)
         path = plots.amp_feature_plot(ds.amp, ds.styles, a.out)
@@ -59,7 +59,7 @@ def cmd_plot(a: argparse.Namespace) -> int:
 
 
 def cmd_synth(a: argparse.Namespace) -> int:
-    from motionkit.synthetic import GaitConfig, write_gait_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
     p = write_gait_bvh(a.out, GaitConfig(speed=a.speed, duration=a.duration, yaw_rate=a.yaw_rate, style=a.style))
     print(f"wrote {p}")
@@ -67,7 +67,7 @@ def cmd_synth(a: argparse.Namespace) -> int:
 
 
 def cmd_urdf(a: argparse.Namespace) -> int:
-    from motionkit.urdf import write_urdf
+    from motionkit.robot.urdf import write_urdf
 
     print(f"wrote {write_urdf(a.out, a.mjcf)}")
     return 0

@@ -29,9 +29,9 @@ def _mapping_summary(m) -> str:
 def cmd_info(a: argparse.Namespace) -> int:
     import numpy as np
 
-    from motionkit.ingest import load_bvh
-    from motionkit.measure import human_height, is_tpose
     from motionkit.rotations import quat_rotate_inv, yaw_quat
+    from motionkit.source.ingest import load_bvh
+    from motionkit.source.measure import human_height, is_tpose
 
     m = load_bvh(a.file, mapping=a.mapping)
     info: dict = {
@@ -84,8 +84,8 @@ def _plain(v) -> str:
 
 
 def cmd_mapping(a: argparse.Namespace) -> int:
-    from motionkit.automap import infer_mapping, mapping_toml
-    from motionkit.bvh import read_bvh
+    from motionkit.source.automap import infer_mapping, mapping_toml
+    from motionkit.source.bvh import read_bvh
 
     inf = infer_mapping(read_bvh(a.file), name=a.name or Path(a.file).stem)
     print(mapping_toml(inf.mapping, (f"inferred by motionkit from {a.file}; review before use", *inf.notes)), end="")
@@ -93,7 +93,7 @@ def cmd_mapping(a: argparse.Namespace) -> int:
 
 
 def cmd_retarget(a: argparse.Namespace) -> int:
-    from motionkit.batch import RetargetOptions, parse_shard, run_batch
+    from motionkit.retarget.batch import RetargetOptions, parse_shard, run_batch
 
     workers = positive("--workers", a.workers)
     shard = parse_shard(a.shard)
@@ -104,7 +104,7 @@ def cmd_retarget(a: argparse.Namespace) -> int:
         raise MotionkitError(f"no BVH files in {' '.join(a.src)}" + (f" for shard {a.shard}" if shard else ""))
     opts = RetargetOptions(a.format, a.backend, a.mapping, a.scale, a.config, tuple(a.set or ()), a.allow_pickle)
     if a.config or a.set:
-        from motionkit.batch import resolve_config
+        from motionkit.retarget.batch import resolve_config
 
         resolve_config(None, opts)  # a bad key fails now, with the list of valid ones, not once per file
     executor = a.executor or ("process" if workers > 1 else "local")
@@ -130,8 +130,8 @@ def cmd_retarget(a: argparse.Namespace) -> int:
 
 
 def cmd_config(a: argparse.Namespace) -> int:
-    from motionkit.batch import RetargetOptions, resolve_config
     from motionkit.config_io import to_toml
+    from motionkit.retarget.batch import RetargetOptions, resolve_config
 
     cfg = resolve_config(a.preset, RetargetOptions(backend=a.backend, config_file=a.config, overrides=tuple(a.set or ())))
     print(f"# RetargetConfig (preset {a.preset})\n" + to_toml(cfg), end="")
@@ -160,9 +160,9 @@ def checked_source(meta: dict, given: str | None, any_source: bool = False) -> s
 
 
 def cmd_evaluate(a: argparse.Namespace) -> int:
-    from motionkit.formats import read_motion
-    from motionkit.ingest import load_bvh
+    from motionkit.data.formats import read_motion
     from motionkit.retarget.quality import evaluate
+    from motionkit.source.ingest import load_bvh
 
     motion = read_motion(a.motion, fps=a.fps)
     src = checked_source(motion.meta, a.source, a.any_source)

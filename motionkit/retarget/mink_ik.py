@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.retarget.config import RetargetConfig
-from motionkit.robot import H1Model, default_qpos
+from motionkit.robot.h1 import H1Model, default_qpos
 
 Array = NDArray[np.float64]
 

@@ -13,16 +13,16 @@ from scipy.ndimage import gaussian_filter1d
 
 from motionkit.errors import RetargetError
 from motionkit.io_utils import sha256_file
-from motionkit.kinematics import KinematicTree, forward_kinematics, site_positions
-from motionkit.measure import is_tpose
-from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig, preset_for
 from motionkit.retarget.mink_ik import MinkSolver
 from motionkit.retarget.placo_ik import PlacoSolver
 from motionkit.retarget.targets import Targets, build_targets, neutral_correction, source_frames
-from motionkit.robot import FootGeometry, H1Model, h1_tree, load_h1
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.h1 import FootGeometry, H1Model, h1_tree, load_h1
+from motionkit.robot.kinematics import KinematicTree, forward_kinematics, site_positions
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import make_continuous
+from motionkit.source.measure import is_tpose
+from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]
 

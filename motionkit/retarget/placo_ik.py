@@ -10,9 +10,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.retarget.config import RetargetConfig
-from motionkit.robot import H1Model, default_qpos
+from motionkit.robot.h1 import H1Model, default_qpos
+from motionkit.robot.urdf import cached_urdf_path
 from motionkit.rotations import matrix_from_quat, quat_from_matrix
-from motionkit.urdf import cached_urdf_path
 
 Array = NDArray[np.float64]
 

@@ -33,15 +33,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.kinematics import forward_kinematics
-from motionkit.measure import is_tpose
-from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig, preset_for
 from motionkit.retarget.contacts import clean_mask, floor_level
 from motionkit.retarget.targets import build_targets
-from motionkit.robot import FOOT_BODIES, FootGeometry, H1Model, h1_tree, load_h1
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.h1 import FOOT_BODIES, FootGeometry, H1Model, h1_tree, load_h1
+from motionkit.robot.kinematics import forward_kinematics
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import quat_rotate_inv, yaw_quat
+from motionkit.source.measure import is_tpose
+from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]
 
@@ -81,7 +81,7 @@ class RobotKinematics:
 
 
 def robot_kinematics(motion: RobotMotion, h1: H1Model | None = None) -> RobotKinematics:
-    """One batched FK over the clip (:mod:`motionkit.kinematics`)."""
+    """One batched FK over the clip (:mod:`motionkit.robot.kinematics`)."""
     h1 = h1 or load_h1()
     tree = h1_tree()
     qpos = motion.qpos()

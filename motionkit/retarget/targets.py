@@ -1,6 +1,6 @@
 """Scaled keypoint and orientation targets for the robot, from a source motion.
 
-Pure functions over arrays: a :class:`~motionkit.motion.Motion` in, a
+Pure functions over arrays: a :class:`~motionkit.source.motion.Motion` in, a
 :class:`Targets` record out (T frames, K targets of the config).
 """
 
@@ -12,12 +12,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import RetargetError
-from motionkit.measure import human_height
-from motionkit.motion import Motion
 from motionkit.retarget.config import RetargetConfig
 from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet
-from motionkit.robot import FOOT_SOLE_DEPTH, H1Model, arm_geometry
+from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1Model, arm_geometry
 from motionkit.rotations import frame_from_y_z, quat_conj, quat_from_axis_angle, quat_mul, quat_rotate, yaw_of, yaw_quat
+from motionkit.source.measure import human_height
+from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]
 

@@ -16,15 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
+from motionkit.data.formats import read_motion
+from motionkit.data.segment import velocity_profile
 from motionkit.errors import MotionkitError
-from motionkit.formats import read_motion
-from motionkit.ingest import load_bvh
-from motionkit.kinematics import forward_kinematics, geom_poses
-from motionkit.motion import Motion
-from motionkit.robot import h1_tree, load_h1
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.h1 import h1_tree, load_h1
+from motionkit.robot.kinematics import forward_kinematics, geom_poses
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import wxyz_to_xyzw
-from motionkit.segment import velocity_profile
+from motionkit.source.ingest import load_bvh
+from motionkit.source.motion import Motion
 
 VIEWS = ("source", "retargeted", "policy")
 BACKGROUND = (58, 60, 68)

@@ -2,7 +2,7 @@
 
 A :class:`SkeletonMapping` names, for each canonical joint, the source joint whose position is
 that joint, with the file's unit scale and up axis. Mappings come shipped (``motionkit/mappings``),
-from a user TOML file, or inferred from names and topology (:mod:`motionkit.automap`).
+from a user TOML file, or inferred from names and topology (:mod:`motionkit.source.automap`).
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from motionkit.bvh import UP_AXES
 from motionkit.errors import SkeletonMappingError
+from motionkit.source.bvh import UP_AXES
 
 CANONICAL_JOINTS: tuple[str, ...] = (
     "pelvis",

@@ -6,8 +6,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import SkeletonMappingError
-from motionkit.mapping import CANONICAL_JOINTS
-from motionkit.motion import Motion
+from motionkit.source.mapping import CANONICAL_JOINTS
+from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]
 

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from motionkit.data.features import resample
 from motionkit.errors import MotionFormatError
-from motionkit.features import resample
 from motionkit.io_utils import atomic_write_bytes, atomic_write_text, npz_bytes
-from motionkit.kinematics import body_velocities, forward_kinematics
-from motionkit.robot import H1_JOINTS, h1_tree
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.h1 import H1_JOINTS, h1_tree
+from motionkit.robot.kinematics import body_velocities, forward_kinematics
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import angular_velocity_w, quat_rotate_inv, wxyz_to_xyzw, xyzw_to_wxyz
 
 FORMATS = ("npz", "unitree-csv", "gmr-pkl", "mjlab-npz")

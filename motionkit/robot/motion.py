@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import MotionFormatError
-from motionkit.robot import H1_JOINTS
+from motionkit.robot.h1 import H1_JOINTS
 
 Array = NDArray[np.float64]
 

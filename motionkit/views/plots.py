@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.features import layout_slices
+from motionkit.data.features import layout_slices
+from motionkit.data.segment import CHANNELS, SegmentConfig, segment_motion, velocity_profile
 from motionkit.io_utils import atomic_write_bytes
-from motionkit.robot_motion import RobotMotion
-from motionkit.segment import CHANNELS, SegmentConfig, segment_motion, velocity_profile
+from motionkit.robot.motion import RobotMotion
 
 STYLE_COLOURS = ("#4C72B0", "#55A868", "#C44E52", "#8172B2", "#CCB974", "#64B5CD")
 KNOWN_STYLES = ("slow", "medium", "fast", "back", "left", "right")

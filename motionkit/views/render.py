@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
+from motionkit.data.formats import read_motion
 from motionkit.errors import MotionkitError
-from motionkit.formats import read_motion
 from motionkit.io_utils import atomic_write, atomic_write_bytes
-from motionkit.robot import h1_spec
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.h1 import h1_spec
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import yaw_of
 
 

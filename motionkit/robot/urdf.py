@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from motionkit.io_utils import atomic_write_text, sha256_bytes
-from motionkit.robot import H1_JOINTS, H1_SITES, H1Model, load_h1, resolve_h1_mjcf
+from motionkit.robot.h1 import H1_JOINTS, H1_SITES, H1Model, load_h1, resolve_h1_mjcf
 
 MESH_GEOM = 7
 """mjGEOM_MESH."""

@@ -1,6 +1,6 @@
 """Segment retargeted motion by velocity profile into style clips (paper Table vel_motion).
 
-Pure functions: a :class:`~motionkit.robot_motion.RobotMotion` and a
+Pure functions: a :class:`~motionkit.robot.motion.RobotMotion` and a
 :class:`SegmentConfig` in, a list of :class:`Segment` records out.
 """
 
@@ -17,7 +17,7 @@ from scipy.ndimage import uniform_filter1d
 
 from motionkit.errors import DatasetError
 from motionkit.retarget.contacts import runs
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
 
 Array = NDArray[np.float64]

@@ -65,7 +65,7 @@ class DatasetInfo:
     channel: str  # the velocity channel the styles are binned on (vx, vy or wz)
     styles: dict[str, StyleInfo]
     files: dict[str, str]  # relative path -> sha256
-    config: dict = field(default_factory=dict)  # the segment config as JSON values (motionkit.segment.SegmentConfig)
+    config: dict = field(default_factory=dict)  # the segment config as JSON values (motionkit.data.segment.SegmentConfig)
     config_sha256: str = ""
     inputs: tuple[InputInfo, ...] = ()
     overlaps: tuple[tuple[str, str], ...] = ()  # style pairs whose measured ranges overlap

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.robot import NUM_JOINTS
-from motionkit.robot_motion import RobotMotion
+from motionkit.robot.h1 import NUM_JOINTS
+from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import angular_velocity_w, make_continuous, quat_rotate_inv, roll_pitch_of, slerp
 
 Array = NDArray[np.float64]

@@ -20,12 +20,12 @@ from pathlib import Path
 
 from motionkit import __version__
 from motionkit.config_io import apply_overrides, load_config_file
+from motionkit.data.formats import SUFFIX, write_motion
 from motionkit.errors import MotionkitError
-from motionkit.formats import SUFFIX, write_motion
-from motionkit.ingest import load_bvh
 from motionkit.io_utils import atomic_write_text, sha256_file
 from motionkit.parallel import parallel_map
 from motionkit.retarget import PRESETS, preset_for, retarget
+from motionkit.source.ingest import load_bvh
 
 STAMP_DIR = ".motionkit"
 

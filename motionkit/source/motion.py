@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import SkeletonMappingError
-from motionkit.mapping import SkeletonMapping
+from motionkit.source.mapping import SkeletonMapping
 
 Array = NDArray[np.float64]
 

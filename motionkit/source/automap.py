@@ -23,11 +23,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.bvh import BvhData
 from motionkit.errors import SkeletonMappingError
-from motionkit.fk import pose_bvh
-from motionkit.joint_names import NUB, kind_score, normalise
-from motionkit.mapping import CANONICAL_JOINTS, SkeletonMapping
+from motionkit.source.bvh import BvhData
+from motionkit.source.fk import pose_bvh
+from motionkit.source.joint_names import NUB, kind_score, normalise
+from motionkit.source.mapping import CANONICAL_JOINTS, SkeletonMapping
 
 Array = NDArray[np.float64]
 

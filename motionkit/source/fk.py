@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.bvh import POSITION_CHANNELS, ROTATION_CHANNELS, UP_AXES, BvhData
 from motionkit.rotations import quat_from_matrix
+from motionkit.source.bvh import POSITION_CHANNELS, ROTATION_CHANNELS, UP_AXES, BvhData
 
 Array = NDArray[np.float64]
 

@@ -20,13 +20,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import RobotModelError
-from motionkit.kinematics import KinematicTree, forward_kinematics, site_positions
+from motionkit.robot.kinematics import KinematicTree, forward_kinematics, site_positions
 from motionkit.rotations import quat_rotate
 
 if TYPE_CHECKING:
     import mujoco
 
-    from motionkit.kinematics import KinematicTree
+    from motionkit.robot.kinematics import KinematicTree
 
 H1_JOINTS: tuple[str, ...] = (
     "left_hip_yaw",
@@ -252,7 +252,7 @@ def arm_geometry(path: str | None = None) -> ArmGeometry:
 
 @functools.lru_cache(maxsize=4)
 def h1_tree(path: str | None = None) -> KinematicTree:
-    """The H1's :class:`~motionkit.kinematics.KinematicTree` (cached), for :func:`motionkit.kinematics.forward_kinematics`."""
+    """The H1's :class:`~motionkit.robot.kinematics.KinematicTree` (cached), for :func:`motionkit.robot.kinematics.forward_kinematics`."""
 
     return KinematicTree.from_model(load_h1(path).model)
 

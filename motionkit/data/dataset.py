@@ -3,7 +3,7 @@
 A dataset is a folder ``<root>/<dataset_id>/`` holding ``clips/*.npz`` (one per
 clip, motionkit motion npz), ``amp.npz`` (per-style (s, s') buffers and
 normalisation statistics), ``summary.txt`` and ``manifest.json`` (its typed
-contract is :class:`motionkit.dataset_info.DatasetInfo`). The id is the SHA-256
+contract is :class:`motionkit.data.dataset_info.DatasetInfo`). The id is the SHA-256
 (first 16 hex digits) of the canonical manifest content without the id, which
 includes the hash of every file, input and the resolved config: same inputs (in
 any order) and config, same bytes and id. A build writes into a temporary folder
@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -23,15 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from motionkit import __version__
-from motionkit.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo, InputInfo, StyleInfo, dataset_id_of
-from motionkit.errors import DatasetError, MotionkitError
-from motionkit.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT, TransitionBuffer, normalisation, transitions
-from motionkit.formats import motion_npz_bytes, read_motion
-from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file, umask
-from motionkit.parallel import parallel_map
-from motionkit.robot import H1_JOINTS
-from motionkit.robot_motion import RobotMotion
-from motionkit.segment import (
+from motionkit.data.catalog import dataset_root, read_manifest, resolve_dataset
+from motionkit.data.dataset_info import SCHEMA_VERSION, SUPPORTED_SCHEMAS, DatasetInfo, InputInfo, StyleInfo, dataset_id_of
+from motionkit.data.features import AMP_DIM, AMP_FEATURE_VERSION, AMP_LAYOUT, TransitionBuffer, normalisation, transitions
+from motionkit.data.formats import motion_npz_bytes, read_motion
+from motionkit.data.segment import (
     Segment,
     SegmentConfig,
     StyleSummary,
@@ -41,22 +36,11 @@ from motionkit.segment import (
     segment_motion,
     summarize,
 )
-
-DEFAULT_ROOT = Path("processed/datasets")
-"""Where datasets go when neither ``$MOTIONKIT_DATASETS`` nor ``$MOTIONKIT_HOME`` is set (relative to the working folder)."""
-
-
-def dataset_root(root: str | Path | None = None) -> Path:
-    """The datasets folder: ``root`` if given, else ``$MOTIONKIT_DATASETS``, else ``$MOTIONKIT_HOME/datasets``,
-    else :data:`DEFAULT_ROOT`."""
-    if root is not None:
-        return Path(root)
-    if os.environ.get("MOTIONKIT_DATASETS"):
-        return Path(os.environ["MOTIONKIT_DATASETS"])
-    if os.environ.get("MOTIONKIT_HOME"):
-        return Path(os.environ["MOTIONKIT_HOME"]) / "datasets"
-    return DEFAULT_ROOT
-
+from motionkit.errors import DatasetError, MotionkitError
+from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file, umask
+from motionkit.parallel import parallel_map
+from motionkit.robot.h1 import H1_JOINTS
+from motionkit.robot.motion import RobotMotion
 
 STYLE_ALIASES = {
     "slow_forward": "slow",
@@ -65,7 +49,6 @@ STYLE_ALIASES = {
     "move_backward": "back",
     "backward": "back",
 }
-ID_PATTERN = re.compile(r"^[0-9a-f]{16}$")
 
 Input = tuple[str, RobotMotion, str]
 """(name, motion, sha256 of the file) as :func:`input_entry` makes them."""
@@ -236,42 +219,11 @@ def build_dataset(
     did = plan.manifest["dataset_id"]
     final = Path(out) if out is not None else dataset_root(root) / did
     if final.exists():
-        if (final / "manifest.json").is_file() and _read_manifest(final).get("dataset_id") == did:
+        if (final / "manifest.json").is_file() and read_manifest(final).get("dataset_id") == did:
             return BuildResult(final, did, plan.manifest, plan.summary_text, False)
         raise DatasetError(f"{final} exists and is not dataset {did}; remove it or choose another --out")
     write_plan(plan, final)
     return BuildResult(final, did, plan.manifest, plan.summary_text, True)
-
-
-def _read_manifest(path: Path) -> dict:
-    try:
-        m = json.loads((path / "manifest.json").read_text())
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{path}: no readable manifest.json ({exc})") from None
-    if not isinstance(m, dict):
-        raise DatasetError(f"{path}: manifest.json is not a JSON object")
-    return m
-
-
-def resolve_dataset(ref: str | Path, root: str | Path | None = None) -> tuple[Path, str | None]:
-    """(folder, id asked for) from a folder path, or an exact id or unique id prefix under ``root``.
-
-    The id asked for is the folder name when the path's name is an id, else None (a custom ``--out``).
-    """
-    text = str(ref)
-    p = Path(ref)
-    if text and (p / "manifest.json").is_file():
-        return p, (p.name if ID_PATTERN.match(p.name) else None)
-    if not re.fullmatch(r"[0-9a-f]{1,16}", text):
-        raise DatasetError(f"no dataset {text!r}: not a folder with manifest.json, and not a dataset id (hex digits)")
-    r = dataset_root(root)
-    cands = [d for d in sorted(r.iterdir()) if d.name.startswith(text) and ID_PATTERN.match(d.name)] if r.is_dir() else []
-    cands = [d for d in cands if (d / "manifest.json").is_file()]
-    if len(cands) == 1:
-        return cands[0], text
-    if not cands:
-        raise DatasetError(f"no dataset {text!r} under {r}")
-    raise DatasetError(f"dataset id prefix {text!r} is ambiguous: {[c.name for c in cands]}")
 
 
 @dataclass(frozen=True)
@@ -322,7 +274,7 @@ class Dataset:
 def load_dataset(ref: str | Path, root: str | Path | None = None, verify: bool = True) -> Dataset:
     """Read and verify a dataset: schema known and valid, id as asked and matching the content, file hashes match."""
     path, asked = resolve_dataset(ref, root)
-    man = _read_manifest(path)
+    man = read_manifest(path)
     ver = man.get("schema_version")
     if ver not in SUPPORTED_SCHEMAS:
         raise DatasetError(
@@ -348,25 +300,6 @@ def load_dataset(ref: str | Path, root: str | Path | None = None, verify: bool =
     except Exception as exc:  # noqa: BLE001 - zip / format errors of a damaged file
         raise DatasetError(f"{path}: amp.npz is not readable ({type(exc).__name__}: {exc})") from None
     return Dataset(path, man, amp)
-
-
-def list_datasets(root: str | Path | None = None) -> tuple[list[dict], list[tuple[str, str]]]:
-    """(readable datasets, [(folder, problem)] of broken ones) under ``root`` (:func:`dataset_root`)."""
-    r = dataset_root(root)
-    out, broken = [], []
-    for d in sorted(r.iterdir()) if r.is_dir() else []:
-        if not d.is_dir() or d.name.startswith(".") or not (d / "manifest.json").exists():
-            continue
-        try:
-            info = DatasetInfo.from_manifest(_read_manifest(d), str(d / "manifest.json"))
-        except DatasetError as exc:
-            broken.append((str(d), str(exc)))
-            continue
-        n_inputs = len(_read_manifest(d).get("inputs", []))
-        out.append(
-            {"id": info.dataset_id, "path": str(d), "styles": {k: v.clips for k, v in info.styles.items()}, "inputs": n_inputs}
-        )
-    return out, broken
 
 
 def input_entry(path: str | Path, allow_pickle: bool = False) -> Input:

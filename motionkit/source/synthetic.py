@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.fk import euler_quats_soa, skeleton_transforms
 from motionkit.io_utils import atomic_write_text
+from motionkit.source.fk import euler_quats_soa, skeleton_transforms
 
 # (name, parent, offset in cm, Y-up rest pose = T-pose, forward +Z, left +X)
 LAFAN_LIKE: tuple[tuple[str, str | None, tuple[float, float, float]], ...] = (

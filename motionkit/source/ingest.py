@@ -1,4 +1,4 @@
-"""BVH content -> :class:`~motionkit.motion.Motion` (metres, Z-up, wxyz), and :func:`load_bvh`."""
+"""BVH content -> :class:`~motionkit.source.motion.Motion` (metres, Z-up, wxyz), and :func:`load_bvh`."""
 
 from __future__ import annotations
 
@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-from motionkit.automap import HUMAN_HEIGHT, fit_units, infer_mapping, infer_units, standing_height
-from motionkit.bvh import UP_AXES, BvhData, read_bvh
 from motionkit.errors import SkeletonMappingError
-from motionkit.fk import pose_bvh
-from motionkit.mapping import SkeletonMapping, detect_mapping, resolve_mapping
-from motionkit.motion import Motion
+from motionkit.source.automap import HUMAN_HEIGHT, fit_units, infer_mapping, infer_units, standing_height
+from motionkit.source.bvh import UP_AXES, BvhData, read_bvh
+from motionkit.source.fk import pose_bvh
+from motionkit.source.mapping import SkeletonMapping, detect_mapping, resolve_mapping
+from motionkit.source.motion import Motion
 
 
 def bvh_to_motion(data: BvhData, unit_scale: float, up_axis: str = "y") -> Motion:

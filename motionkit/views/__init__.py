@@ -1,0 +1,1 @@
+"""Looking at motions: Rerun recordings, MuJoCo-rendered filmstrips, plots."""
