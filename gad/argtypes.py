@@ -8,7 +8,6 @@ import sys
 from collections.abc import Callable
 from importlib import metadata
 
-import motionkit
 from gad.errors import GadError
 from motionkit.errors import MotionkitError
 
@@ -39,6 +38,8 @@ def version() -> str:
     try:
         return metadata.version("motionkit")
     except metadata.PackageNotFoundError:
+        import motionkit  # the source tree's version (importing the package is not needed otherwise)
+
         return motionkit.__version__
 
 

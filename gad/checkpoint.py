@@ -10,7 +10,6 @@ import pickle
 import zipfile
 from pathlib import Path
 
-import torch
 
 from gad.errors import CheckpointError
 
@@ -23,6 +22,8 @@ def load_checkpoint(path: str | Path) -> dict:
     if not zipfile.is_zipfile(p):
         raise CheckpointError(f"{p}: not a readable gad checkpoint (not a PyTorch zip archive)")
     try:
+        import torch  # heavy: only when a checkpoint is read (keeps the commands' --help fast)
+
         ck = torch.load(p, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError:
         raise CheckpointError(

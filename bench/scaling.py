@@ -1,0 +1,132 @@
+"""How cost grows with the work: the env over 64-1024 envs, a dataset build over 1k-100k frames, a batch
+retarget over 1 and 2 workers. Each size runs in its own process, so peak memory (max RSS) is its own.
+
+    python bench/scaling.py [--what env,dataset,batch] [--envs 64,256,1024] [--frames 1000,10000,100000]
+
+The dataset inputs are made here: an H1 motion that walks at the four style speeds in turn (50 Hz). The
+batch inputs are synthetic BVH walks (``motionkit synth``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _peak_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def env_case(envs: int, steps: int) -> dict:
+    import torch
+
+    from gad.env import EnvConfig, H1Env
+
+    torch.set_num_threads(1)
+    env = H1Env(EnvConfig(num_envs=envs, nthread=2))
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps, envs, 19)).astype(np.float32)
+    for k in range(5):
+        env.step(torch.as_tensor(acts[k]))
+    t0 = time.perf_counter()
+    for k in range(steps):
+        env.step(torch.as_tensor(acts[k]))
+    dt = time.perf_counter() - t0
+    return {"steps_per_s": envs * steps / dt, "us_per_env_step": dt / (envs * steps) * 1e6, "peak_mib": _peak_mib()}
+
+
+def walking_motion(frames: int):
+    """An H1 motion of ``frames`` frames at 50 Hz walking at 0.7, 1.5, 3.0 and -0.6 m/s for 4 s each, in turn."""
+    from motionkit.robot.h1 import H1_JOINTS, default_qpos, load_h1
+    from motionkit.robot.motion import RobotMotion
+
+    fps, t = 50.0, np.arange(frames) / 50.0
+    speed = np.array([0.7, 1.5, 3.0, -0.6])[(t // 4.0).astype(int) % 4]
+    q = np.tile(default_qpos(load_h1())[7:], (frames, 1))
+    phase = 2 * np.pi * 1.8 * t
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        q[:, H1_JOINTS.index(f"{side}_hip_pitch")] += sign * 0.3 * np.sin(phase)
+        q[:, H1_JOINTS.index(f"{side}_knee")] += 0.3 * (1 + sign * np.sin(phase))
+    pos = np.zeros((frames, 3))
+    pos[:, 0] = np.cumsum(speed) / fps
+    pos[:, 2] = 0.98
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (frames, 1))
+    return RobotMotion(fps, pos, quat, q)
+
+
+def dataset_case(frames: int) -> dict:
+    from motionkit.data.dataset import build_dataset
+    from motionkit.data.segment import SegmentConfig
+    from motionkit.io_utils import sha256_bytes
+
+    m = walking_motion(frames)
+    inputs = [("walk", m, sha256_bytes(np.ascontiguousarray(m.joint_pos).tobytes()))]
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        r = build_dataset(inputs, SegmentConfig(), root=d)
+        dt = time.perf_counter() - t0
+        clips = len(r.manifest["clips"])
+    return {"frames_per_s": frames / dt, "us_per_frame": dt / frames * 1e6, "clips": clips, "peak_mib": _peak_mib()}
+
+
+def batch_case(workers: int, files: int) -> dict:
+    from motionkit.retarget.batch import RetargetOptions, run_batch
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
+
+    with tempfile.TemporaryDirectory() as d:
+        src = [write_gait_bvh(Path(d) / f"walk{k}.bvh", GaitConfig(speed=0.8 + 0.2 * k)) for k in range(files)]
+        t0 = time.perf_counter()
+        res, _ = run_batch(src, Path(d) / "out", RetargetOptions(), executor="process", workers=workers)
+        dt = time.perf_counter() - t0
+    frames = sum(r.frames for r in res)
+    return {"frames_per_s": frames / dt, "files": files, "peak_mib_parent": _peak_mib()}
+
+
+def _child(what: str, size: int, extra: int) -> dict:
+    out = subprocess.run(
+        [sys.executable, __file__, "--child", what, str(size), str(extra)], capture_output=True, text=True, check=True
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--what", default="env,dataset,batch")
+    p.add_argument("--envs", default="64,256,1024")
+    p.add_argument("--steps", type=int, default=100, help="env steps per size")
+    p.add_argument("--frames", default="1000,10000,100000")
+    p.add_argument("--files", type=int, default=4, help="synthetic BVH files of the batch case")
+    p.add_argument("--child", nargs=3, default=None, help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.child:
+        what, size, extra = a.child[0], int(a.child[1]), int(a.child[2])
+        fn = {"env": lambda: env_case(size, extra), "dataset": lambda: dataset_case(size), "batch": lambda: batch_case(size, extra)}
+        print(json.dumps(fn[what]()))
+        return
+    whats = a.what.split(",")
+    if "env" in whats:
+        print(f"{'envs':>8s} {'steps/s':>10s} {'us/env-step':>12s} {'peak MiB':>9s}")
+        for n in (int(x) for x in a.envs.split(",")):
+            r = _child("env", n, a.steps)
+            print(f"{n:8d} {r['steps_per_s']:10.0f} {r['us_per_env_step']:12.1f} {r['peak_mib']:9.0f}")
+    if "dataset" in whats:
+        print(f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>12s} {'clips':>6s} {'peak MiB':>9s}")
+        for n in (int(x) for x in a.frames.split(",")):
+            r = _child("dataset", n, 0)
+            print(f"{n:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['clips']:6d} {r['peak_mib']:9.0f}")
+    if "batch" in whats:
+        print(f"{'workers':>8s} {'frames/s':>10s} {'files':>6s} {'parent MiB':>11s}")
+        for w in (1, 2):
+            r = _child("batch", w, a.files)
+            print(f"{w:8d} {r['frames_per_s']:10.0f} {r['files']:6d} {r['peak_mib_parent']:11.0f}")
+
+
+if __name__ == "__main__":
+    main()
