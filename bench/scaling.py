@@ -107,7 +107,11 @@ def main() -> None:
     a = p.parse_args()
     if a.child:
         what, size, extra = a.child[0], int(a.child[1]), int(a.child[2])
-        fn = {"env": lambda: env_case(size, extra), "dataset": lambda: dataset_case(size), "batch": lambda: batch_case(size, extra)}
+        fn = {
+            "env": lambda: env_case(size, extra),
+            "dataset": lambda: dataset_case(size),
+            "batch": lambda: batch_case(size, extra),
+        }
         print(json.dumps(fn[what]()))
         return
     whats = a.what.split(",")

@@ -33,7 +33,7 @@ def main() -> None:
     p.add_argument("--envs", type=int, default=128)
     p.add_argument("--variants", default="base,stream24,threads2", help=f"comma-separated, of {sorted(VARIANTS)}")
     a = p.parse_args()
-    from gad.logger import read_log
+    from gad.rl.logger import read_log
 
     print(f"{'variant':>10s} {'stream s':>9s} {'collect s':>9s} {'update s':>9s} {'steps/s':>8s}")
     for name in a.variants.split(","):

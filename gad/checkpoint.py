@@ -1,6 +1,6 @@
 """Loading checkpoints safely: ``torch.load(weights_only=True)`` (tensors and plain values only).
 
-Checkpoints are written by :meth:`gad.runner.OnPolicyRunner.save` with tensors, numbers, strings,
+Checkpoints are written by :meth:`gad.rl.runner.OnPolicyRunner.save` with tensors, numbers, strings,
 lists and dicts only, so they load without unpickling arbitrary objects.
 """
 
@@ -9,7 +9,6 @@ from __future__ import annotations
 import pickle
 import zipfile
 from pathlib import Path
-
 
 from gad.errors import CheckpointError
 

@@ -4,7 +4,7 @@
 
 Prints the distillation table (Teacher, DAgger, GAD-SD) and the comparison table
 (SD-Motion, SD-Full, DAgger+Style, GAD) for whichever methods are given. With ``--dataset ID`` the
-tables get style columns (:mod:`gad.style_metric`, which the paper does not have): the Frechet
+tables get style columns (:mod:`gad.metrics.style_metric`, which the paper does not have): the Frechet
 distance to each style's clips at that style's command, mean over styles, and the gap closed G
 against the teacher (the teacher given, else the students' own).
 """

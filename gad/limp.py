@@ -6,7 +6,7 @@
 
 The limp (:mod:`motionkit.source.synthetic`, style ``limp``) has a stiff right knee and a shorter stance on that
 side. :func:`measure` rolls a policy at the clips' command (three push-free 500-step episodes) and reports its left/right asymmetry (stance-time
-ratio, knee flexion range ratio, :class:`gad.style_metric.Asymmetry`) beside the clips' and the teacher's;
+ratio, knee flexion range ratio, :class:`gad.metrics.style_metric.Asymmetry`) beside the clips' and the teacher's;
 ``moved`` is how far the student went from the teacher's value towards the clips' (1 = all the way).
 """
 
@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from gad.checkpoint import PRETRAINED_TEACHER, resolve_teacher
+from gad.distill.student import StudentConfig, train_student
 from gad.errors import GadError
+from gad.metrics.style_metric import Asymmetry, gait_asymmetry
 from gad.policy import Policy, load_policy
 from gad.showcase import rollout_motion
-from gad.student import StudentConfig, train_student
 from gad.style_gap import style_commands
-from gad.style_metric import Asymmetry, gait_asymmetry
 from motionkit.data.dataset import build_dataset, input_entry, load_dataset
 from motionkit.data.formats import write_motion
 from motionkit.data.segment import SegmentConfig

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from gad.compare import PAPER_RESULTS
-from gad.logger import read_log
+from gad.rl.logger import read_log
 from motionkit.views.plots import pyplot, save_figure, style_colour
 
 CURVES = (

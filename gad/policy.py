@@ -1,7 +1,7 @@
 """A trained policy as evaluation, recording and distillation use it: networks, their inputs, loading.
 
 The teacher's and the student's networks are built and loaded here (one place for each architecture);
-:mod:`gad.teacher` and :mod:`gad.student` train them.
+:mod:`gad.rl.teacher` and :mod:`gad.distill.student` train them.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ import numpy as np
 import torch
 
 from gad.checkpoint import checkpoint_kind, load_checkpoint
+from gad.distill.posture import StylePosture
 from gad.env.observations import PRIVILEGED_DIM, STUDENT_DIM, Observation
 from gad.errors import CheckpointError
-from gad.networks import ActorCritic, StudentActor, mlp_actor_critic
-from gad.posture import StylePosture
+from gad.rl.networks import ActorCritic, StudentActor, mlp_actor_critic
 from motionkit.robot.h1 import NUM_JOINTS
 
 TEACHER_HIDDEN = (256, 128, 64)

@@ -1,6 +1,6 @@
 """How far a policy's AMP states are from a dataset's, feature by feature: why a style discriminator saturates.
 
-A least-squares discriminator (:mod:`gad.discriminator`) that can tell every student transition from
+A least-squares discriminator (:mod:`gad.distill.discriminator`) that can tell every student transition from
 the mocap puts them at D = -1, where the style reward max(0, 1 - 0.25 (D - 1)^2) is 0: the student
 gets no style signal. This module measures that gap directly on the 47 AMP features, without a
 discriminator:
@@ -12,7 +12,7 @@ discriminator:
   1.0 = separable by a hyperplane, which a discriminator MLP then finds at once).
 
 ``python -m gad.style_gap POLICY.pt [MORE.pt ...] --dataset ID`` rolls each policy at each style's command
-and prints the style metric of :mod:`gad.style_metric` (Frechet distance to the clips, gap closed against
+and prints the style metric of :mod:`gad.metrics.style_metric` (Frechet distance to the clips, gap closed against
 the teacher, nearest style, arm posture and gait amplitudes); ``--features`` adds the per-feature gaps and
 linear separability above.
 """
@@ -30,14 +30,14 @@ from numpy.typing import NDArray
 
 from gad.argtypes import non_negative_int, positive_int
 from gad.checkpoint import resolve_teacher
+from gad.distill.posture import StylePosture
+from gad.distill.student_config import StudentConfig
+from gad.distill.styles import StyleSampler, StyleTable, check_dataset
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import LOCO_COMMANDS, fixed_sampler
 from gad.errors import GadError
+from gad.metrics.style_metric import StyleScore, descriptor, gait_summary, gap_closed, score_style, standardiser
 from gad.policy import Policy, load_policy
-from gad.posture import StylePosture
-from gad.student_config import StudentConfig
-from gad.style_metric import StyleScore, descriptor, gait_summary, gap_closed, score_style, standardiser
-from gad.styles import StyleSampler, StyleTable, check_dataset
 from motionkit.data.dataset import load_dataset
 from motionkit.data.features import AMP_DIM, AMP_LAYOUT, layout_slices
 from motionkit.data.segment import velocity_profile

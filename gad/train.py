@@ -19,8 +19,8 @@ from pathlib import Path
 
 from gad.argtypes import add_version, non_negative_int, positive_int
 from gad.checkpoint import PRETRAINED_TEACHER
+from gad.distill.methods import METHODS
 from gad.errors import GadError
-from gad.methods import METHODS
 
 
 def build_parser(kind: str = "student") -> argparse.ArgumentParser:
@@ -98,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run_from_args(kind: str, a: argparse.Namespace) -> None:
-    from gad import distributed
-    from gad.runner import RunConfig
+    from gad.rl import distributed
+    from gad.rl.runner import RunConfig
 
     device = distributed.init_from_env(a.device)  # torchrun: one process per GPU (or CPU share), gradients averaged
     a.seed = a.seed + 1000 * distributed.rank()  # each replica its own envs
@@ -128,7 +128,7 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
     if a.stage2 is not None:
         run = dataclasses.replace(run, stage2=a.stage2)
     if kind == "teacher":
-        from gad.teacher import TeacherConfig, train_teacher
+        from gad.rl.teacher import TeacherConfig, train_teacher
         from motionkit.config_io import apply_overrides
 
         tcfg = TeacherConfig()
@@ -136,8 +136,8 @@ def run_from_args(kind: str, a: argparse.Namespace) -> None:
         tcfg = apply_overrides(dataclasses.replace(tcfg, env=tenv, run=run), a.set)
         train_teacher(tcfg, resume=a.resume)
         return
-    from gad.methods import SPECS
-    from gad.student import StudentConfig, train_student
+    from gad.distill.methods import SPECS
+    from gad.distill.student import StudentConfig, train_student
 
     base = StudentConfig().paper() if a.preset == "paper" else StudentConfig()
     env = dataclasses.replace(base.env, num_envs=a.envs, nthread=a.threads, seed=a.seed, backend=a.backend)

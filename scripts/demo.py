@@ -98,14 +98,14 @@ def teacher_and_student(ds, out: Path, minutes: float, envs: int) -> tuple[Path,
     """The shipped teacher (or a tiny one if missing) and a short GAD student from it on the synthetic styles."""
     from dataclasses import replace
 
-    from gad.runner import RunConfig
-    from gad.student import StudentConfig, train_student
-    from gad.teacher_data import TeacherDataConfig
+    from gad.distill.student import StudentConfig, train_student
+    from gad.distill.teacher_data import TeacherDataConfig
+    from gad.rl.runner import RunConfig
 
     runs = out / "runs"
     teacher = TEACHER
     if not teacher.is_file():
-        from gad.teacher import smoke_config, train_teacher
+        from gad.rl.teacher import smoke_config, train_teacher
 
         print(f"     ({TEACHER} missing: training a tiny teacher instead; it will not walk)")
         train_teacher(smoke_config(str(runs / "teacher"), envs=envs, iterations=4))

@@ -9,7 +9,7 @@
 # methods gad, gad-sd, sd-motion, sd-full; default: the preset's), FADE=M (its imitation loss then fades to 0
 # over M iterations; default N), W_TEACHER=W (weight of the teacher discriminator's reward for gad, gad-sd and
 # sd-full; default: the preset's), KEEP_EVERY=N (also keep model_<iteration>.pt every N iterations).
-# With a dataset, compare adds the style columns (gad.style_metric).
+# With a dataset, compare adds the style columns (gad.metrics.style_metric).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 teacher="$1"; dataset="$2"; minutes="${3:-30}"; runs="${4:-runs/students}"; teacher_run="${5:-}"

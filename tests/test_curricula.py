@@ -6,8 +6,8 @@ import pytest
 
 from gad.env import EnvConfig, H1Env
 from gad.env.observations import PRIVILEGED_DIM
-from gad.networks import mlp_actor_critic
-from gad.runner import IterationStats, Method, OnPolicyRunner, RunConfig
+from gad.rl.networks import mlp_actor_critic
+from gad.rl.runner import IterationStats, Method, OnPolicyRunner, RunConfig
 
 
 def test_adaptive_balance_aid_fades_while_falls_are_rare_and_gates_the_curricula(tmp_path):

@@ -157,7 +157,7 @@ def test_stored_amp_mean_and_std_are_those_of_the_transitions(tmp_path):
     x = np.concatenate([s, s2]).astype(np.float64)
     np.testing.assert_allclose(ds.amp["mean"], x.mean(0), rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(ds.amp["std"], np.maximum(x.std(0), 1e-6), rtol=1e-4, atol=1e-5)
-    from gad.discriminator import Discriminator
+    from gad.distill.discriminator import Discriminator
 
     d = Discriminator()
     d.init_normaliser(ds.amp["mean"], ds.amp["std"], len(s))

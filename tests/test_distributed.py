@@ -13,9 +13,9 @@ def _worker(rank: int, world: int, port: int, out: str) -> None:
     os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), RANK=str(rank), WORLD_SIZE=str(world))
     import torch.distributed as dist
 
-    from gad import distributed
-    from gad.networks import mlp_actor_critic
-    from gad.ppo import PPO, PPOConfig, Storage
+    from gad.rl import distributed
+    from gad.rl.networks import mlp_actor_critic
+    from gad.rl.ppo import PPO, PPOConfig, Storage
 
     dist.init_process_group("gloo", rank=rank, world_size=world)
     torch.manual_seed(100 + rank)  # different initial weights: the runner's broadcast makes them equal
@@ -49,7 +49,7 @@ def test_two_processes_average_gradients_and_stay_identical(tmp_path):
         assert torch.equal(x, y)
     # and the update is not a no-op: the replicas moved from the broadcast start
     torch.manual_seed(100)
-    from gad.networks import mlp_actor_critic
+    from gad.rl.networks import mlp_actor_critic
 
     start = list(mlp_actor_critic(6, 6, 2, (8,)).parameters())
     assert any(not torch.allclose(x, s) for x, s in zip(a, start, strict=True))
@@ -57,7 +57,7 @@ def test_two_processes_average_gradients_and_stay_identical(tmp_path):
 
 def test_gradient_average_by_hand(tmp_path):
     """One-process fallbacks are no-ops; the averaging itself is checked against the mean of two gradients."""
-    from gad import distributed
+    from gad.rl import distributed
 
     p = torch.nn.Parameter(torch.ones(3))
     p.grad = torch.tensor([1.0, 2.0, 3.0])

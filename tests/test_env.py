@@ -12,7 +12,7 @@ from gad.env import EnvConfig, H1Env
 from gad.env.config import RewardConfig
 from gad.env.observations import PRIVILEGED_DIM, PRIVILEGED_LAYOUT, STUDENT_DIM, STUDENT_LAYOUT
 from gad.env.rewards import TERMS, StepData, active_weights, combine, compute_rewards
-from gad.logger import TIMING_COLUMNS
+from gad.rl.logger import TIMING_COLUMNS
 from motionkit.data.features import AMP_DIM
 from motionkit.robot.h1 import standing_base_height
 
@@ -167,7 +167,7 @@ def test_timeouts_are_flagged_separately():
 
 
 def test_same_seed_same_first_iterations(tmp_path):
-    from gad.teacher import smoke_config, train_teacher
+    from gad.rl.teacher import smoke_config, train_teacher
 
     logs = []
     for k in range(2):
@@ -183,7 +183,7 @@ def _timing_cols(header: str) -> set[int]:
 
 
 def test_teacher_smoke_and_resume(tmp_path):
-    from gad.teacher import smoke_config, train_teacher
+    from gad.rl.teacher import smoke_config, train_teacher
 
     cfg = smoke_config(str(tmp_path / "t"), envs=4, iterations=2)
     train_teacher(cfg)

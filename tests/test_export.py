@@ -20,10 +20,10 @@ def tiny_student(tmp_path_factory, two_style_dataset) -> Path:
     """A 1-iteration GAD student of the committed teacher on the two-style dataset (style posture on)."""
     import dataclasses
 
+    from gad.distill.student import StudentConfig, train_student
+    from gad.distill.teacher_data import TeacherDataConfig
     from gad.env import EnvConfig
-    from gad.runner import RunConfig
-    from gad.student import StudentConfig, train_student
-    from gad.teacher_data import TeacherDataConfig
+    from gad.rl.runner import RunConfig
 
     root = tmp_path_factory.mktemp("student")
     cfg = StudentConfig(
@@ -105,9 +105,9 @@ def test_exported_actor_matches_the_policy(which, fmt, tiny_student, tmp_path, c
 
 
 def test_student_spec_describes_the_env_observation_and_action(tiny_student, tmp_path):
+    from gad.distill.posture import StylePosture
     from gad.env.config import EnvConfig
     from gad.env.observations import STUDENT_DIM, STUDENT_LAYOUT, student_obs
-    from gad.posture import StylePosture
     from motionkit.robot.h1 import H1_JOINTS
 
     out = tmp_path / "s.onnx"

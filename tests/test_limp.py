@@ -1,4 +1,4 @@
-"""Synthetic gait styles and the limp figure's measurement (gad.limp, gad.style_metric.gait_asymmetry)."""
+"""Synthetic gait styles and the limp figure's measurement (gad.limp, gad.metrics.style_metric.gait_asymmetry)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gad.limp import LimpReport, make_dataset, measure
-from gad.style_metric import Asymmetry, gait_asymmetry
+from gad.metrics.style_metric import Asymmetry, gait_asymmetry
 from motionkit.retarget import retarget
 from motionkit.robot.h1 import H1_JOINTS
 from motionkit.source.ingest import load_bvh

@@ -8,7 +8,7 @@ import types
 
 import pytest
 
-from gad.logger import RunLogger, read_log
+from gad.rl.logger import RunLogger, read_log
 
 ROW = {"steps": 1000, "ep_rew_tracking_lin_vel": 0.5, "d_teacher_score": 0.2, "steps_per_s": 9000.0, "kl": math.nan}
 
@@ -55,13 +55,13 @@ def test_wandb_gets_the_rows_only_when_a_project_is_set(tmp_path, monkeypatch):
 
 
 def _tb_rows() -> dict:
-    from gad.logger import _tb_name
+    from gad.rl.logger import _tb_name
 
     return {_tb_name(k): v for k, v in ROW.items() if math.isfinite(v)}
 
 
 def test_console_row_leaves_out_what_a_run_does_not_log_and_shows_the_eta(capsys):
-    from gad.logger import print_row
+    from gad.rl.logger import print_row
 
     print_row({"iteration": 7, "steps_per_s": 1234.0, "mean_reward": 0.5, "cmd_vx_hi": float("nan"), "lr": 1e-4, "eta_s": 3725.0})
     out = capsys.readouterr().out

@@ -56,8 +56,8 @@ def test_schedule_file_from_the_command_line(tmp_path, capsys):
 
 
 def test_play_takes_actions_around_the_policys_style_posture(teacher):
-    from gad.posture import StylePosture
-    from gad.styles import StyleTable
+    from gad.distill.posture import StylePosture
+    from gad.distill.styles import StyleTable
     from motionkit.robot.h1 import joint_ids
 
     shoulder = joint_ids("left_shoulder_roll", "right_shoulder_roll")

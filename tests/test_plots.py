@@ -71,8 +71,8 @@ def test_amp_feature_plot_and_cli(tmp_path, monkeypatch, capsys):
 
 
 def test_learning_curves_and_comparison_bars(tmp_path, monkeypatch):
-    from gad.logger import RunLogger
     from gad.plots import comparison_bars, learning_curves
+    from gad.rl.logger import RunLogger
 
     seen = _labels_of_last_figure(monkeypatch)
     for name in ("teacher", "gad"):

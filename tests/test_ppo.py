@@ -6,8 +6,8 @@ import math
 
 import torch
 
-from gad.networks import RunningNorm, mlp_actor_critic
-from gad.ppo import compute_gae, ppo_losses
+from gad.rl.networks import RunningNorm, mlp_actor_critic
+from gad.rl.ppo import compute_gae, ppo_losses
 
 
 def test_gae_by_hand():

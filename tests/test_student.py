@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from gad.discriminator import DiscConfig, Discriminator, lsq_loss, style_reward
+from gad.distill.discriminator import DiscConfig, Discriminator, lsq_loss, style_reward
 from motionkit.data.features import AMP_DIM
 
 
@@ -62,7 +62,7 @@ def test_discriminator_separates_two_distributions():
 @pytest.fixture(scope="module")
 def tiny_assets(tmp_path_factory, two_style_dataset):
     """A 2-iteration teacher and a tiny synthetic dataset."""
-    from gad.teacher import smoke_config, train_teacher
+    from gad.rl.teacher import smoke_config, train_teacher
 
     root = tmp_path_factory.mktemp("assets")
     train_teacher(smoke_config(str(root / "teacher"), envs=4, iterations=1))
@@ -73,11 +73,11 @@ def tiny_assets(tmp_path_factory, two_style_dataset):
 def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     import dataclasses
 
+    from gad.distill.student import StudentConfig, train_student
+    from gad.distill.teacher_data import TeacherDataConfig
     from gad.env import EnvConfig
     from gad.policy import load_student
-    from gad.runner import RunConfig
-    from gad.student import StudentConfig, train_student
-    from gad.teacher_data import TeacherDataConfig
+    from gad.rl.runner import RunConfig
 
     teacher, ds = tiny_assets
     cfg = StudentConfig(
@@ -120,10 +120,10 @@ def test_evaluation_metrics_shape(tiny_assets):
 
 def _tiny_gad(tmp_path, iterations: int, **kw):
     """A GAD student config small enough for a test: 4 envs, 8 steps per iteration, a 4-env teacher stream."""
+    from gad.distill.student import StudentConfig
+    from gad.distill.teacher_data import TeacherDataConfig
     from gad.env import EnvConfig
-    from gad.runner import RunConfig
-    from gad.student import StudentConfig
-    from gad.teacher_data import TeacherDataConfig
+    from gad.rl.runner import RunConfig
 
     return StudentConfig(
         method="gad",
@@ -139,8 +139,8 @@ def test_dagger_warm_start_imitates_then_hands_over_to_rl_with_a_fading_imitatio
     import csv
     import dataclasses
 
-    from gad.ppo import PPOConfig
-    from gad.student import train_student
+    from gad.distill.student import train_student
+    from gad.rl.ppo import PPOConfig
 
     teacher, ds = tiny_assets
     cfg = _tiny_gad(
@@ -175,9 +175,9 @@ def test_style_posture_lr_and_imitation_mask_after_the_warm_start(tiny_assets, t
     import csv
     import dataclasses
 
+    from gad.distill.posture import UPPER_BODY, joint_indices
+    from gad.distill.student import train_student
     from gad.policy import load_policy
-    from gad.posture import UPPER_BODY, joint_indices
-    from gad.student import train_student
 
     teacher, ds = tiny_assets
     cfg = _tiny_gad(

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 import torch
 
-from gad.discriminator import DiscConfig, Discriminator, critic_reward
+from gad.distill.discriminator import DiscConfig, Discriminator, critic_reward
+from gad.distill.posture import UPPER_BODY, StylePosture, joint_indices, swing_amplitudes
+from gad.distill.styles import StyleTable
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import fixed_sampler
 from gad.env.gait import swing_signal
 from gad.env.reference_init import ReferenceStates, state_from_amp
-from gad.posture import UPPER_BODY, StylePosture, joint_indices, swing_amplitudes
-from gad.styles import StyleTable
 from motionkit.data.features import AMP_DIM, layout_slices
 from motionkit.robot.h1 import NUM_JOINTS
 
@@ -155,7 +155,7 @@ def test_the_wasserstein_critic_still_ranks_students_far_from_the_mocap():
 
 
 def test_a_discriminator_without_the_arm_features_does_not_see_them():
-    from gad.student import features_without
+    from gad.distill.student import features_without
 
     feats = features_without(ARMS)
     assert feats is not None and len(feats) == AMP_DIM - 2 * len(ARMS)

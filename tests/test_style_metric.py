@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gad.style_metric import (
+from gad.metrics.style_metric import (
     DESCRIPTOR_DIM,
     descriptor,
     frechet,

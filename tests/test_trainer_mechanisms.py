@@ -48,8 +48,8 @@ def test_curriculum_keeps_a_share_of_full_range_commands():
 
 
 def test_critic_has_its_own_fixed_rate_optimiser():
-    from gad.networks import mlp_actor_critic
-    from gad.ppo import PPO, PPOConfig, Storage
+    from gad.rl.networks import mlp_actor_critic
+    from gad.rl.ppo import PPO, PPOConfig, Storage
 
     ac = mlp_actor_critic(4, 4, 2, (8,))
     ppo = PPO(ac, PPOConfig(lr=1e-3, critic_lr=5e-4, epochs=2, minibatches=1))
@@ -72,7 +72,7 @@ def test_critic_has_its_own_fixed_rate_optimiser():
 
 
 def test_value_loss_is_not_clipped_by_default():
-    from gad.ppo import PPOConfig, ppo_losses
+    from gad.rl.ppo import PPOConfig, ppo_losses
 
     assert PPOConfig().clip_value is False
     v, v_old, ret = torch.tensor([1.0]), torch.tensor([0.0]), torch.tensor([5.0])
@@ -87,7 +87,7 @@ def test_reset_puts_the_lowest_foot_point_on_the_floor():
 
 
 def test_stratified_mocap_sampling_weighs_styles_equally():
-    from gad.discriminator import ExpertSet
+    from gad.distill.discriminator import ExpertSet
 
     groups = np.array([0] * 900 + [1] * 90 + [2] * 10)
     s = np.arange(1000, dtype=np.float32)[:, None].repeat(47, 1)
@@ -101,10 +101,10 @@ def test_stratified_mocap_sampling_weighs_styles_equally():
 
 
 def test_online_teacher_stream_refreshes_and_drops_the_settling_second(tmp_path):
+    from gad.distill.teacher_data import TeacherDataConfig, TeacherStream
     from gad.env.commands import final_ranges_sampler
     from gad.env.observations import PRIVILEGED_DIM
-    from gad.networks import mlp_actor_critic
-    from gad.teacher_data import TeacherDataConfig, TeacherStream
+    from gad.rl.networks import mlp_actor_critic
 
     teacher = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, 19, (16,))
     cfg = EnvConfig(num_envs=4, random_start_step=False)
@@ -163,8 +163,8 @@ def test_sigterm_saves_a_resumable_checkpoint(tmp_path):
 def test_non_finite_update_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch):
     from gad.checkpoint import load_checkpoint
     from gad.errors import TrainingError
-    from gad.ppo import PPO
-    from gad.teacher import smoke_config, train_teacher
+    from gad.rl.ppo import PPO
+    from gad.rl.teacher import smoke_config, train_teacher
 
     real = PPO.update
     calls = {"n": 0}
@@ -199,7 +199,7 @@ def test_non_finite_update_stops_and_keeps_the_last_good_checkpoint(tmp_path, mo
     ],
 )
 def test_user_errors_are_one_line_and_exit_2(args, needle, tmp_path):
-    from gad.teacher import smoke_config, train_teacher
+    from gad.rl.teacher import smoke_config, train_teacher
 
     if "TEACHER" in args:
         train_teacher(smoke_config(str(tmp_path / "t"), envs=4, iterations=1))
@@ -286,7 +286,7 @@ def test_keep_every_keeps_a_loadable_checkpoint_per_period(tmp_path):
     from dataclasses import replace
 
     from gad.checkpoint import load_checkpoint
-    from gad.teacher import smoke_config, train_teacher
+    from gad.rl.teacher import smoke_config, train_teacher
 
     cfg = smoke_config(str(tmp_path / "t"), envs=4, iterations=5)
     train_teacher(replace(cfg, run=replace(cfg.run, keep_every=2)))

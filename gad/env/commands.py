@@ -3,7 +3,7 @@
 A command is (vx, vy, wz): forward and lateral velocity in the heading frame (m/s) and
 yaw rate (rad/s). The env asks its :class:`CommandSource` for new commands at resets and
 every ``command_resample_s``; the teacher's source is a :class:`CurriculumSampler`, style-aware
-students bring their own (``gad.student.StyleSampler``).
+students bring their own (``gad.distill.student.StyleSampler``).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ by +-theta, theta = stride_gain * vx (capped at stride_max), the ankle compensat
 level. At vx = 0 it is humanoid-gym's reference.
 
 The legs' actual sweep, (left - right hip pitch) / 2 over its running amplitude, is the signal that joints
-swinging with the gait follow (:func:`swing_signal`; the arm swing of :mod:`gad.posture`). It is read from
+swinging with the gait follow (:func:`swing_signal`; the arm swing of :mod:`gad.distill.posture`). It is read from
 the robot's own legs, not from the clock: a trained teacher's legs lag the clock by 80-120 degrees and lose
 step with it at speed.
 """

@@ -72,7 +72,7 @@ class StepResult:
 
 
 class PostureSource(Protocol):
-    """Per-env offsets of the pose actions are taken around (:class:`gad.posture.StylePosture`)."""
+    """Per-env offsets of the pose actions are taken around (:class:`gad.distill.posture.StylePosture`)."""
 
     def __call__(self, commands: Array) -> Array:
         """(N, 3) commands -> (N, 19) constant offsets."""

@@ -18,8 +18,8 @@ from motionkit.data.features import AMP_DIM, layout_slices
 from motionkit.robot.h1 import NUM_JOINTS
 from motionkit.rotations import euler_to_matrix, quat_from_matrix, quat_rotate
 
-if TYPE_CHECKING:  # gad.styles builds on the env's command ranges: a type only here
-    from gad.styles import StyleTable
+if TYPE_CHECKING:  # gad.distill.styles builds on the env's command ranges: a type only here
+    from gad.distill.styles import StyleTable
 
 Array = NDArray[np.float64]
 

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from gad.discriminator import ExpertSet
+from gad.distill.discriminator import ExpertSet
 from gad.env.commands import CHANNELS, CommandRanges
 from gad.errors import DatasetMismatch
 from motionkit.data.dataset_info import DatasetInfo

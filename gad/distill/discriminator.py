@@ -22,8 +22,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from gad import distributed
-from gad.networks import RunningNorm, mlp
+from gad.rl import distributed
+from gad.rl.networks import RunningNorm, mlp
 from motionkit.data.features import AMP_DIM
 
 

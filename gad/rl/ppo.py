@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import torch
 
-from gad import distributed
-from gad.networks import ActorCritic
+from gad.rl import distributed
+from gad.rl.networks import ActorCritic
 
 
 @dataclass(frozen=True)

@@ -7,11 +7,11 @@ from dataclasses import asdict, dataclass, field, replace
 import torch
 
 from gad.env import EnvConfig, H1Env
-from gad.method import Method
-from gad.networks import ActorCritic
 from gad.policy import TEACHER_HIDDEN, teacher_network
-from gad.ppo import PPOConfig
-from gad.runner import OnPolicyRunner, RunConfig
+from gad.rl.method import Method
+from gad.rl.networks import ActorCritic
+from gad.rl.ppo import PPOConfig
+from gad.rl.runner import OnPolicyRunner, RunConfig
 from motionkit.robot.h1 import per_joint
 
 

@@ -14,7 +14,7 @@ clip's leg sweep normalised to amplitude 1. A teacher that never swung its arms 
 arm swing, in step with its legs.
 
 Offsets and amplitudes are constant per style: the style of a command is the nearest by the dataset's conditioning
-channel (:meth:`gad.styles.StyleTable.index_of`). The record serialises into a student checkpoint's
+channel (:meth:`gad.distill.styles.StyleTable.index_of`). The record serialises into a student checkpoint's
 meta, so evaluation and recording apply the same offsets (:attr:`gad.policy.Policy.posture`).
 """
 
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from gad.distill.styles import StyleTable
 from gad.env.gait import leg_sweep
-from gad.styles import StyleTable
 from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
 Array = NDArray[np.float64]

@@ -1,7 +1,7 @@
 """The curricula a run moves after every iteration: command ranges, reward stage, balance aid.
 
-A :class:`Curricula` is handed to :class:`gad.runner.OnPolicyRunner` (built from its
-:class:`~gad.runner.RunConfig` by default). After each collection it reads what the finished episodes
+A :class:`Curricula` is handed to :class:`gad.rl.runner.OnPolicyRunner` (built from its
+:class:`~gad.rl.runner.RunConfig` by default). After each collection it reads what the finished episodes
 measured (tracking as a fraction of its maximum, episode length, falls) and
 
 - lowers the balance aid (``RunConfig.assist``: ``linear`` over ``assist_iterations``; ``adaptive`` by
@@ -21,12 +21,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gad import distributed
 from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import H1Env
+from gad.rl import distributed
 
 if TYPE_CHECKING:  # the runner imports this module
-    from gad.runner import IterationStats, RunConfig
+    from gad.rl.runner import IterationStats, RunConfig
 
 STAGE2_MODES = ("auto", "iteration", "never")
 ASSIST_MODES = ("off", "linear", "adaptive")

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from gad.discriminator import DiscConfig
+from gad.distill.discriminator import DiscConfig
+from gad.distill.posture import UPPER_BODY
+from gad.distill.teacher_data import TeacherDataConfig
 from gad.env import EnvConfig
 from gad.env.commands import CommandCurriculum
-from gad.posture import UPPER_BODY
-from gad.ppo import PPOConfig
-from gad.runner import RunConfig
-from gad.teacher_data import TeacherDataConfig
+from gad.rl.ppo import PPOConfig
+from gad.rl.runner import RunConfig
 
 
 @dataclass(frozen=True)
@@ -33,11 +33,11 @@ class StudentConfig:
     """The dataset (style) discriminator: a bounded Wasserstein critic whose reward still ranks a student far
     from the mocap (``form="lsq"``, ``grad_penalty=5``, ``lr=3e-4`` is the paper's)."""
     style_posture: tuple[str, ...] = UPPER_BODY
-    """Joints whose pose the student takes around each style's mean clip pose (:mod:`gad.posture`); () = the
+    """Joints whose pose the student takes around each style's mean clip pose (:mod:`gad.distill.posture`); () = the
     H1 default pose for every joint (the paper's form)."""
     style_swing: bool = True
     """The ``style_posture`` joints also swing with the robot's legs at each style's clip amplitude (arm swing
-    by construction, :mod:`gad.posture`)."""
+    by construction, :mod:`gad.distill.posture`)."""
     teacher_d_sees_posture: bool = False
     """The teacher discriminator also sees the ``style_posture`` joints (positions and velocities); off, it
     judges legs, torso and root only and the upper body is left to the dataset discriminator."""

@@ -2,8 +2,8 @@
 
 ``OnPolicyRunner`` collects ``steps_per_env`` steps from all envs, lets a
 ``Method`` shape rewards and add auxiliary losses, runs PPO, moves the curricula
-(:class:`gad.curricula.Curricula`: command ranges, reward stage, balance aid) on what it measured, logs a row per iteration
-(:class:`gad.logger.RunLogger`) and writes resumable checkpoints (model, optimisers,
+(:class:`gad.rl.curricula.Curricula`: command ranges, reward stage, balance aid) on what it measured, logs a row per iteration
+(:class:`gad.rl.logger.RunLogger`) and writes resumable checkpoints (model, optimisers,
 normalisers, curricula, RNG states; tensors and plain values only, loadable with
 ``weights_only=True``). SIGINT/SIGTERM end the run with a checkpoint; a non-finite loss
 or parameter ends it without one (the last good checkpoint stays).
@@ -20,16 +20,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gad import distributed
 from gad.checkpoint import load_checkpoint
-from gad.curricula import Curricula
 from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import H1Env
 from gad.errors import TrainingError
-from gad.logger import RUN_COLUMNS, RunLogger, print_row
-from gad.method import Method
-from gad.networks import ActorCritic
-from gad.ppo import PPO, PPOConfig, Storage
+from gad.rl import distributed
+from gad.rl.curricula import Curricula
+from gad.rl.logger import RUN_COLUMNS, RunLogger, print_row
+from gad.rl.method import Method
+from gad.rl.networks import ActorCritic
+from gad.rl.ppo import PPO, PPOConfig, Storage
 from motionkit.robot.h1 import NUM_JOINTS
 
 
@@ -109,7 +109,7 @@ class OnPolicyRunner:
         meta: dict | None = None,
         curricula: Curricula | None = None,
     ) -> None:
-        """``curricula`` (default: :class:`gad.curricula.Curricula` of ``run``) moves the env after each iteration."""
+        """``curricula`` (default: :class:`gad.rl.curricula.Curricula` of ``run``) moves the env after each iteration."""
         self.curricula = curricula or Curricula(run)
         ppo = ppo or PPOConfig()
         self.env, self.ac, self.method, self.run, self.ppo_cfg = env, ac, method, run, ppo

@@ -20,23 +20,23 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
-from gad.discriminator import DiscConfig, Discriminator, ExpertSet, ReplayBuffer
+from gad.distill.discriminator import DiscConfig, Discriminator, ExpertSet, ReplayBuffer
+from gad.distill.methods import SPECS
+from gad.distill.posture import StylePosture, joint_indices
+from gad.distill.student_config import StudentConfig
+from gad.distill.styles import StyleSampler, StyleTable, check_dataset, mocap_set
+from gad.distill.teacher_data import TeacherStream
 from gad.env import H1Env
 from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import StepResult
 from gad.env.reference_init import ReferenceStates
 from gad.env.rewards import track_exp, velocity_errors
 from gad.errors import GadError
-from gad.method import Method
-from gad.methods import SPECS
-from gad.networks import ActorCritic
 from gad.policy import actor_input, load_policy, student_network
-from gad.posture import StylePosture, joint_indices
-from gad.ppo import PPOConfig
-from gad.runner import OnPolicyRunner
-from gad.student_config import StudentConfig
-from gad.styles import StyleSampler, StyleTable, check_dataset, mocap_set
-from gad.teacher_data import TeacherStream
+from gad.rl.method import Method
+from gad.rl.networks import ActorCritic
+from gad.rl.ppo import PPOConfig
+from gad.rl.runner import OnPolicyRunner
 from motionkit.data.dataset import load_dataset
 from motionkit.data.features import AMP_DIM, layout_slices
 from motionkit.robot.h1 import NUM_JOINTS, per_joint

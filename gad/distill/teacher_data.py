@@ -2,7 +2,7 @@
 
 A second env runs the teacher under the student's own command source. Each training
 iteration it advances ``steps_per_iter`` steps and pushes the AMP transitions into a FIFO
-(:class:`~gad.discriminator.ReplayBuffer`), so D_teacher sees the teacher across the same
+(:class:`~gad.distill.discriminator.ReplayBuffer`), so D_teacher sees the teacher across the same
 commands, resets and pushes as the student, not a one-off cache. Transitions within
 ``warmup_s`` of a reset are dropped (the robot settling from its reset pose is not the
 teacher's gait). ``noise_std`` adds Gaussian action noise to the teacher; it is set to the
@@ -15,10 +15,10 @@ from dataclasses import dataclass, replace
 
 import torch
 
-from gad.discriminator import ReplayBuffer
+from gad.distill.discriminator import ReplayBuffer
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import CommandSource
-from gad.networks import ActorCritic
+from gad.rl.networks import ActorCritic
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
-"""The hooks a training method plugs into :class:`gad.runner.OnPolicyRunner` (the teacher's PPO uses the defaults;
-:class:`gad.student.StudentMethod` shapes rewards, adds discriminators and imitation losses)."""
+"""The hooks a training method plugs into :class:`gad.rl.runner.OnPolicyRunner` (the teacher's PPO uses the defaults;
+:class:`gad.distill.student.StudentMethod` shapes rewards, adds discriminators and imitation losses)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import torch
 
 from gad.env.h1_env import StepResult
 from gad.env.observations import Observation
-from gad.ppo import PPOConfig
+from gad.rl.ppo import PPOConfig
 
 
 class Method:

@@ -1,0 +1,1 @@
+"""Measures of a policy beyond the paper's: the discriminator-free style metric."""
