@@ -35,9 +35,9 @@ class StudentConfig:
     style_posture: tuple[str, ...] = UPPER_BODY
     """Joints whose pose the student takes around each style's mean clip pose (:mod:`gad.distill.posture`); () = the
     H1 default pose for every joint (the paper's form)."""
-    style_swing: bool = True
+    style_swing: bool = False
     """The ``style_posture`` joints also swing with the robot's legs at each style's clip amplitude (arm swing
-    by construction, :mod:`gad.distill.posture`)."""
+    by construction, :mod:`gad.distill.posture`); off: measured to cost tracking (docs/results.md)."""
     teacher_d_sees_posture: bool = False
     """The teacher discriminator also sees the ``style_posture`` joints (positions and velocities); off, it
     judges legs, torso and root only and the upper body is left to the dataset discriminator."""
@@ -94,7 +94,6 @@ class StudentConfig:
             w_teacher=1.0,
             w_dataset=0.5,
             style_posture=(),
-            style_swing=False,
             teacher_d_sees_posture=True,
             imitate_posture_joints=True,
             dataset_disc=DiscConfig(),

@@ -135,6 +135,10 @@ def _amp_arrays(per_style: dict[str, list[RobotMotion]], feature_fps: float) -> 
     return arrays, counts
 
 
+def _pair(r) -> tuple[float, float]:
+    return float(r[0]), float(r[1])
+
+
 def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 50.0) -> DatasetPlan:
     """Segments, clip payloads, AMP arrays and the manifest for ``inputs``. Pure: nothing is written.
 
@@ -166,8 +170,8 @@ def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 5
         styles={
             s.style: StyleInfo(
                 s.style,
-                {"vx": tuple(b.vx), "vy": tuple(b.vy), "wz": tuple(b.wz)},
-                {c: tuple(r) for c, r in s.ranges.items()},
+                {"vx": _pair(b.vx), "vy": _pair(b.vy), "wz": _pair(b.wz)},
+                {c: _pair(r) for c, r in s.ranges.items()},
                 s.clips,
                 round(s.seconds, 6),
                 amp_counts.get(s.style, 0),

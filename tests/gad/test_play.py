@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import json
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 from gl_probe import GL_MISSING
 
+from gad.checkpoint import PRETRAINED_TEACHER
 from gad.play import Schedule, load_schedule, main, parse_command, play
 from gad.policy import Policy, load_policy
 
-TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+TEACHER = PRETRAINED_TEACHER
 
 
 @pytest.fixture(scope="module")

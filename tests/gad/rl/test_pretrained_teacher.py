@@ -7,16 +7,15 @@ fails here.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from gad.checkpoint import PRETRAINED_TEACHER
 from gad.env.config import EnvConfig
 from gad.evaluate import evaluate_policy
 from gad.policy import load_policy
 
-TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+TEACHER = PRETRAINED_TEACHER
 
 
 def teacher_dt() -> float:

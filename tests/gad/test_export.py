@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 import torch
 
+from gad.checkpoint import PRETRAINED_TEACHER
 from gad.export import main
 from gad.policy import Policy, load_policy
 
-TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+TEACHER = PRETRAINED_TEACHER
 
 
 @pytest.fixture(scope="module")

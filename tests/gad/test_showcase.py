@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from gad.checkpoint import PRETRAINED_TEACHER
 from gad.showcase import mean_forward_speed
 from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import yaw_quat
@@ -31,7 +30,7 @@ def test_sideways_drift_is_not_forward_speed():
     assert mean_forward_speed(side) == pytest.approx(0.0, abs=1e-9)
 
 
-TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+TEACHER = PRETRAINED_TEACHER
 
 
 @pytest.mark.parametrize("case", ["missing checkpoint", "not a checkpoint", "unknown dataset", "unknown style"])

@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 import torch
 
+from gad.checkpoint import PRETRAINED_TEACHER
 from gad.evaluate import main
 
-TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
+TEACHER = PRETRAINED_TEACHER
 
 
 def _bad(kind: str, tmp_path: Path) -> Path:
