@@ -34,8 +34,7 @@ from motionkit.errors import MotionkitError
 from motionkit.retarget import retarget
 from motionkit.source.ingest import load_bvh
 from motionkit.source.synthetic import GaitConfig, write_gait_bvh
-from motionkit.views import render
-from motionkit.views.plots import pyplot, save_figure
+from motionkit.views.plots import labelled_filmstrips
 
 SPEEDS = (0.5, 0.7, 0.9)
 """Forward speeds (m/s) of the synthetic limp walks: all in the ``slow`` style bin."""
@@ -128,14 +127,7 @@ def figure(student: str, dataset: str, out: str | Path, teacher: str | None = No
     t_pol = load_policy(resolve_teacher(teacher or s_pol.meta.get("teacher", str(TEACHER))))
     rows = [("limping clips (synthetic, retargeted)", ds.clip(entry))]
     rows += [(f"{name} at {vx:+.2f} m/s", rollout_motion(pol, (vx, 0.0, 0.0), 300)[0]) for name, pol in (("walking teacher", t_pol), ("limp student", s_pol))]  # fmt: skip
-    plt = pyplot()
-    fig, axes = plt.subplots(len(rows), 1, figsize=(2.2 * frames, 2.9 * len(rows)))
-    for ax, (label, motion) in zip(axes, rows, strict=True):
-        ax.imshow(render.filmstrip(motion, frames))
-        ax.set_title(label, fontsize=10, loc="left")
-        ax.axis("off")
-    fig.tight_layout()
-    return save_figure(fig, out)
+    return labelled_filmstrips(rows, out, frames)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,9 +21,9 @@ from gad.errors import GadError
 from gad.play import Schedule, mean_forward_speed, play
 from gad.policy import Policy, load_policy
 from motionkit.data.dataset import load_dataset
-from motionkit.io_utils import atomic_write_bytes
 from motionkit.robot.motion import RobotMotion
-from motionkit.views import render, viz
+from motionkit.views import viz
+from motionkit.views.plots import labelled_filmstrips
 
 
 @dataclass(frozen=True)
@@ -59,8 +59,8 @@ def style_showcase(
     rrd = out / f"{policy.name}_{style}.rrd"
     human = source(entry) if source is not None else None
     viz.record(rrd, source=human, retargeted=clip, rollout=roll, rollout_command=cmd, notes=notes)
-    strip = np.concatenate([render.filmstrip(clip, 6), render.filmstrip(roll, 6)], axis=0)  # clip above, policy below
-    png = atomic_write_bytes(out / f"{policy.name}_{style}.png", render.png_bytes(strip))
+    rows = [(f"{style} clip (retargeted mocap)", clip), (f"{policy.name} at {vx:+.2f} m/s", roll)]
+    png = labelled_filmstrips(rows, out / f"{policy.name}_{style}.png")
     return Showcase(style, vx, survival, mean_forward_speed(roll), rrd, png)
 
 

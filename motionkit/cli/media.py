@@ -30,7 +30,8 @@ def cmd_view(a: argparse.Namespace) -> int:
 def cmd_render(a: argparse.Namespace) -> int:
     from motionkit.views import render
 
-    paths = render.render_files(a.inputs, a.out, frames=a.frames)
+    video = a.video or Path(a.out).suffix == ".mp4"
+    paths = render.render_files(a.inputs, a.out, frames=a.frames, video=video)
     print("rendered " + ", ".join(map(str, paths)))
     return 0
 
@@ -83,10 +84,11 @@ def add_parsers(sub) -> None:
     s.add_argument("--png", default=None, help="also render a PNG filmstrip here")
     s.add_argument("--frames", type=int, default=6, help="frames of the --png filmstrip (default %(default)s)")
     s.set_defaults(fn=cmd_view)
-    s = sub.add_parser("render", help="PNG filmstrip of a motion with MuJoCo's renderer")
+    s = sub.add_parser("render", help="PNG filmstrip (or mp4 video) of a motion with MuJoCo's renderer")
     s.add_argument("inputs", nargs="+", help="H1 motions (npz, Unitree CSV, GMR pkl, mjlab npz); several are stacked")
     s.add_argument("--out", required=True, help="PNG to write")
     s.add_argument("--frames", type=int, default=6, help="frames across the strip (default %(default)s)")
+    s.add_argument("--video", action="store_true", help="an H.264 mp4 of every frame instead (also when --out ends in .mp4)")
     s.set_defaults(fn=cmd_render)
     s = sub.add_parser("plot", help="PNG plots: a take's velocity profile with the style bins, a dataset's AMP features")
     ps = s.add_subparsers(dest="what", required=True)

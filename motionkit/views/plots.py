@@ -14,6 +14,7 @@ from motionkit.data.features import layout_slices
 from motionkit.data.segment import CHANNELS, SegmentConfig, segment_motion, velocity_profile
 from motionkit.io_utils import atomic_write_bytes
 from motionkit.robot.motion import RobotMotion
+from motionkit.views import render
 
 STYLE_COLOURS = ("#4C72B0", "#55A868", "#C44E52", "#8172B2", "#CCB974", "#64B5CD")
 KNOWN_STYLES = ("slow", "medium", "fast", "back", "left", "right")
@@ -102,3 +103,15 @@ def save_figure(fig, path: str | Path) -> Path:
     fig.savefig(buf, format="png", dpi=110)
     pyplot().close(fig)
     return atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def labelled_filmstrips(rows: list[tuple[str, RobotMotion]], path: str | Path, frames: int = 6) -> Path:
+    """A PNG of one filmstrip per (label, motion) row, each titled with its label (MuJoCo renders, headless)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(len(rows), 1, figsize=(2.2 * frames, 2.9 * len(rows)), squeeze=False)
+    for ax, (label, motion) in zip(axes[:, 0], rows, strict=True):
+        ax.imshow(render.filmstrip(motion, frames))
+        ax.set_title(label, fontsize=10, loc="left")
+        ax.axis("off")
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -79,15 +79,19 @@ def filmstrip(motion: RobotMotion, n: int = 6, **kw) -> np.ndarray:
     return np.concatenate(render_frames(motion, idx, **kw), axis=1)
 
 
-def render_files(inputs: list[str], out: str | Path, frames: int = 6) -> list[Path]:
-    """CLI helper: one filmstrip PNG per motion file (``out`` is a .png path or a folder)."""
-
+def render_files(inputs: list[str], out: str | Path, frames: int = 6, video: bool = False) -> list[Path]:
+    """CLI helper: one filmstrip PNG (or, with ``video``, one mp4 of every frame) per motion file; ``out`` is a
+    .png / .mp4 path for one input or a folder."""
     out = Path(out)
+    suffix = ".mp4" if video else ".png"
     paths = []
     for p in inputs:
         m = read_motion(p)
-        dest = out if (out.suffix == ".png" and len(inputs) == 1) else out / (Path(p).name.split(".")[0] + ".png")
-        atomic_write_bytes(dest, png_bytes(filmstrip(m, frames)))
+        dest = out if (out.suffix == suffix and len(inputs) == 1) else out / (Path(p).name.split(".")[0] + suffix)
+        if video:
+            write_mp4(m, dest)
+        else:
+            atomic_write_bytes(dest, png_bytes(filmstrip(m, frames)))
         paths.append(dest)
     return paths
 

@@ -118,6 +118,18 @@ def test_view_render_synth_urdf_commands(tmp_path, capsys):
     assert rc == 0 and (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
+def test_render_writes_an_mp4_of_every_frame(tmp_path, capsys):
+    from motionkit.cli import main
+
+    motion = _rrd_of_a_motion(tmp_path)
+    assert main(["render", str(motion), "--out", str(tmp_path / "m.mp4")]) == 0
+    data = (tmp_path / "m.mp4").read_bytes()
+    assert data[4:8] == b"ftyp" and len(data) > 1000
+    assert main(["render", str(motion), "--video", "--out", str(tmp_path / "videos")]) == 0
+    assert (tmp_path / "videos" / "m.mp4").read_bytes()[4:8] == b"ftyp"
+
+
 def _rrd_of_a_motion(tmp_path):
     from motionkit.data.formats import write_motion
     from motionkit.robot.motion import RobotMotion
