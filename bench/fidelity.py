@@ -1,0 +1,136 @@
+"""Retarget fidelity and speed on every shared locomotion take: ours and, where a CSV exists, Unitree's.
+
+    python bench/fidelity.py [--takes walk1_subject1_walk,walk3_subject4_walk,walk4_subject1,run2_subject4_run]
+    python bench/fidelity.py --commit 77f62cb     # the same takes with an earlier commit's retarget, same run
+
+One process, one core. Per take: frames/s end to end (BVH -> H1 motion) and the evaluator's metrics
+(``motionkit evaluate``): foot slide in geometry contact, skimming, swing clearance against the scaled
+human's, keypoint errors (all, arms), trunk pitch error, limit violations, penetration, jerk. With
+``--commit`` the retarget of that commit (a temporary git worktree) runs in a subprocess on the same takes
+and is scored by this checkout's evaluator, so speed and quality of two versions compare in one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import shared_data
+
+from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
+from motionkit.retarget import preset_for, retarget
+from motionkit.retarget.quality import evaluate
+from motionkit.robot.h1 import load_h1
+from motionkit.source.ingest import load_bvh
+
+TAKES = ("walk1_subject1_walk", "walk3_subject4_walk", "walk4_subject1", "run2_subject4_run")
+METRICS = (
+    ("slide_geom_mps", "slide m/s"),
+    ("skim_frac", "skim"),
+    ("clearance_p90_m", "clear m"),
+    ("clearance_ratio", "clear/human"),
+    ("keypoint_err_all_m", "kp all m"),
+    ("keypoint_err_arms_m", "kp arms m"),
+    ("trunk_pitch_err_deg", "pitch deg"),
+    ("limit_violations", "limits"),
+    ("penetration_max_m", "pen m"),
+    ("jerk_p95", "jerk p95"),
+)
+ROOT = Path(__file__).resolve().parents[1]
+
+_RETARGET_AT = """
+import sys, time
+sys.path.insert(0, {tree!r})
+try:
+    from motionkit.source.ingest import load_bvh
+    from motionkit.data.formats import write_motion
+    from motionkit.retarget import preset_for, retarget
+    from motionkit.robot.h1 import load_h1
+except ImportError:  # the flat layout of earlier commits
+    from motionkit.ingest import load_bvh
+    from motionkit.formats import write_motion
+    from motionkit.retarget import preset_for, retarget
+    from motionkit.robot import load_h1
+h1 = load_h1()
+load_bvh({src!r})
+t = time.perf_counter()
+m = retarget(load_bvh({src!r}), preset_for("lafan1"), h1)
+dt = time.perf_counter() - t
+write_motion(m, {out!r})
+print(dt)
+"""
+
+
+def _ours(src: Path, out: Path) -> float:
+    h1 = load_h1()
+    load_bvh(src)  # warm caches
+    t = time.perf_counter()
+    m = retarget(load_bvh(src), preset_for("lafan1"), h1)
+    dt = time.perf_counter() - t
+    write_motion(m, out)
+    return dt
+
+
+def _at_commit(tree: Path, src: Path, out: Path) -> float:
+    code = _RETARGET_AT.format(tree=str(tree), src=str(src), out=str(out))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tree)
+    return float(r.stdout.strip().splitlines()[-1])
+
+
+def _row(name: str, q: dict, fps: float | None) -> str:
+    speed = f"{fps:9.0f}" if fps else f"{'':9s}"
+    return f"  {name:10s} {speed} " + " ".join(f"{q.get(k, float('nan')):>11.4f}" for k, _ in METRICS)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--takes", default=",".join(TAKES))
+    p.add_argument("--commit", default=None, help="also retarget with this commit (git worktree), same takes, same run")
+    p.add_argument("--json", default=None, help="write every take's metrics here")
+    a = p.parse_args()
+    data = shared_data()
+    results: dict = {}
+    with tempfile.TemporaryDirectory() as d:
+        tree = None
+        if a.commit:
+            tree = Path(d) / "tree"
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), a.commit], check=True, capture_output=True
+            )
+        try:
+            print(f"  {'':10s} {'frames/s':>9s} " + " ".join(f"{label:>11s}" for _, label in METRICS))
+            for take in a.takes.split(","):
+                src = data / "lafan1" / f"{take}.bvh"
+                print(take)
+                rows = {}
+                out = Path(d) / f"{take}.npz"
+                dt = _ours(src, out)
+                ours = read_motion(out)
+                rows["ours"] = (evaluate(ours, load_bvh(src)), ours.num_frames / dt)
+                if tree is not None:
+                    old = Path(d) / f"{take}_old.npz"
+                    dt_old = _at_commit(tree, src, old)
+                    m_old = read_motion(old)
+                    rows[a.commit[:10]] = (evaluate(m_old, load_bvh(src)), m_old.num_frames / dt_old)
+                csv = data / "unitree_h1_csv" / f"{take}.csv"
+                if csv.is_file():
+                    start = ours.meta["source_start_frame"]
+                    theirs = read_unitree_csv(csv).slice(start, start + ours.num_frames)
+                    rows["unitree"] = (evaluate(theirs, load_bvh(src), source_start=start), None)
+                for name, (q, fps) in rows.items():
+                    print(_row(name, q, fps))
+                results[take] = {name: {"metrics": q, "frames_per_s": fps} for name, (q, fps) in rows.items()}
+        finally:
+            if tree is not None:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], capture_output=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
