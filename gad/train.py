@@ -13,7 +13,6 @@ fit the env) are one line on stderr and exit code 2. SIGINT/SIGTERM save a resum
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -21,6 +20,31 @@ from gad.argtypes import add_version, non_negative_int, positive_int
 from gad.checkpoint import PRETRAINED_TEACHER
 from gad.distill.methods import METHODS
 from gad.errors import GadError
+
+FLAG_FIELDS: dict[str, str] = {
+    "envs": "env.num_envs",
+    "threads": "env.nthread",
+    "backend": "env.backend",
+    "iterations": "run.iterations",
+    "steps": "run.steps_per_env",
+    "time_limit": "run.time_limit_s",
+    "keep_every": "run.keep_every",
+    "torch_threads": "run.torch_threads",
+    "update_threads": "run.update_threads",
+    "log_dir": "run.log_dir",
+    "stage2": "run.stage2",
+    "stage2_iter": "run.stage2_iter",
+}
+"""Each shortcut flag and the config field it sets: ``--envs 64`` is ``--set env.num_envs=64`` (given flags are
+applied first, then every ``--set``, through the same override path)."""
+STUDENT_FLAG_FIELDS: dict[str, str] = {
+    "method": "method",
+    "clips": "clips",
+    "w_teacher": "w_teacher",
+    "w_dataset": "w_dataset",
+    "warmstart": "warmstart_iters",
+}
+"""The student's shortcut flags (as :data:`FLAG_FIELDS`)."""
 
 
 def build_parser(kind: str = "student") -> argparse.ArgumentParser:
@@ -31,56 +55,74 @@ def build_parser(kind: str = "student") -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_version(p)
+
+    def field_flag(name: str, help: str, **kw) -> None:
+        dest = name.removeprefix("--").replace("-", "_")
+        field = {**FLAG_FIELDS, **STUDENT_FLAG_FIELDS}[dest]
+        p.add_argument(name, help=f"{help} (sets {field})", **kw)
+
     positive = positive_int
-    p.add_argument("--envs", type=positive, default=256 if kind == "teacher" else 128, help="parallel environments")
-    p.add_argument("--iterations", type=positive, default=100_000, help="PPO iterations (see also --time-limit)")
-    p.add_argument("--steps", type=positive, default=24, help="steps per env per iteration")
-    p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device")
-    p.add_argument("--threads", type=positive, default=2, help="simulator threads")
-    p.add_argument("--backend", default="cpu", choices=("cpu", "mjx"), help="simulator: MuJoCo on CPU threads, or MJX (gad[gpu])")
-    p.add_argument("--log-dir", default=None, help="checkpoints and logs (default runs/teacher or runs/METHOD)")
+    field_flag("--envs", "parallel environments", type=positive, default=256 if kind == "teacher" else 128)
+    field_flag("--iterations", "PPO iterations; see also --time-limit", type=positive, default=100_000)
+    field_flag("--steps", "steps per env per iteration", type=positive, default=None)
+    field_flag("--threads", "simulator threads", type=positive, default=None)
+    field_flag("--backend", "simulator: MuJoCo on CPU threads, or MJX (gad[gpu])", default=None, choices=("cpu", "mjx"))
+    field_flag("--log-dir", "checkpoints and logs (default runs/teacher or runs/METHOD)", default=None)
+    field_flag("--stage2", "reward-stage switch", default=None, choices=("auto", "iteration", "never"))
+    field_flag("--stage2-iter", "switch iteration (or the earliest, with auto)", type=int, default=None)
+    field_flag("--time-limit", "stop after this many seconds of wall time", type=float, default=None)
+    field_flag("--keep-every", "also keep model_<iteration>.pt every this many iterations", type=non_negative_int, default=None)
+    field_flag("--torch-threads", "torch threads while collecting", type=positive, default=None)
+    field_flag("--update-threads", "torch threads of the updates (0 = --torch-threads)", type=non_negative_int, default=None)
+    p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device (sets run.device)")
+    p.add_argument("--seed", type=int, default=0, help="training seed (sets run.seed and env.seed; default %(default)s)")
     p.add_argument("--resume", default=None, help="checkpoint to resume from")
-    p.add_argument("--seed", type=int, default=0, help="training seed (default %(default)s)")
-    p.add_argument("--stage2", default=None, choices=("auto", "iteration", "never"), help="reward-stage switch")
-    p.add_argument("--stage2-iter", type=int, default=None, help="switch iteration (or the earliest, with auto)")
-    p.add_argument("--time-limit", type=float, default=0.0, help="stop after this many seconds of wall time")
-    p.add_argument(
-        "--keep-every", type=non_negative_int, default=0, help="also keep model_<iteration>.pt every this many iterations"
-    )
-    p.add_argument("--torch-threads", type=positive, default=1, help="torch threads while collecting")
-    p.add_argument(
-        "--update-threads", type=non_negative_int, default=0, help="torch threads of the updates (0 = --torch-threads)"
-    )
     p.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a config field, e.g. env.rewards.penalty_budget=20 or ppo.entropy_coef=0.01",
+        help="override any config field, e.g. env.rewards.penalty_budget=20 or ppo.entropy_coef=0.01",
     )
     if kind == "student":
-        p.add_argument("--method", default="gad", choices=METHODS, help="student method (default %(default)s)")
+        field_flag("--method", "student method", default="gad", choices=METHODS)
         p.add_argument(
             "--teacher", default=str(PRETRAINED_TEACHER), help=f"teacher checkpoint (default: the committed {PRETRAINED_TEACHER})"
         )
         p.add_argument(
             "--dataset",
             default=None,
-            help="motionkit dataset id (or unique prefix) or folder (default: the only dataset under $MOTIONKIT_DATASETS, $MOTIONKIT_HOME/datasets or processed/datasets)",
+            help="motionkit dataset id (or unique prefix) or folder "
+            "(default: the only dataset under $MOTIONKIT_DATASETS, $MOTIONKIT_HOME/datasets or processed/datasets)",
         )
-        p.add_argument("--clips", default="slow,medium,fast,back", help="styles to use from the dataset")
+        field_flag("--clips", "styles to use from the dataset", default="slow,medium,fast,back")
         p.add_argument(
             "--preset",
             default="recommended",
             choices=("recommended", "paper"),
             help="recommended: the defaults (warm start, style posture, bounded style critic); paper: the paper's exact form",
         )
-        p.add_argument("--w-teacher", type=float, default=None, help="weight of the teacher discriminator's reward")
-        p.add_argument("--w-dataset", type=float, default=None, help="weight of the dataset (style) discriminator's reward")
-        p.add_argument(
-            "--warmstart", type=non_negative_int, default=None, help="DAgger warm-start iterations before the RL objective"
-        )
+        field_flag("--w-teacher", "weight of the teacher discriminator's reward", type=float, default=None)
+        field_flag("--w-dataset", "weight of the dataset (style) discriminator's reward", type=float, default=None)
+        field_flag("--warmstart", "DAgger warm-start iterations before the RL objective", type=non_negative_int, default=None)
     return p
+
+
+def flag_overrides(a: argparse.Namespace, table: dict[str, str]) -> dict:
+    """The nested config fields the given flags set (those left at None are not given)."""
+    out: dict = {}
+    for dest, path in table.items():
+        v = getattr(a, dest, None)
+        if v is None:
+            continue
+        if dest == "clips":
+            v = tuple(c for c in str(v).split(",") if c)
+        *parents, leaf = path.split(".")
+        node = out
+        for k in parents:
+            node = node.setdefault(k, {})
+        node[leaf] = v
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -99,56 +141,39 @@ def main(argv: list[str] | None = None) -> int:
 
 def run_from_args(kind: str, a: argparse.Namespace) -> None:
     from gad.rl import distributed
-    from gad.rl.runner import RunConfig
+    from motionkit.config_io import apply_overrides, replace_from_dict
 
     device = distributed.init_from_env(a.device)  # torchrun: one process per GPU (or CPU share), gradients averaged
-    a.seed = a.seed + 1000 * distributed.rank()  # each replica its own envs
-
-    base_run = RunConfig(assist="adaptive") if kind == "teacher" else RunConfig()
-    run = dataclasses.replace(
-        base_run,
-        iterations=a.iterations,
-        steps_per_env=a.steps,
-        device=device,
-        seed=a.seed,
-        time_limit_s=a.time_limit,
-        torch_threads=a.torch_threads,
-        update_threads=a.update_threads,
-        keep_every=a.keep_every,
-        log_dir=a.log_dir or (f"runs/{kind}" if kind == "teacher" else f"runs/{a.method}"),
-        stage2="auto" if kind == "teacher" else "never",
-    )
-    if a.resume is None and (Path(run.log_dir) / "last.pt").is_file():
-        raise GadError(
-            f"{run.log_dir} already holds a run (last.pt): --resume {Path(run.log_dir) / 'last.pt'} continues it, "
-            "--log-dir DIR starts a new one"
-        )
-    if a.stage2_iter is not None:
-        run = dataclasses.replace(run, stage2_iter=a.stage2_iter)
-    if a.stage2 is not None:
-        run = dataclasses.replace(run, stage2=a.stage2)
+    seed = a.seed + 1000 * distributed.rank()  # each replica its own envs
     if kind == "teacher":
         from gad.rl.teacher import TeacherConfig, train_teacher
-        from motionkit.config_io import apply_overrides
 
         tcfg = TeacherConfig()
-        tenv = dataclasses.replace(tcfg.env, num_envs=a.envs, nthread=a.threads, seed=a.seed, backend=a.backend)
-        tcfg = apply_overrides(dataclasses.replace(tcfg, env=tenv, run=run), a.set)
+        tcfg = replace_from_dict(
+            tcfg, {"run": {"device": device, "seed": seed, "log_dir": "runs/teacher"}, "env": {"seed": seed}}
+        )
+        tcfg = apply_overrides(replace_from_dict(tcfg, flag_overrides(a, FLAG_FIELDS), "flags"), a.set)
+        _refuse_used_dir(tcfg.run.log_dir, a.resume)
         train_teacher(tcfg, resume=a.resume)
         return
     from gad.distill.methods import SPECS
     from gad.distill.student import StudentConfig, train_student
 
-    base = StudentConfig().paper() if a.preset == "paper" else StudentConfig()
-    env = dataclasses.replace(base.env, num_envs=a.envs, nthread=a.threads, seed=a.seed, backend=a.backend)
-    cfg = dataclasses.replace(base, method=a.method, env=env, run=run, clips=tuple(c for c in a.clips.split(",") if c))
-    for flag, name in (("w_teacher", "w_teacher"), ("w_dataset", "w_dataset"), ("warmstart", "warmstart_iters")):
-        if getattr(a, flag) is not None:
-            cfg = dataclasses.replace(cfg, **{name: getattr(a, flag)})
-    from motionkit.config_io import apply_overrides
-
+    cfg = StudentConfig().paper() if a.preset == "paper" else StudentConfig()
+    cfg = replace_from_dict(cfg, {"run": {"device": device, "seed": seed, "log_dir": f"runs/{a.method}"}, "env": {"seed": seed}})
+    cfg = replace_from_dict(cfg, flag_overrides(a, {**FLAG_FIELDS, **STUDENT_FLAG_FIELDS}), "flags")
+    cfg = apply_overrides(cfg, a.set)
+    _refuse_used_dir(cfg.run.log_dir, a.resume)
     dataset = a.dataset if a.dataset is not None or not SPECS[cfg.method].mocap else default_dataset()
-    train_student(apply_overrides(cfg, a.set), teacher=a.teacher, dataset=dataset, resume=a.resume)
+    train_student(cfg, teacher=a.teacher, dataset=dataset, resume=a.resume)
+
+
+def _refuse_used_dir(log_dir: str, resume: str | None) -> None:
+    if resume is None and (Path(log_dir) / "last.pt").is_file():
+        raise GadError(
+            f"{log_dir} already holds a run (last.pt): --resume {Path(log_dir) / 'last.pt'} continues it, "
+            "--log-dir DIR starts a new one"
+        )
 
 
 def default_dataset() -> str:
