@@ -27,7 +27,7 @@ if ! $py -c "import mujoco.mjx" 2>/dev/null; then
 fi
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 echo "== parity (MJX on $($py -c 'import jax; print(jax.default_backend())') vs MuJoCo CPU)" | tee "$out/parity.txt"
-timeout 240 $py -m pytest -q -p no:cacheprovider tests/test_mjx.py 2>&1 | tee -a "$out/parity.txt"
+timeout 240 $py -m pytest -q -p no:cacheprovider tests/gad/env/test_mjx.py 2>&1 | tee -a "$out/parity.txt"
 echo "== bench" | tee "$out/bench.txt"
 timeout 180 $py bench/env.py --backend mjx --envs 4096 --steps 50 --threads 16 2>&1 | tee -a "$out/bench.txt"
 timeout 120 $py bench/env.py --backend cpu --envs 4096 --steps 20 --threads 16 2>&1 | tee -a "$out/bench.txt"

@@ -1,5 +1,7 @@
 """Automatic skeleton mapping: shipped mappings re-derived, synthetic skeletons renamed into the common
-naming families (with helper joints, shuffled children, other units) mapped correctly, sides never swapped."""
+naming families (Mixamo, 3ds Max Biped, Rigify, HumanIK, Xsens MVN, Rokoko, Vicon/ASF, OptiTrack Motive and
+others; with helper joints, a second chest and neck, shuffled children, other units) mapped correctly, sides
+never swapped."""
 
 from __future__ import annotations
 
@@ -46,6 +48,27 @@ FAMILIES: dict[str, dict[str, str]] = {
     | {f"{s}{p}": f"{s}{q}" for s in ("Left", "Right") for p, q in (
         ("UpLeg", "UpLeg"), ("Leg", "Leg"), ("Foot", "Foot"), ("Toe", "ToeBase"), ("Shoulder", "Shoulder"),
         ("Arm", "Arm"), ("ForeArm", "ForeArm"), ("Hand", "Hand"))},
+    "humanik": {n: f"Character1_{n}" for n in ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head")}
+    | {f"{s}{p}": f"Character1_{s}{q}" for s in ("Left", "Right") for p, q in (
+        ("UpLeg", "UpLeg"), ("Leg", "Leg"), ("Foot", "Foot"), ("Toe", "ToeBase"), ("Shoulder", "Shoulder"),
+        ("Arm", "Arm"), ("ForeArm", "ForeArm"), ("Hand", "Hand"))},
+    "xsens_mvn": {"Hips": "Pelvis", "Spine": "L5", "Spine1": "L3", "Spine2": "T8", "Neck": "Neck", "Head": "Head"}
+    | {f"{s}{p}": f"{s}{q}" for s in ("Left", "Right") for p, q in (
+        ("UpLeg", "UpperLeg"), ("Leg", "LowerLeg"), ("Foot", "Foot"), ("Toe", "Toe"), ("Shoulder", "Shoulder"),
+        ("Arm", "UpperArm"), ("ForeArm", "ForeArm"), ("Hand", "Hand"))},
+    "rokoko": {n: n for n in ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head")}
+    | {f"{s}{p}": f"{s}{q}" for s in ("Left", "Right") for p, q in (
+        ("UpLeg", "Thigh"), ("Leg", "Shin"), ("Foot", "Foot"), ("Toe", "Toe"), ("Shoulder", "Shoulder"),
+        ("Arm", "Arm"), ("ForeArm", "ForeArm"), ("Hand", "Hand"))},
+    "vicon_asf": {"Hips": "root", "Spine": "lowerback", "Spine1": "upperback", "Spine2": "thorax", "Neck": "lowerneck", "Head": "head"}
+    | {f"{s}{p}": f"{s[0].lower()}{q}" for s in ("Left", "Right") for p, q in (
+        ("UpLeg", "femur"), ("Leg", "tibia"), ("Foot", "foot"), ("Toe", "toes"), ("Shoulder", "clavicle"),
+        ("Arm", "humerus"), ("ForeArm", "radius"), ("Hand", "hand"))},
+    "optitrack": {"Hips": "Skeleton_Hip", "Spine": "Skeleton_Ab", "Spine1": "Skeleton_Spine1", "Spine2": "Skeleton_Chest",
+                  "Neck": "Skeleton_Neck", "Head": "Skeleton_Head"}
+    | {f"{s}{p}": f"Skeleton_{s[0]}{q}" for s in ("Left", "Right") for p, q in (
+        ("UpLeg", "Thigh"), ("Leg", "Shin"), ("Foot", "Foot"), ("Toe", "Toe"), ("Shoulder", "Shoulder"),
+        ("Arm", "UArm"), ("ForeArm", "FArm"), ("Hand", "Hand"))},
 }  # fmt: skip
 
 
@@ -141,6 +164,14 @@ def test_helpers_and_shuffled_children(seed):
     d = _insert_helper(d, "mixamorig:LeftArm", "mixamorig:LeftArmTwistRoot")
     d = _shuffle_children(d, seed)
     assert infer_mapping(d).mapping.joints == _expected(FAMILIES["mixamo"])
+
+
+@pytest.mark.parametrize("family", ["mixamo", "xsens_mvn", "rokoko", "humanik"])
+def test_a_second_chest_and_a_second_neck_keep_the_mapping(family):
+    names = FAMILIES[family]
+    d = _insert_helper(_rename(_synthetic(), names), names["Neck"], names["Spine2"] + "_B")  # chest, chest_B, neck
+    d = _insert_helper(d, names["Head"], names["Neck"] + "1")  # neck, neck1, head
+    assert infer_mapping(d).mapping.joints == _expected(names)
 
 
 def test_left_and_right_are_never_swapped():
