@@ -29,6 +29,7 @@ from gad.env.config import EVAL_TRACKING_SIGMA, RewardConfig
 from gad.env.rewards import leg_energy, track_exp, velocity_errors
 from gad.policy import Policy, load_policy
 from motionkit.io_utils import atomic_write_text
+from motionkit.progress import Progress
 
 _W = RewardConfig().stage1
 TRACK_W = _W["tracking_lin_vel"]
@@ -74,7 +75,9 @@ def evaluate_policy(
     energy = np.zeros(episodes)
     rec: dict[str, list] = {"qpos": [], "command": [], "contacts": []} if record_env is not None else {}
     torch.set_num_threads(1)
+    progress = Progress(max_steps, f"evaluating {policy.name}")
     for _ in range(max_steps):
+        progress.advance()
         res = env.step(policy.act(env.obs))
         info = res.info
         ev2, ew2 = velocity_errors(info.command, info.lin_vel_h, info.ang_vel_w)
@@ -89,6 +92,7 @@ def evaluate_policy(
         alive &= ~res.done.numpy()
         if not alive.any():
             break
+    progress.close()
     horizon = max_steps * dt
     result = EvalResult(
         float(np.mean(lin / horizon)),

@@ -42,6 +42,7 @@ from motionkit.data.dataset import load_dataset
 from motionkit.data.features import AMP_DIM, AMP_LAYOUT, layout_slices
 from motionkit.data.segment import velocity_profile
 from motionkit.errors import MotionkitError
+from motionkit.progress import Progress
 from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
 Array = NDArray[np.float64]
@@ -132,6 +133,7 @@ def rollout_transitions(
     the first ``skip`` steps and every step from an env's first fall on are left out. The policy's own style
     posture applies, else ``posture``."""
     s, s2 = [], []
+    progress = Progress(len(seeds) * steps, f"rolling {policy.name} at {vx:+.2f} m/s")
     for seed in seeds:
         base = EnvConfig()
         cfg = replace(
@@ -142,11 +144,13 @@ def rollout_transitions(
         alive = np.ones(envs, bool)
         with torch.no_grad():
             for t in range(steps):
+                progress.advance()
                 res = env.step(policy.act(env.obs))
                 alive &= ~res.done.numpy()
                 if t >= skip and alive.any():
                     s.append(res.amp_s.numpy()[alive])
                     s2.append(res.amp_s_next.numpy()[alive])
+    progress.close()
     if not s:
         return np.zeros((0, AMP_DIM)), np.zeros((0, AMP_DIM))
     return np.concatenate(s), np.concatenate(s2)
