@@ -59,7 +59,7 @@ def style_showcase(
     rrd = out / f"{policy.name}_{style}.rrd"
     human = source(entry) if source is not None else None
     viz.record(rrd, source=human, retargeted=clip, rollout=roll, rollout_command=cmd, notes=notes)
-    rows = [(f"{style} clip (retargeted mocap)", clip), (f"{policy.name} at {vx:+.2f} m/s", roll)]
+    rows = [(f"{style} clip (retargeted)", clip), (f"{policy.name} at {vx:+.2f} m/s", roll)]
     png = labelled_filmstrips(rows, out / f"{policy.name}_{style}.png")
     return Showcase(style, vx, survival, mean_forward_speed(roll), rrd, png)
 
