@@ -85,6 +85,8 @@ class H1Env:
         self.pose_offset = np.zeros((self.n, NUM_JOINTS))
         self.pose_swing = np.zeros((self.n, NUM_JOINTS))
         self.sweep_rms = np.full(self.n, SWEEP_RMS_INIT)
+        self.swings = posture is not None and posture.swing is not None
+        """The posture has an arm swing: only then is the legs' sweep tracked and read."""
         self.from_reference = np.zeros(self.n, bool)
         self.nstate = mujoco.mj_stateSize(self.m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self.datas = [mujoco.MjData(self.m0) for _ in range(max(1, cfg.nthread))]
@@ -148,7 +150,7 @@ class H1Env:
     @property
     def posture_now(self) -> Array:
         """(N, 19) each env's posture offset now: the constant part plus the swing with its legs' sweep."""
-        if self.posture is None:
+        if not self.swings:
             return self.pose_offset
         return self.pose_offset + self.pose_swing * swing_signal(leg_sweep(self.qpos[:, 7:]), self.sweep_rms)[:, None]
 
@@ -300,7 +302,8 @@ class H1Env:
         self.state[:, 1 + self.nq : 1 + self.nq + 2] += kick
         self.state, self.sens = self.backend.rollout(self.state, ctrl)
         self.step_count += 1
-        self.sweep_rms = update_sweep_rms(self.sweep_rms, leg_sweep(self.qpos[:, 7:]), self.dt)
+        if self.swings:
+            self.sweep_rms = update_sweep_rms(self.sweep_rms, leg_sweep(self.qpos[:, 7:]), self.dt)
 
     def _step_data(self, k: Kinematics, gait: tuple[Array, Array], fell: NDArray[np.bool_]) -> StepData:
         """Contact bookkeeping (air time, first contacts) and the reward inputs of this step."""

@@ -74,6 +74,11 @@ class StepResult:
 class PostureSource(Protocol):
     """Per-env offsets of the pose actions are taken around (:class:`gad.distill.posture.StylePosture`)."""
 
+    @property
+    def swing(self) -> Array | None:
+        """(S, 19) swing amplitudes per style, or None for a posture without a swing."""
+        ...
+
     def __call__(self, commands: Array) -> Array:
         """(N, 3) commands -> (N, 19) constant offsets."""
         ...
