@@ -85,6 +85,8 @@ class StudentMethod(Method):
         bc = np.ones(NUM_JOINTS, np.float32)
         if not cfg.imitate_posture_joints:
             bc[self.posture_joints] = 0.0
+        self.hold_joints = joint_indices(cfg.hold_joints)
+        bc[self.hold_joints] = 1.0  # held joints keep their (zero) target through the fade
         self.bc_mask_after = torch.as_tensor(bc, device=cfg.run.device)
         self.gen = torch.Generator().manual_seed(cfg.run.seed)
         self.it = 0
@@ -148,13 +150,15 @@ class StudentMethod(Method):
         return base
 
     def aux_target(self, obs):
-        """The teacher's action in the student's convention (around the default pose)."""
+        """The imitation target: the teacher's action in the student's convention (around the default pose, or
+        the style posture), 0 (hold that pose) on ``hold_joints``."""
         if self._bc_weight() == 0.0:
             return None
         with torch.no_grad():
             a = self.teacher.act_mean(obs.privileged)
         if self.teacher_reference:
             a = a + torch.as_tensor(self.env.reference_offset(), dtype=a.dtype, device=a.device)
+        a[:, torch.as_tensor(self.hold_joints)] = 0.0
         return a
 
     def extra_loss(self):

@@ -46,6 +46,9 @@ class StudentConfig:
     imitate_posture_joints: bool = False
     """After the warm start the fading imitation loss also covers the ``style_posture`` joints; off, it covers
     the other joints only, so the upper body is free to follow the dataset discriminator."""
+    hold_joints: tuple[str, ...] = ("left_shoulder_yaw", "right_shoulder_yaw")
+    """``style_posture`` joints that the warm start and its fade teach to hold the style's mean pose (imitation
+    target 0) instead of copying the teacher: its shoulder yaw is a chattering feedback that no clip has."""
     handover_std_posture: float = 0.3
     """Action std of the ``style_posture`` joints at the handover (the others take ``handover_std``)."""
     rl_lr: float = 1e-4
@@ -96,6 +99,7 @@ class StudentConfig:
             style_posture=(),
             teacher_d_sees_posture=True,
             imitate_posture_joints=True,
+            hold_joints=(),
             dataset_disc=DiscConfig(),
             reference_init=0.0,
             rl_lr=0.0,

@@ -109,7 +109,7 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
 
 
 def test_evaluation_metrics_shape(tiny_assets):
-    from gad.evaluate import evaluate_policy
+    from gad.metrics.evaluation import evaluate_policy
     from gad.policy import load_policy
 
     teacher, _ = tiny_assets
@@ -196,13 +196,24 @@ def test_style_posture_lr_and_imitation_mask_after_the_warm_start(tiny_assets, t
     std = runner.method.student.log_std.detach().exp().numpy()
     legs = np.setdiff1d(np.arange(19), arms)
     assert np.all(std[arms] > 0.3) and np.all(std[legs] < 0.15)  # the handover's two stds (moved a little since)
-    loss = runner.method.extra_loss()  # the fade, after the warm start: legs and torso only
+    loss = runner.method.extra_loss()  # the fade, after the warm start: legs, torso and the held joints only
+    held = joint_indices(cfg.hold_joints)
+    assert len(held) > 0 and set(held) <= set(arms)
     aux = torch.zeros(3, 19)
     moved = aux.clone()
-    moved[:, arms] = 1.0
+    moved[:, np.setdiff1d(arms, held)] = 1.0
     assert float(loss(SimpleNamespace(mean=moved), aux)) == 0.0
+    moved[:, held[0]] = 1.0
+    assert float(loss(SimpleNamespace(mean=moved), aux)) > 0.0
+    moved[:, held] = 0.0
     moved[:, 0] = 1.0
     assert float(loss(SimpleNamespace(mean=moved), aux)) > 0.0
+    obs = runner.method.env.obs  # the imitation target: the teacher's action, 0 (hold the pose) on the held joints
+    target = runner.method.aux_target(obs)
+    teacher_action = runner.method.teacher.act_mean(obs.privileged)
+    assert torch.all(target[:, held] == 0.0) and torch.any(teacher_action[:, held] != 0.0)
+    free = np.setdiff1d(np.arange(19), held)
+    assert not torch.allclose(target[:, free], torch.zeros_like(target[:, free]))
     pol = load_policy(str(tmp_path / "last.pt"))
     q_clip = 0.0  # the synthetic clips swing every joint around 0 (conftest), the default pose is not 0
     expected = q_clip - np.asarray(cfg.env.default_pose)[arms]
