@@ -135,7 +135,7 @@ def teacher_and_student(ds, out: Path, minutes: float, envs: int) -> tuple[Path,
 def style_notes(teacher: Path, student: Path, loaded) -> dict[tuple[str, str], str]:
     """(policy name, style) -> the style metric of that policy at that style's command, as markdown (1 seed,
     3 envs, 150 steps per style: a quick reading; ``gad.style_gap`` runs the full one)."""
-    from gad.style_gap import report_rows, style_reports
+    from gad.metrics.style_report import report_rows, style_reports
 
     pols = {"teacher": str(teacher), "gad": str(student)}
     reports, _, _ = style_reports(pols, str(loaded.path), tuple(loaded.styles), (12345,), 3, 150, 50)
@@ -169,9 +169,9 @@ def source_of(loaded, sources: dict[str, Path]):
 
 
 def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path, sources: dict[str, Path]) -> list:
-    from gad.evaluate import HEADER, evaluate_policy
+    from gad.metrics.evaluation import HEADER, evaluate_policy
     from gad.policy import load_policy
-    from gad.showcase import style_showcase
+    from gad.views.showcase import style_showcase
 
     t, s = load_policy(str(teacher)), load_policy(str(student))
     print("     " + HEADER)
@@ -198,10 +198,10 @@ def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path, sources: 
 def limp_figure(out: Path) -> None:
     """The paper's limping figure on synthetic data: the committed limp student (a walking teacher plus limping
     clips) beside its clip, its asymmetry and style metric against the teacher's."""
-    from gad.limp import make_dataset, measure
+    from gad.distill.limp import make_dataset, measure
+    from gad.metrics.style_report import report_rows, style_reports
     from gad.policy import load_policy
-    from gad.showcase import style_showcase
-    from gad.style_gap import report_rows, style_reports
+    from gad.views.showcase import style_showcase
     from motionkit.data.dataset import load_dataset
 
     if not LIMP_STUDENT.is_file():

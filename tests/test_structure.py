@@ -4,6 +4,8 @@ imports included), no function longer than 60 lines, no module longer than 400."
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,8 +102,38 @@ def test_no_module_over_400_lines():
     assert not long, long
 
 
-CLI_ENTRY_POINTS = ("motionkit.cli", "gad.train")
+GAD_COMMANDS = (
+    "gad.train",
+    "gad.evaluate",
+    "gad.compare",
+    "gad.play",
+    "gad.export",
+    "gad.showcase",
+    "gad.style_gap",
+    "gad.plots",
+    "gad.limp",
+)
+"""The ``python -m`` commands of gad: thin command lines over the library modules."""
+CLI_ENTRY_POINTS = ("motionkit.cli", *GAD_COMMANDS)
 """Modules whose function-level imports keep ``--help`` fast (they import a stage only when it runs)."""
+
+
+def _is_entry_point(name: str) -> bool:
+    return any(name == p or name.startswith(p + ".") for p in CLI_ENTRY_POINTS)
+
+
+def test_command_lines_import_no_heavy_library_before_they_run():
+    """``--help`` of every command answers without torch, mujoco or rerun: importing a command module and
+    running it with ``--help`` loads none of them."""
+    code = (
+        "import contextlib, importlib, io, sys\n"
+        f"for name in {CLI_ENTRY_POINTS!r}:\n"
+        "    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "        importlib.import_module(name).main(['--help'])\n"
+        "print(sorted(h for h in ('torch', 'mujoco', 'rerun', 'matplotlib') if h in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
 
 def test_own_modules_are_imported_at_the_top_outside_the_cli_entry_points():
@@ -109,7 +141,7 @@ def test_own_modules_are_imported_at_the_top_outside_the_cli_entry_points():
     project's own modules inside a function hides a dependency (at most 10 allowed)."""
     inside = []
     for name, f in _modules().items():
-        if name.startswith(CLI_ENTRY_POINTS):
+        if _is_entry_point(name):
             continue
         tree = ast.parse(f.read_text())
         skip = _type_checking_only(tree)

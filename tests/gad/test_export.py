@@ -189,3 +189,10 @@ def test_version(capsys):
     from importlib.metadata import version
 
     assert capsys.readouterr().out.strip() == f"gad {version('motionkit')}"
+
+
+def test_the_command_offers_every_export_format():
+    import gad.export
+    from gad.deployment import FORMATS
+
+    assert gad.export.EXPORT_FORMATS == tuple(FORMATS)

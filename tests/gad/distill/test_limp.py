@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gad.limp import LimpReport, make_dataset, measure
+from gad.distill.limp import LimpReport, make_dataset, measure
 from gad.metrics.style_metric import Asymmetry, gait_asymmetry
 from motionkit.retarget import retarget
 from motionkit.robot.h1 import H1_JOINTS

@@ -12,7 +12,7 @@ import pytest
 
 from gad.checkpoint import PRETRAINED_TEACHER
 from gad.env.config import EnvConfig
-from gad.evaluate import evaluate_policy
+from gad.metrics.evaluation import evaluate_policy
 from gad.policy import load_policy
 
 TEACHER = PRETRAINED_TEACHER
@@ -42,7 +42,7 @@ def test_committed_teacher_tracks_and_survives(teacher):
 @pytest.mark.parametrize("vx", [1.0, -0.5])
 def test_committed_teacher_walks_at_a_fixed_command(teacher, vx):
     """At a fixed command it walks that way (signed speed in the heading frame, not the net distance) without falling."""
-    from gad.showcase import mean_forward_speed
+    from gad.views.playback import mean_forward_speed
     from motionkit.robot.motion import RobotMotion
 
     r, rec = evaluate_policy(teacher, episodes=4, seed=3, max_steps=250, record_env=0, fixed_command=(vx, 0.0, 0.0))

@@ -10,8 +10,9 @@ import pytest
 from gl_probe import GL_MISSING
 
 from gad.checkpoint import PRETRAINED_TEACHER
-from gad.play import Schedule, load_schedule, main, parse_command, play
+from gad.play import main
 from gad.policy import Policy, load_policy
+from gad.views.playback import Schedule, load_schedule, parse_command, play
 
 TEACHER = PRETRAINED_TEACHER
 

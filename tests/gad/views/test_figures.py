@@ -71,8 +71,8 @@ def test_amp_feature_plot_and_cli(tmp_path, monkeypatch, capsys):
 
 
 def test_learning_curves_and_comparison_bars(tmp_path, monkeypatch):
-    from gad.plots import comparison_bars, learning_curves
     from gad.rl.logger import RunLogger
+    from gad.views.figures import comparison_bars, learning_curves
 
     seen = _labels_of_last_figure(monkeypatch)
     for name in ("teacher", "gad"):
@@ -103,10 +103,11 @@ def test_comparison_cli_marks_the_papers_values(tmp_path, monkeypatch):
     import json
 
     import gad.plots as gp
-    from gad.compare import PAPER_RESULTS
+    import gad.views.figures
+    from gad.metrics.comparison import PAPER_RESULTS
 
     given: list = []
-    monkeypatch.setattr(gp, "comparison_bars", lambda res, path, paper=None: given.append(paper) or Path(path))
+    monkeypatch.setattr(gad.views.figures, "comparison_bars", lambda res, path, paper=None: given.append(paper) or Path(path))
     f = tmp_path / "r.json"
     f.write_text(json.dumps({"gad": {"lin_track": 1.0, "ang_track": 1.0, "survival": 500, "energy": 0.1}}))
     assert gp.main(["compare", str(f), "--out", str(tmp_path / "b.png")]) == 0
@@ -126,7 +127,7 @@ def test_a_style_has_one_colour_in_every_plot():
 def test_smoothing_keeps_the_length_of_short_logs():
     import numpy as np
 
-    from gad.plots import _smooth
+    from gad.views.figures import _smooth
 
     y = np.array([1.0, np.nan, 3.0])
     assert _smooth(y).shape == (3,) and _smooth(np.arange(50.0)).shape == (50,)

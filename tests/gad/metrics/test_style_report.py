@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from gad.style_gap import feature_gaps, feature_names, main, separability
+from gad.metrics.style_report import feature_gaps, feature_names, separability
+from gad.style_gap import main
 from motionkit.data.features import AMP_DIM, layout_slices
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gad.checkpoint import PRETRAINED_TEACHER
-from gad.showcase import mean_forward_speed
+from gad.views.playback import mean_forward_speed
 from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import yaw_quat
 

@@ -1,0 +1,125 @@
+"""The paper's limping figure on data the project makes itself (``python -m gad.limp``): a walking teacher plus limping mocap.
+
+    python -m gad.limp dataset --out processed/limp                 # synthetic limp walks -> H1 -> dataset
+    python -m gad.limp train --out processed/limp --minutes 20      # a GAD student from the committed teacher
+    python -m gad.limp measure checkpoints/limp_student.pt --dataset processed/limp/datasets/<id>
+
+The limp (:mod:`motionkit.source.synthetic`, style ``limp``) has a stiff right knee and a shorter stance on that
+side. :func:`measure` rolls a policy at the clips' command (three push-free 500-step episodes) and reports its left/right asymmetry (stance-time
+ratio, knee flexion range ratio, :class:`gad.metrics.style_metric.Asymmetry`) beside the clips' and the teacher's;
+``moved`` is how far the student went from the teacher's value towards the clips' (1 = all the way).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from gad.checkpoint import PRETRAINED_TEACHER, resolve_teacher
+from gad.distill.student import StudentConfig, train_student
+from gad.metrics.style_metric import Asymmetry, gait_asymmetry
+from gad.metrics.style_report import style_commands
+from gad.policy import Policy, load_policy
+from gad.views.showcase import rollout_motion
+from motionkit.data.dataset import build_dataset, input_entry, load_dataset
+from motionkit.data.formats import write_motion
+from motionkit.data.segment import SegmentConfig
+from motionkit.retarget import retarget
+from motionkit.source.ingest import load_bvh
+from motionkit.source.synthetic import GaitConfig, write_gait_bvh
+from motionkit.views.plots import labelled_filmstrips
+
+SPEEDS = (0.5, 0.7, 0.9)
+"""Forward speeds (m/s) of the synthetic limp walks: all in the ``slow`` style bin."""
+TEACHER = PRETRAINED_TEACHER
+
+
+def make_dataset(out: Path, seconds: float = 8.0) -> Path:
+    """Synthetic limp BVH at :data:`SPEEDS` -> retarget -> a one-style (``slow``) dataset; returns its folder."""
+    inputs = []
+    for k, v in enumerate(SPEEDS):
+        bvh = write_gait_bvh(out / "bvh" / f"limp_{k}.bvh", GaitConfig(speed=v, duration=seconds, seed=k, style="limp"))
+        inputs.append(input_entry(write_motion(retarget(load_bvh(bvh)), out / "retargeted" / f"limp_{k}.npz")))
+    return build_dataset(inputs, SegmentConfig(min_duration_s=1.5), root=out / "datasets").path
+
+
+def train(
+    dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher: Path = TEACHER, resume: str | None = None
+) -> Path:
+    """A GAD student of the limp dataset from ``teacher``; returns its checkpoint. Its commands stay inside the
+    clips' velocity ranges (the clips are slow walks), the teacher discriminator's weight is small (0.1) and the
+    dataset's large (2.0), and 30 % of its episodes start from clip frames."""
+    base = StudentConfig()
+    cfg = replace(
+        base,
+        env=replace(base.env, num_envs=envs),
+        clips=("slow",),
+        run=replace(base.run, iterations=10**6, time_limit_s=60 * minutes, log_dir=str(log_dir), save_every=25),
+        style_posture=(),
+        warmstart_iters=200,
+        warmstart_fade=100,
+        style_command_prob=1.0,
+        w_teacher=0.1,
+        w_dataset=2.0,
+        reference_init=0.3,
+    )
+    train_student(cfg, teacher=str(teacher), dataset=str(dataset), resume=resume)
+    return log_dir / "last.pt"
+
+
+@dataclass(frozen=True)
+class LimpReport:
+    command_vx: float
+    clips: Asymmetry
+    teacher: Asymmetry
+    student: Asymmetry
+    survival: float
+
+    def moved(self, field: str) -> float:
+        """Share of the way from the teacher's value to the clips' that the student went (1 = all the way)."""
+        c, t, s = (getattr(x, field) for x in (self.clips, self.teacher, self.student))
+        return float((s - t) / (c - t)) if abs(c - t) > 1e-9 else float("nan")
+
+
+def rollout_asymmetry(policy: Policy, vx: float, steps: int = 500, seeds: tuple[int, ...] = (7, 8, 9)) -> tuple[Asymmetry, float]:
+    """(asymmetry of ``policy`` over push-free episodes at (vx, 0, 0), one per seed, the first second of each left
+    out and the frames pooled; mean survival in steps)."""
+    q, c, alive = [], [], []
+    for seed in seeds:
+        motion, _, survival = rollout_motion(policy, (vx, 0.0, 0.0), steps, seed)
+        alive.append(survival)
+        if motion.contacts is not None and motion.num_frames > 52:
+            q.append(motion.joint_pos[50:])
+            c.append(motion.contacts[50:])
+    if not q:
+        return Asymmetry(float("nan"), float("nan")), float(np.mean(alive))
+    return gait_asymmetry(np.concatenate(q), np.concatenate(c)), float(np.mean(alive))
+
+
+def measure(student: str, dataset: str, teacher: str | None = None) -> LimpReport:
+    ds = load_dataset(dataset)
+    clips = [ds.clip(e) for e in ds.manifest["clips"]]
+    q = np.concatenate([c.joint_pos for c in clips])
+    contacts = np.concatenate([c.contacts for c in clips if c.contacts is not None]).astype(np.float64)
+    vx = style_commands(ds, (ds.manifest["clips"][0]["style"],))[ds.manifest["clips"][0]["style"]]
+    s_pol = load_policy(student)
+    t_pol = load_policy(resolve_teacher(teacher or s_pol.meta.get("teacher", str(TEACHER))))
+    s_asym, survival = rollout_asymmetry(s_pol, vx)
+    t_asym, _ = rollout_asymmetry(t_pol, vx)
+    return LimpReport(vx, gait_asymmetry(q, contacts), t_asym, s_asym, survival)
+
+
+def figure(student: str, dataset: str, out: str | Path, teacher: str | None = None, frames: int = 6) -> Path:
+    """The paper's limp figure as a PNG: the longest limp clip, the teacher and the student at the clips' command,
+    one labelled row each, every row seen from the same side of its walking direction."""
+
+    ds = load_dataset(dataset)
+    entry = max(ds.manifest["clips"], key=lambda e: e["frames"])
+    vx = style_commands(ds, (entry["style"],))[entry["style"]]
+    s_pol = load_policy(student)
+    t_pol = load_policy(resolve_teacher(teacher or s_pol.meta.get("teacher", str(TEACHER))))
+    rows = [("limping clips (synthetic, retargeted)", ds.clip(entry))]
+    rows += [(f"{name} at {vx:+.2f} m/s", rollout_motion(pol, (vx, 0.0, 0.0), 300)[0]) for name, pol in (("walking teacher", t_pol), ("limp student", s_pol))]  # fmt: skip
+    return labelled_filmstrips(rows, out, frames)
