@@ -13,9 +13,14 @@ Rerun recording and PNG filmstrips of the policies walking at each style's comma
 from __future__ import annotations
 
 import argparse
+import contextlib
+import multiprocessing
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 SPEEDS = {"slow": 0.6, "medium": 1.5, "fast": 3.0, "back": -0.7}
 REAL_TAKES = ("walk3_subject4_walk", "walk1_subject1_walk", "run2_subject4_run")
@@ -94,34 +99,36 @@ def build(robot: dict[str, Path], out: Path):
     return ds, loaded
 
 
-def teacher_and_student(ds, out: Path, minutes: float, envs: int) -> tuple[Path, Path]:
-    """The shipped teacher (or a tiny one if missing) and a short GAD student from it on the synthetic styles."""
+def pick_teacher(out: Path, envs: int) -> Path:
+    """The shipped teacher, or a tiny one trained here if it is missing (it will not walk)."""
+    if TEACHER.is_file():
+        return TEACHER
+    from gad.rl.teacher import smoke_config, train_teacher
+
+    print(f"     ({TEACHER} missing: training a tiny teacher instead; it will not walk)")
+    train_teacher(smoke_config(str(out / "runs" / "teacher"), envs=envs, iterations=4))
+    return out / "runs" / "teacher" / "last.pt"
+
+
+def train_demo_student(teacher: Path, ds, out: Path, minutes: float, envs: int) -> Path:
+    """A short GAD student from ``teacher`` on the synthetic styles."""
     from dataclasses import replace
 
     from gad.distill.student import StudentConfig, train_student
     from gad.distill.teacher_data import TeacherDataConfig
     from gad.rl.runner import RunConfig
 
-    runs = out / "runs"
-    teacher = TEACHER
-    if not teacher.is_file():
-        from gad.rl.teacher import smoke_config, train_teacher
-
-        print(f"     ({TEACHER} missing: training a tiny teacher instead; it will not walk)")
-        train_teacher(smoke_config(str(runs / "teacher"), envs=envs, iterations=4))
-        teacher = runs / "teacher" / "last.pt"
     base = StudentConfig()
-    styles = tuple(ds.styles)
     scfg = StudentConfig(
         method="gad",
         env=replace(base.env, num_envs=envs),
-        clips=styles,
+        clips=tuple(ds.styles),
         teacher_data=TeacherDataConfig(num_envs=16, steps_per_iter=24, prefill_steps=50),
         run=RunConfig(
             iterations=10**6,
             time_limit_s=60 * minutes,
             steps_per_env=24,
-            log_dir=str(runs / "gad"),
+            log_dir=str(out / "runs" / "gad"),
             save_every=20,
             stage2="never",
         ),
@@ -129,31 +136,21 @@ def teacher_and_student(ds, out: Path, minutes: float, envs: int) -> tuple[Path,
         warmstart_fade=20,
     )
     train_student(scfg, teacher=str(teacher), dataset=str(ds.path))
-    return teacher, runs / "gad" / "last.pt"
+    return out / "runs" / "gad" / "last.pt"
 
 
-def style_notes(teacher: Path, student: Path, loaded) -> dict[tuple[str, str], str]:
-    """(policy name, style) -> the style metric of that policy at that style's command, as markdown (1 seed,
-    3 envs, 150 steps per style: a quick reading; ``gad.style_gap`` runs the full one)."""
-    from gad.metrics.style_report import report_rows, style_reports
+@dataclass
+class Views:
+    """What the demo shows of one policy: its evaluation row, its style report and its showcases."""
 
-    pols = {"teacher": str(teacher), "gad": str(student)}
-    reports, _, _ = style_reports(pols, str(loaded.path), tuple(loaded.styles), (12345,), 3, 150, 50)
-    notes = {}
-    print(f"     style metric   {'style':7s} {'FD':>7s} {'posture':>8s} {'movement':>9s} {'G':>6s}  nearest")
-    for r in report_rows(reports, "teacher"):
-        print(
-            f"     {r['policy']:14s} {r['style']:7s} {r['fd']:7.1f} {r['fd_mean']:8.1f} {r['fd_cov']:9.1f} {r['g']:+6.2f}  {r['nearest']}"
-        )
-        notes[(r["policy"], r["style"])] = (
-            f"**{r['policy']} at the {r['style']} command ({r['command_vx']:+.2f} m/s)**\n\n"
-            f"style metric against the {r['style']} clips: FD {r['fd']:.1f} (posture {r['fd_mean']:.1f}, movement "
-            f"{r['fd_cov']:.1f}), gap closed against the teacher G {r['g']:+.2f}, nearest style {r['nearest']}"
-        )
-    return notes
+    eval_row: str
+    report: Any  # gad.metrics.style_report.StyleReport
+    notes: dict
+    shows: list
+    skipped: list
 
 
-def source_of(loaded, sources: dict[str, Path]):
+def source_of(ds_path: Path, sources: dict[str, Path]):
     """A clip's manifest entry -> the human take's frames it was cut from (the retarget records its first frame)."""
     from motionkit.data.formats import read_motion
     from motionkit.source.ingest import load_bvh
@@ -162,42 +159,96 @@ def source_of(loaded, sources: dict[str, Path]):
         name = entry["source"].removesuffix(".npz")
         if name not in sources:
             return None
-        first = int(read_motion(loaded.path.parent.parent / "retargeted" / entry["source"]).meta.get("source_start_frame", 0))
+        first = int(read_motion(ds_path.parent.parent / "retargeted" / entry["source"]).meta.get("source_start_frame", 0))
         return load_bvh(sources[name]).slice(first + entry["start"], first + entry["end"])
 
     return get
 
 
-def evaluate_and_show(teacher: Path, student: Path, loaded, out: Path, sources: dict[str, Path]) -> list:
-    from gad.metrics.evaluation import HEADER, evaluate_policy
+def policy_readings(key: str, path: Path, ds_path: Path, baseline=None) -> Views:
+    """Evaluate one policy (8 episodes) and its style metric at each style's command (1 seed, 3 envs, 150 steps: a
+    quick reading; ``gad.style_gap`` runs the full one; G against ``baseline``'s report). Prints nothing: it may
+    run beside the student's training."""
+    import torch
+
+    from gad.metrics.evaluation import evaluate_policy
+    from gad.metrics.style_report import report_rows, style_reports
+    from gad.policy import load_policy
+    from motionkit.data.dataset import load_dataset
+
+    torch.set_num_threads(1)
+    with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+        r, _ = evaluate_policy(load_policy(str(path)), episodes=8, max_steps=500)
+        styles = tuple(load_dataset(ds_path).styles)
+        reports, _, _ = style_reports({key: str(path)}, str(ds_path), styles, (12345,), 3, 150, 50)
+    rows = report_rows([baseline or reports[0], reports[0]] if key != "teacher" else reports, "teacher")
+    notes = {r_["style"]: style_note(r_) for r_ in rows if r_["policy"] == key}
+    return Views(r.row("Teacher" if key == "teacher" else "GAD student"), reports[0], notes, [], [])
+
+
+def showcases(
+    path: Path, ds_path: Path, out: Path, sources: dict[str, Path], styles: list[str], notes: dict
+) -> tuple[list, list]:
+    """(showcases, skip messages): the policy at each of ``styles`` beside its clip and source take (Rerun + PNG)."""
+    import torch
+
     from gad.policy import load_policy
     from gad.views.showcase import style_showcase
+    from motionkit.data.dataset import load_dataset
 
-    t, s = load_policy(str(teacher)), load_policy(str(student))
-    print("     " + HEADER)
-    for name, pol in (("Teacher", t), ("GAD student", s)):
-        r, _ = evaluate_policy(pol, episodes=8, max_steps=500)
-        print("     " + r.row(name))
-    notes = style_notes(teacher, student, loaded)
-    shows = []
-    teacher_styles = [x for x in loaded.styles if x == "medium"] or list(loaded.styles)[:1]  # the teacher once: docs show it
-    for pol, styles in ((t, teacher_styles), (s, list(loaded.styles))):
+    torch.set_num_threads(1)
+    pol, loaded = load_policy(str(path)), load_dataset(ds_path)
+    shows, skipped = [], []
+    with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
         for style in styles:
-            note = notes.get(("teacher" if pol.kind == "teacher" else "gad", style))
             try:
-                shows.append(style_showcase(pol, loaded, style, out / "showcase", 300, source_of(loaded, sources), note))
+                shows.append(style_showcase(pol, loaded, style, out / "showcase", 300, source_of(ds_path, sources), notes[style]))
             except Exception as exc:  # noqa: BLE001 - offscreen GL missing: the .rrd still gets written by viz
-                print(f"     (showcase {pol.name}/{style} skipped: {type(exc).__name__}: {exc})")
-    for sh in shows:
+                skipped.append(f"(showcase {pol.name}/{style} skipped: {type(exc).__name__}: {exc})")
+    return shows, skipped
+
+
+def policy_views(key: str, path: Path, ds_path: Path, out: Path, sources: dict[str, Path], shown: list[str]) -> Views:
+    """:func:`policy_readings` and :func:`showcases` of one policy, in one process."""
+    v = policy_readings(key, path, ds_path)
+    v.shows, v.skipped = showcases(path, ds_path, out, sources, shown, v.notes)
+    return v
+
+
+def style_note(r: dict) -> str:
+    """The style metric of one policy at one style's command, as markdown for the recording's text panel."""
+    return (
+        f"**{r['policy']} at the {r['style']} command ({r['command_vx']:+.2f} m/s)**\n\n"
+        f"style metric against the {r['style']} clips: FD {r['fd']:.1f} (posture {r['fd_mean']:.1f}, movement "
+        f"{r['fd_cov']:.1f}), gap closed against the teacher G {r['g']:+.2f}, nearest style {r['nearest']}"
+    )
+
+
+def print_views(teacher: Views, student: Views) -> None:
+    from gad.metrics.evaluation import HEADER
+    from gad.metrics.style_report import report_rows
+
+    print("     " + HEADER)
+    print("     " + teacher.eval_row)
+    print("     " + student.eval_row)
+    print(f"     style metric   {'style':7s} {'FD':>7s} {'posture':>8s} {'movement':>9s} {'G':>6s}  nearest")
+    for r in report_rows([teacher.report, student.report], "teacher"):
+        print(
+            f"     {r['policy']:14s} {r['style']:7s} {r['fd']:7.1f} {r['fd_mean']:8.1f} {r['fd_cov']:9.1f} {r['g']:+6.2f}  {r['nearest']}"
+        )
+    for line in teacher.skipped + student.skipped:
+        print("     " + line)
+    for sh in teacher.shows + student.shows:
         print(
             f"     {sh.png.stem:22s} command vx {sh.command_vx:+.2f}  walked {sh.mean_vx:.2f} m/s  for {sh.survival:.0f} steps  {sh.rrd}"
         )
-    return shows
 
 
-def limp_figure(out: Path) -> None:
+def limp_figure(out: Path) -> list[str]:
     """The paper's limping figure on synthetic data: the committed limp student (a walking teacher plus limping
-    clips) beside its clip, its asymmetry and style metric against the teacher's."""
+    clips) beside its clip, its asymmetry and style metric against the teacher's. Returns the lines to print."""
+    import torch
+
     from gad.distill.limp import make_dataset, measure
     from gad.metrics.style_report import report_rows, style_reports
     from gad.policy import load_policy
@@ -205,23 +256,25 @@ def limp_figure(out: Path) -> None:
     from motionkit.data.dataset import load_dataset
 
     if not LIMP_STUDENT.is_file():
-        print(f"     ({LIMP_STUDENT} missing: `python -m gad.limp train` makes it)")
-        return
-    ds_path = make_dataset(out / "limp")
-    r = measure(str(LIMP_STUDENT), str(ds_path), str(TEACHER))
-    print(f"     at vx {r.command_vx:+.2f} m/s      stance ratio L/R   knee range ratio L/R")
-    for name, x in (("limp clips", r.clips), ("teacher", r.teacher), ("limp student", r.student)):
-        print(f"     {name:14s} {x.stance_ratio:18.2f} {x.knee_range_ratio:21.2f}")
-    print(f"     moved toward the clips {r.moved('stance_ratio'):12.2f} {r.moved('knee_range_ratio'):21.2f}")
-    reports, _, _ = style_reports(
-        {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 2, 150, 50
-    )
-    for row in report_rows(reports, "teacher"):
-        print(
-            f"     style metric {row['policy']:14s} FD {row['fd']:7.2f} (mean {row['fd_mean']:6.2f}, cov {row['fd_cov']:6.2f})  G {row['g']:+.2f}"
+        return [f"({LIMP_STUDENT} missing: `python -m gad.limp train` makes it)"]
+    torch.set_num_threads(1)
+    with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+        ds_path = make_dataset(out / "limp")
+        r = measure(str(LIMP_STUDENT), str(ds_path), str(TEACHER))
+        reports, _, _ = style_reports(
+            {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 2, 150, 50
         )
-    sh = style_showcase(load_policy(str(LIMP_STUDENT)), load_dataset(ds_path), "slow", out / "limp" / "showcase", steps=300)
-    print(f"     {sh.png.stem:22s} command vx {sh.command_vx:+.2f}  walked {sh.mean_vx:.2f} m/s  {sh.rrd}  {sh.png}")
+        sh = style_showcase(load_policy(str(LIMP_STUDENT)), load_dataset(ds_path), "slow", out / "limp" / "showcase", steps=300)
+    lines = [f"at vx {r.command_vx:+.2f} m/s      stance ratio L/R   knee range ratio L/R"]
+    for name, x in (("limp clips", r.clips), ("teacher", r.teacher), ("limp student", r.student)):
+        lines.append(f"{name:14s} {x.stance_ratio:18.2f} {x.knee_range_ratio:21.2f}")
+    lines.append(f"moved toward the clips {r.moved('stance_ratio'):12.2f} {r.moved('knee_range_ratio'):21.2f}")
+    for row in report_rows(reports, "teacher"):
+        lines.append(
+            f"style metric {row['policy']:14s} FD {row['fd']:7.2f} (mean {row['fd_mean']:6.2f}, cov {row['fd_cov']:6.2f})  G {row['g']:+.2f}"
+        )
+    lines.append(f"{sh.png.stem:22s} command vx {sh.command_vx:+.2f}  walked {sh.mean_vx:.2f} m/s  {sh.rrd}  {sh.png}")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -242,12 +295,24 @@ def main(argv: list[str] | None = None) -> int:
     t0 = _step("2. ingest + retarget + quality", t0)
     ds, loaded = build({k: v for k, v in robot.items() if k.startswith("synthetic")}, out)
     t0 = _step(f"3. segment + AMP features: dataset {ds.dataset_id} -> {ds.path}; plots in {out}", t0)
-    teacher, student = teacher_and_student(loaded, out, a.student_minutes, a.envs)
-    t0 = _step(f"4. teacher {teacher} and a {a.student_minutes:g}-minute GAD student from it -> {student}", t0)
-    evaluate_and_show(teacher, student, loaded, out, sources)
-    t0 = _step(f"5. evaluation and views (Rerun + PNG): {out / 'showcase'}", t0)
-    limp_figure(out)
-    t0 = _step(f"6. the limp student ({LIMP_STUDENT.name}) beside its synthetic clip", t0)
+    teacher = pick_teacher(out, a.envs)
+    shown = [x for x in loaded.styles if x == "medium"] or list(loaded.styles)[:1]  # the teacher once: docs show it
+    # the teacher's views and the limp figure do not need the student: the second core makes them while it trains
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        teacher_job = pool.submit(policy_views, "teacher", teacher, loaded.path, out, sources, shown)
+        limp_job = pool.submit(limp_figure, out)
+        student = train_demo_student(teacher, loaded, out, a.student_minutes, a.envs)
+        t0 = _step(f"4. teacher {teacher} and a {a.student_minutes:g}-minute GAD student from it -> {student}", t0)
+        student_views = policy_readings("gad", student, loaded.path, teacher_job.result().report)
+        styles = list(loaded.styles)
+        half = pool.submit(showcases, student, loaded.path, out, sources, styles[: len(styles) // 2], student_views.notes)
+        here = showcases(student, loaded.path, out, sources, styles[len(styles) // 2 :], student_views.notes)
+        student_views.shows, student_views.skipped = half.result()[0] + here[0], half.result()[1] + here[1]
+        print_views(teacher_job.result(), student_views)
+        t0 = _step(f"5. evaluation and views (Rerun + PNG): {out / 'showcase'}", t0)
+        for line in limp_job.result():
+            print("     " + line)
+        t0 = _step(f"6. the limp student ({LIMP_STUDENT.name}) beside its synthetic clip", t0)
     print(f"done in {time.perf_counter() - t_start:.0f} s. Open a view with: motionkit view {out / 'showcase'}/<name>.rrd")
     return 0
 
