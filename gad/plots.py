@@ -11,12 +11,15 @@ import argparse
 import json
 from pathlib import Path
 
+from gad.argtypes import add_version
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``python -m gad.plots``."""
     p = argparse.ArgumentParser(
         prog="python -m gad.plots", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    add_version(p)
     sub = p.add_subparsers(dest="what", required=True)
     c = sub.add_parser("curves", help="learning curves of run folders")
     c.add_argument("runs", nargs="+", help="run folders (label = folder name) or LABEL=FOLDER")

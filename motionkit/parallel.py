@@ -6,12 +6,14 @@ The batch retarget and the dataset build share it. Pool workers end with their p
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from collections.abc import Callable, Iterator
 from typing import TypeVar
 
 from motionkit.errors import MotionkitError
+from motionkit.progress import NO_PROGRESS_ENV
 
 EXECUTORS = ("local", "process", "ray")
 """Where :func:`parallel_map` runs: this process, a process pool, Ray tasks."""
@@ -21,7 +23,9 @@ R = TypeVar("R")
 
 
 def _die_with_parent() -> None:
-    """Pool initializer: the kernel sends SIGTERM to this worker when its parent dies (Linux)."""
+    """Pool initializer: the kernel sends SIGTERM to this worker when its parent dies (Linux); no progress lines
+    (several workers would draw over each other)."""
+    os.environ[NO_PROGRESS_ENV] = "1"
     if sys.platform.startswith("linux"):
         import ctypes
 

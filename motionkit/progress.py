@@ -2,13 +2,18 @@
 
 It writes only when its stream is a terminal (logs and pipes get nothing), and at most ten times a
 second, so long loops (an evaluation's steps, a batch's files) show they are moving at no cost elsewhere.
+``MOTIONKIT_NO_PROGRESS=1`` silences it (the batch's worker processes set it: their lines would mix).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from typing import TextIO
+
+NO_PROGRESS_ENV = "MOTIONKIT_NO_PROGRESS"
+"""Set (not "0") to silence every progress line of this process."""
 
 
 class Progress:
@@ -17,7 +22,8 @@ class Progress:
     def __init__(self, total: int, label: str, stream: TextIO | None = None, min_interval_s: float = 0.1) -> None:
         self.total, self.label = max(int(total), 1), label
         self.stream = stream if stream is not None else sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        quiet = os.environ.get(NO_PROGRESS_ENV, "") not in ("", "0")
+        self.enabled = not quiet and bool(getattr(self.stream, "isatty", lambda: False)())
         self.done, self.min_interval_s = 0, min_interval_s
         self._t0 = time.perf_counter()
         self._last = -1.0

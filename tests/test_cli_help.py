@@ -42,3 +42,8 @@ def _undocumented(p: argparse.ArgumentParser, where: str) -> list[str]:
 @pytest.mark.parametrize("name", sorted(PARSERS))
 def test_every_option_has_a_help_text(name):
     assert _undocumented(PARSERS[name](), name) == []
+
+
+@pytest.mark.parametrize("name", sorted(PARSERS))
+def test_every_command_has_a_version_option(name):
+    assert any(isinstance(a, argparse._VersionAction) for a in PARSERS[name]()._actions)

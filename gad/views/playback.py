@@ -26,6 +26,7 @@ from gad.errors import GadError
 from gad.policy import Policy
 from motionkit.data.segment import velocity_profile
 from motionkit.errors import MotionkitError
+from motionkit.progress import Progress
 from motionkit.robot.motion import RobotMotion
 from motionkit.views import viz
 from motionkit.views.render import write_mp4
@@ -131,14 +132,16 @@ def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7) ->
     source = ScheduleSource(schedule)
     env = H1Env(cfg, source, posture=policy.posture)
     qpos, cmd, contacts = [], [], []
-    for i in range(steps):
-        source.time = (i + 1) * env.dt  # read by the resampling after this step: the next observation's command
-        res = env.step(policy.act(env.obs))
-        if bool(res.done[0]):
-            break
-        qpos.append(env.qpos[0].copy())
-        cmd.append(res.info.command[0].copy())
-        contacts.append(env.contact_last[0].copy())
+    with Progress(steps, f"playing {policy.name}, step") as bar:
+        for i in range(steps):
+            source.time = (i + 1) * env.dt  # read by the resampling after this step: the next observation's command
+            res = env.step(policy.act(env.obs))
+            bar.advance()
+            if bool(res.done[0]):
+                break
+            qpos.append(env.qpos[0].copy())
+            cmd.append(res.info.command[0].copy())
+            contacts.append(env.contact_last[0].copy())
     q = np.array(qpos) if qpos else env.qpos[:1].copy()
     c = np.array(contacts) if contacts else None
     motion = RobotMotion(1.0 / env.dt, q[:, :3], q[:, 3:7], q[:, 7:], contacts=c)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from motionkit.progress import Progress
 from motionkit.retarget.config import RetargetConfig
 from motionkit.robot.h1 import H1Model, default_qpos
 
@@ -94,8 +95,10 @@ class MinkSolver:
         out[0] = self.configuration.q
         dt = 1.0 / fps
         poses = np.concatenate([quat, pos], axis=-1)  # (T, K, 7), built once for the clip
-        for i in range(1, t):
-            self._set_poses(poses[i])
-            self.step(dt, self.cfg.iterations)
-            out[i] = self.configuration.q
+        with Progress(t - 1, "retargeting (mink), frame") as bar:
+            for i in range(1, t):
+                self._set_poses(poses[i])
+                self.step(dt, self.cfg.iterations)
+                out[i] = self.configuration.q
+                bar.advance()
         return out

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from motionkit.progress import Progress
 from motionkit.retarget.config import RetargetConfig
 from motionkit.robot.h1 import H1Model, default_qpos
 from motionkit.robot.urdf import cached_urdf_path
@@ -98,8 +99,10 @@ class PlacoSolver:
         self._iterate(self.cfg.first_frame_iterations, 1.0, False)
         out[0] = self._qpos()
         h = 1.0 / fps / self.cfg.iterations
-        for i in range(1, t):
-            self.set_targets(pos[i], quat[i])
-            self._iterate(self.cfg.iterations, h, True)
-            out[i] = self._qpos()
+        with Progress(t - 1, "retargeting (placo), frame") as bar:
+            for i in range(1, t):
+                self.set_targets(pos[i], quat[i])
+                self._iterate(self.cfg.iterations, h, True)
+                out[i] = self._qpos()
+                bar.advance()
         return out

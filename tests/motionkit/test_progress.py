@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import io
+import re
+import sys
 
-from motionkit.progress import Progress
+from motionkit.progress import NO_PROGRESS_ENV, Progress
 
 
 class _Terminal(io.StringIO):
@@ -36,3 +38,25 @@ def test_eta_is_shown_while_running_only():
     assert "5/10" in p.line() and "ETA" in p.line()
     p.advance(5)
     assert "ETA" not in p.line()
+
+
+def test_silenced_by_the_environment(monkeypatch):
+    monkeypatch.setenv(NO_PROGRESS_ENV, "1")
+    out = _Terminal()
+    with Progress(3, "evaluating", out, min_interval_s=0.0) as p:
+        p.advance(3)
+    assert out.getvalue() == ""
+
+
+def test_a_retarget_shows_its_frames_on_a_terminal(monkeypatch, tmp_path):
+    """The retarget's per-frame loop draws its progress on a terminal."""
+    from motionkit.retarget import retarget
+    from motionkit.source.ingest import load_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
+
+    m = load_bvh(write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(speed=1.0, duration=1.0)))
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    monkeypatch.delenv(NO_PROGRESS_ENV, raising=False)
+    retarget(m)
+    assert re.search(r"\rretargeting \(mink\), frame  (\d+)/\1", term.getvalue()), term.getvalue()[-200:]
