@@ -25,11 +25,15 @@ FEET_AND_PELVIS = ("pelvis", "left_ankle_link", "right_ankle_link")
 
 
 def solve_naive(solver: MinkSolver, pos: np.ndarray, quat: np.ndarray, *, tol: float = 1e-4, max_iters: int = 50) -> np.ndarray:
-    """The GMR-like baseline with the solver's own tasks: per frame, stage 1 drives pelvis and feet only,
-    stage 2 every task, each iterated until the task error stops decreasing by ``tol``. No speed limits,
-    no contacts. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq)."""
+    """The GMR-like baseline with the solver's targets as one mink ``FrameTask`` each: per frame, stage 1 drives
+    pelvis and feet only, stage 2 every task, each iterated until the task error stops decreasing by ``tol``.
+    No speed limits, no contacts. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq)."""
     import mink
 
+    frame_tasks = [
+        mink.FrameTask(t.robot_frame, t.frame_type, position_cost=t.position_weight, orientation_cost=t.orientation_weight, lm_damping=0.0)
+        for t in solver.cfg.targets
+    ]  # fmt: skip
     out = np.zeros((pos.shape[0], solver.h1.nq))
     q0 = default_qpos(solver.h1)
     q0[:3] = pos[0, solver.pelvis]
@@ -37,14 +41,15 @@ def solve_naive(solver: MinkSolver, pos: np.ndarray, quat: np.ndarray, *, tol: f
     stage1 = [k for k, tg in enumerate(solver.cfg.targets) if tg.robot_frame in FEET_AND_PELVIS]
     limits = solver.limits[:1]
     for i in range(pos.shape[0]):
-        solver.set_targets(pos[i], quat[i])
-        for stage in (stage1, list(range(len(solver.tasks)))):
-            tasks = [solver.tasks[k] for k in stage] + [solver.posture]
+        for task, p_i, q_i in zip(frame_tasks, pos[i], quat[i], strict=True):
+            task.set_target(mink.SE3(np.concatenate([q_i, p_i])))
+        for stage in (stage1, list(range(len(frame_tasks)))):
+            tasks = [frame_tasks[k] for k in stage] + [solver.posture]
             prev = np.inf
             for _ in range(max_iters):
                 v = mink.solve_ik(solver.configuration, tasks, 1.0, solver="daqp", damping=solver.cfg.damping, limits=limits)
                 solver.configuration.integrate_inplace(v, 1.0)
-                err = sum(float(np.linalg.norm(solver.tasks[k].compute_error(solver.configuration))) for k in stage)
+                err = sum(float(np.linalg.norm(frame_tasks[k].compute_error(solver.configuration))) for k in stage)
                 if prev - err < tol:
                     break
                 prev = err

@@ -1,17 +1,21 @@
 """Differential IK with mink on the H1 MJCF (the default backend).
 
-One QP per iteration: weighted frame tasks, a posture task, joint position
+One QP per iteration: the weighted frame targets (one batched task,
+:class:`motionkit.retarget.frame_tasks.FrameTargets`), a posture task, joint position
 limits and joint speed limits as hard constraints. Frames are solved in order,
 each warm-started from the previous solution.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.progress import Progress
 from motionkit.retarget.config import RetargetConfig
+from motionkit.retarget.frame_tasks import FrameTargets
 from motionkit.robot.h1 import H1Model, default_qpos
 
 Array = NDArray[np.float64]
@@ -27,16 +31,12 @@ class MinkSolver:
         self.h1 = h1
         self.cfg = cfg
         self.configuration = mink.Configuration(h1.model)
-        self.tasks = [
-            mink.FrameTask(
-                t.robot_frame,
-                t.frame_type,
-                position_cost=t.position_weight,
-                orientation_cost=t.orientation_weight,
-                lm_damping=0.0,
-            )
-            for t in cfg.targets
-        ]
+        self.frames = FrameTargets(
+            h1.model,
+            [(t.robot_frame, t.frame_type) for t in cfg.targets],
+            np.array([t.position_weight for t in cfg.targets]),
+            np.array([t.orientation_weight for t in cfg.targets]),
+        )
         cost = np.full(h1.model.nv, cfg.posture_weight)
         for name, c in cfg.posture_overrides:
             cost[h1.model.jnt_dofadr[h1.model.joint(name).id]] = c
@@ -56,17 +56,11 @@ class MinkSolver:
         self.posture.set_target(target)
 
     def set_targets(self, pos: Array, quat: Array) -> None:
-        self._set_poses(np.concatenate([quat, pos], axis=-1))
-
-    def _set_poses(self, wxyz_xyz: Array) -> None:
-        """Targets from (K, 7) rows of quaternion wxyz + position."""
-        se3 = self._mink.SE3
-        for task, row in zip(self.tasks, wxyz_xyz, strict=True):
-            task.set_target(se3(row))
+        self.frames.set_targets(quat, pos)
 
     def step(self, dt: float, iterations: int) -> None:
         """Run ``iterations`` IK steps towards the current targets, each of duration dt/iterations."""
-        tasks = [*self.tasks, self.posture]
+        tasks: list[Any] = [self.frames, self.posture]  # mink's solver duck-types its tasks
         h = dt / iterations
         for _ in range(iterations):
             v = self._mink.solve_ik(self.configuration, tasks, h, solver="daqp", damping=self.cfg.damping, limits=self.limits)
@@ -97,7 +91,7 @@ class MinkSolver:
         poses = np.concatenate([quat, pos], axis=-1)  # (T, K, 7), built once for the clip
         with Progress(t - 1, "retargeting (mink), frame") as bar:
             for i in range(1, t):
-                self._set_poses(poses[i])
+                self.frames.set_poses(poses[i])
                 self.step(dt, self.cfg.iterations)
                 out[i] = self.configuration.q
                 bar.advance()

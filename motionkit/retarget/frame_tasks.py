@@ -1,0 +1,192 @@
+"""Every frame target of the retarget as one batched mink task: the K frame tasks' residuals in a few array ops.
+
+mink's ``FrameTask`` computes, per frame b with target t, the body twist error e = log(T_bt) and its
+Jacobian -jlog(T_tb) J_b (J_b the body-frame Jacobian) and weighs both by the task's cost. With a dozen
+frame tasks per QP, the per-task Python work costs more than the QP itself. :class:`FrameTargets` computes
+the same quantities for all K frames at once (the Lie-group formulas of mink's ``SE3``/``SO3``, batched over
+frames) and hands mink's solver one stacked weighted residual. Rows of zero cost (a position-only target's
+orientation rows) are left out of the stack: they add nothing to the QP.
+
+Shapes: K frames, nv velocity dofs; twists are (translation, rotation), as in mink.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from motionkit.rotations import quat_conj, quat_mul, quat_rotate_inv, quat_to_rotvec
+
+Array = NDArray[np.float64]
+
+EPS = float(np.finfo(np.float64).eps)
+
+
+def skew(v: Array) -> Array:
+    """(K, 3) -> (K, 3, 3) cross-product matrices."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def se3_log(quat: Array, pos: Array) -> Array:
+    """(K, 6) tangents (translation, rotation) of the transforms (K, 4) wxyz, (K, 3)."""
+    omega = quat_to_rotvec(quat)
+    t2 = np.einsum("ki,ki->k", omega, omega)
+    theta = np.sqrt(t2)
+    s = skew(omega)
+    s2 = s @ s
+    small = t2 < EPS
+    half = 0.5 * np.where(small, 1.0, theta)
+    coef = np.where(small, 1.0 / 12.0, (1.0 - half * np.cos(half) / np.sin(half)) / np.where(small, 1.0, t2))
+    vinv = np.eye(3) - 0.5 * s + coef[:, None, None] * s2
+    return np.concatenate([np.einsum("kij,kj->ki", vinv, pos), omega], axis=-1)
+
+
+def so3_ljacinv(phi: Array) -> Array:
+    """(K, 3, 3) inverse left Jacobians of SO(3) at rotation vectors (K, 3)."""
+    t2 = np.einsum("ki,ki->k", phi, phi)
+    theta = np.sqrt(t2)
+    small = theta < EPS
+    th = np.where(small, 1.0, theta)
+    series = (1.0 / 12.0) * (1.0 + t2 / 60.0 * (1.0 + t2 / 42.0 * (1.0 + t2 / 40.0)))
+    beta = np.where(small, series, (1.0 - th * np.sin(th) / (2.0 * (1.0 - np.cos(th)))) / th**2)
+    s = skew(phi)
+    return np.eye(3) - 0.5 * s + beta[:, None, None] * (s @ s)
+
+
+def se3_q(c: Array) -> Array:
+    """(K, 3, 3) the translation-rotation coupling block Q of SE(3)'s left Jacobian at tangents (K, 6)."""
+    t2 = np.einsum("ki,ki->k", c[:, 3:], c[:, 3:])
+    small = t2 < EPS
+    t2s = np.where(small, 1.0, t2)
+    th = np.sqrt(t2s)
+    t4, sin, cos = t2s * t2s, np.sin(th), np.cos(th)
+    b = np.where(small, 1.0 / 6.0 + t2 / 120.0, (th - sin) / (t2s * th))
+    cc = np.where(small, -1.0 / 24.0 + t2 / 720.0, (1.0 - 0.5 * t2s - cos) / t4)
+    d = np.where(small, -1.0 / 60.0, (2.0 * th - 3.0 * sin + th * cos) / (2.0 * t4 * th))
+    v, w = skew(c[:, :3]), skew(c[:, 3:])
+    vw = v @ w
+    wv = np.swapaxes(vw, 1, 2)
+    wvw = wv @ w
+    vww = vw @ w
+    b3, c3, d3 = b[:, None, None], cc[:, None, None], d[:, None, None]
+    return 0.5 * v + b3 * (wv + vw + wvw) - c3 * (vww - np.swapaxes(vww, 1, 2) - 3.0 * wvw) + d3 * (wvw @ w + w @ wvw)
+
+
+def se3_ljacinv(c: Array) -> Array:
+    """(K, 6, 6) inverse left Jacobians of SE(3) at tangents (K, 6); the identity where the rotation is below
+    machine precision (as mink)."""
+    ji = so3_ljacinv(c[:, 3:])
+    out = np.zeros((len(c), 6, 6))
+    out[:, :3, :3] = ji
+    out[:, 3:, 3:] = ji
+    out[:, :3, 3:] = -ji @ se3_q(c) @ ji
+    out[np.einsum("ki,ki->k", c[:, 3:], c[:, 3:]) < EPS] = np.eye(6)
+    return out
+
+
+class FrameTargets:
+    """K frame tasks (mink ``FrameTask`` semantics: gain 1, no LM damping) solved as one.
+
+    ``position_cost`` and ``orientation_cost`` (K,) are each frame's task costs; :meth:`set_targets` takes the
+    (K, 4) wxyz and (K, 3) world target poses. mink's ``solve_ik`` calls :meth:`compute_qp_residual`. The
+    twist errors and jlog come from mink's compiled Lie-group kernels when present (one call per frame),
+    else from the batched formulas above (same numbers, slower on a dozen frames).
+    """
+
+    def __init__(self, model, frames: list[tuple[str, str]], position_cost: Array, orientation_cost: Array) -> None:
+        import mujoco
+
+        native: Any
+        try:
+            from mink.lie import _lie_ops_c as native
+        except ImportError:  # a mink without its compiled kernels
+            native = None
+        self._mujoco, self._native = mujoco, native
+        self.model = model
+        kinds = {t for _, t in frames}
+        if not kinds <= {"body", "site"}:
+            raise ValueError(f"frame types {sorted(kinds)}: body or site only")
+        self.frames = frames
+        ids = [mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{t.upper()}"), n) for n, t in frames]
+        if min(ids) < 0:
+            raise ValueError(f"unknown frame(s) {[f for f, i in zip(frames, ids, strict=True) if i < 0]}")
+        self.ids = np.array(ids)
+        self.is_body = np.array([t == "body" for _, t in frames])
+        k = len(frames)
+        cost = np.concatenate([np.repeat(np.asarray(position_cost, float)[:, None], 3, 1),
+                               np.repeat(np.asarray(orientation_cost, float)[:, None], 3, 1)], axis=1)  # fmt: skip
+        self.rows = np.flatnonzero(cost.reshape(-1) != 0.0)
+        self.cost = cost.reshape(-1)[self.rows]
+        self.targets = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (k, 1))  # (K, 7) wxyz + xyz
+        self._jac = np.zeros((k, 6, model.nv))
+
+    def set_targets(self, quat: Array, pos: Array) -> None:
+        self.targets = np.concatenate([quat, pos], axis=-1)
+
+    def set_poses(self, wxyz_xyz: Array) -> None:
+        """Targets from (K, 7) rows of quaternion wxyz + position."""
+        self.targets = np.asarray(wxyz_xyz, dtype=np.float64)
+
+    def poses(self, data) -> tuple[Array, Array, Array]:
+        """(K, 4) wxyz, (K, 3) positions and (K, 3, 3) rotation matrices of the frames in ``data`` (world)."""
+        b, ids = self.is_body, self.ids
+        xmat = np.empty((len(ids), 9))
+        pos = np.empty((len(ids), 3))
+        xmat[b], pos[b] = data.xmat[ids[b]], data.xpos[ids[b]]
+        xmat[~b], pos[~b] = data.site_xmat[ids[~b]], data.site_xpos[ids[~b]]
+        quat = np.empty((len(ids), 4))
+        quat[b] = data.xquat[ids[b]]
+        for k in np.flatnonzero(~b):
+            self._mujoco.mju_mat2Quat(quat[k], xmat[k])
+        return quat, pos, xmat.reshape(-1, 3, 3)
+
+    def compute_error(self, configuration) -> Array:
+        """(K, 6) body twist errors log(T_bt), unweighted."""
+        return self._error_and_jlog(*self.poses(configuration.data)[:2])[0]
+
+    def _error_and_jlog(self, quat: Array, pos: Array) -> tuple[Array, Array]:
+        """(K, 6) errors log(T_bt) and (K, 6, 6) jlog(T_tb) (log(T_tb) = -log(T_bt), and
+        jlog(T) = rjacinv(log T) = ljacinv(-log T): jlog(T_tb) = ljacinv(e))."""
+        n = self._native
+        if n is None:
+            q_bt = quat_mul(quat_conj(quat), self.targets[:, :4])
+            e = se3_log(q_bt, quat_rotate_inv(quat, self.targets[:, 4:] - pos))
+            return e, se3_ljacinv(e)
+        frames = np.concatenate([quat, pos], axis=-1)
+        e = np.empty((len(frames), 6))
+        j = np.empty((len(frames), 6, 6))
+        for k, (t, f) in enumerate(zip(self.targets, frames, strict=True)):
+            e[k] = n.se3_rminus(t, f)
+            j[k] = n.se3_jlog(n.se3_inverse_multiply(t, f))
+        return e, j
+
+    def compute_jacobian(self, configuration) -> Array:
+        """(K, 6, nv) task Jacobians -jlog(T_tb) J_b."""
+        quat, pos, rot = self.poses(configuration.data)
+        return self._jacobian(configuration.data, rot, self._error_and_jlog(quat, pos)[1])
+
+    def _jacobian(self, data, rot: Array, jlog: Array) -> Array:
+        mj = self._mujoco
+        for k, (i, body) in enumerate(zip(self.ids, self.is_body, strict=True)):
+            (mj.mj_jacBody if body else mj.mj_jacSite)(self.model, data, self._jac[k, :3], self._jac[k, 3:], i)
+        rt = np.swapaxes(rot, 1, 2)  # world -> frame: J_b = blockdiag(R^T, R^T) J, folded into jlog first
+        m = np.concatenate([jlog[:, :, :3] @ rt, jlog[:, :, 3:] @ rt], axis=2)
+        return -(m @ self._jac)
+
+    def compute_qp_residual(self, configuration) -> tuple[Array, Array, float]:
+        """(weighted Jacobian (R, nv), weighted error (R,), 0): the stacked rows of nonzero cost."""
+        quat, pos, rot = self.poses(configuration.data)
+        e, jlog = self._error_and_jlog(quat, pos)
+        j = self._jacobian(configuration.data, rot, jlog).reshape(-1, self.model.nv)[self.rows]
+        return self.cost[:, None] * j, self.cost * -e.reshape(-1)[self.rows], 0.0
+
+    def compute_qp_objective(self, configuration) -> tuple[Array, Array]:
+        """(H, c) of this task alone (mink uses :meth:`compute_qp_residual`)."""
+        wj, we, _ = self.compute_qp_residual(configuration)
+        return wj.T @ wj, -we @ wj

@@ -1,0 +1,80 @@
+"""The batched frame targets give mink's FrameTask errors, Jacobians and QP objective (compiled kernels or not)."""
+
+from __future__ import annotations
+
+import mink
+import numpy as np
+import pytest
+from mink.solve_ik import _compute_qp_objective
+
+from motionkit.retarget.config import RetargetConfig
+from motionkit.retarget.frame_tasks import FrameTargets, se3_ljacinv, se3_log
+from motionkit.robot.h1 import default_qpos, load_h1
+from motionkit.rotations import quat_from_axis_angle
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _case(seed: int, near: bool):
+    """A bent H1 and targets for the retarget's frames plus a site (``near``: targets at the frames' own poses,
+    up to 1e-9: the small-angle branches)."""
+    h1 = load_h1()
+    rng = np.random.default_rng(seed)
+    conf = mink.Configuration(h1.model)
+    q = default_qpos(h1)
+    q[7:] += rng.normal(0.0, 0.3, h1.nq - 7)
+    q[3:7] = quat_from_axis_angle(_unit(rng.normal(size=3)), 0.4)
+    conf.update(q)
+    targets = list(RetargetConfig().targets)
+    frames = [(t.robot_frame, t.frame_type) for t in targets] + [("left_sole", "site")]
+    pos_cost = np.array([t.position_weight for t in targets] + [2.0])
+    ori_cost = np.array([t.orientation_weight for t in targets] + [0.5])
+    k = len(frames)
+    if near:
+        poses = np.array([conf.get_transform_frame_to_world(n, t).wxyz_xyz for n, t in frames])
+        quat, pos = _unit(poses[:, :4] + rng.normal(0, 1e-9, (k, 4))), poses[:, 4:] + 1e-9
+    else:
+        quat = quat_from_axis_angle(_unit(rng.normal(size=(k, 3))), rng.uniform(0.0, 3.0, k))
+        pos = rng.normal(0.0, 0.5, (k, 3)) + [0.0, 0.0, 1.0]
+    mink_tasks = []
+    for (name, kind), pc, oc, qk, pk in zip(frames, pos_cost, ori_cost, quat, pos, strict=True):
+        task = mink.FrameTask(name, kind, position_cost=pc, orientation_cost=oc, lm_damping=0.0)
+        task.set_target(mink.SE3(np.concatenate([qk, pk])))
+        mink_tasks.append(task)
+    ours = FrameTargets(h1.model, frames, pos_cost, ori_cost)
+    ours.set_targets(quat, pos)
+    return conf, mink_tasks, ours
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("near", [False, True])
+def test_errors_jacobians_and_objective_match_minks_frame_tasks(compiled, near):
+    conf, tasks, ours = _case(3, near)
+    if not compiled:
+        ours._native = None
+    elif ours._native is None:
+        pytest.skip("this mink has no compiled Lie kernels")
+    err, jac = ours.compute_error(conf), ours.compute_jacobian(conf)
+    for k, task in enumerate(tasks):
+        assert np.allclose(err[k], task.compute_error(conf), atol=1e-10)
+        assert np.allclose(jac[k], task.compute_jacobian(conf), atol=1e-9)
+    h_ref, c_ref = _compute_qp_objective(conf, tasks, 1e-12)
+    h, c = _compute_qp_objective(conf, [ours], 1e-12)
+    assert np.allclose(h, h_ref, rtol=1e-10, atol=1e-9) and np.allclose(c, c_ref, rtol=1e-10, atol=1e-9)
+    assert len(ours.rows) < 6 * len(tasks)  # the position-only targets' orientation rows are left out
+
+
+def test_lie_formulas_on_known_transforms():
+    """A pure translation logs to itself; a rotation about z to its rotation vector; ljacinv at 0 is I."""
+    q_id = np.array([[1.0, 0.0, 0.0, 0.0]])
+    assert np.allclose(se3_log(q_id, np.array([[0.1, -0.2, 0.3]])), [[0.1, -0.2, 0.3, 0.0, 0.0, 0.0]])
+    qz = quat_from_axis_angle(np.array([[0.0, 0.0, 1.0]]), np.array([0.7]))
+    assert np.allclose(se3_log(qz, np.zeros((1, 3)))[0, 3:], [0.0, 0.0, 0.7])
+    assert np.allclose(se3_ljacinv(np.zeros((1, 6)))[0], np.eye(6))
+
+
+def test_unknown_frame_is_refused():
+    with pytest.raises(ValueError, match="unknown frame"):
+        FrameTargets(load_h1().model, [("no_such_link", "body")], np.ones(1), np.ones(1))
