@@ -1,17 +1,9 @@
-"""A policy's deterministic actor exported (``python -m gad.export``) as ONNX or TorchScript, and what a deployment feeds it.
+"""A policy's deterministic actor exported as ONNX or TorchScript, and the deployment spec written beside it.
 
-    python -m gad.export runs/gad/last.pt                           (-> runs/gad/last.onnx + last.onnx.json)
-    python -m gad.export checkpoints/teacher_h1.pt --format torchscript --out teacher.ts
-
-The exported graph is the actor's mean action with its input normaliser inside: a (B, D) float32 actor
-input -> (B, 19) action, the numbers :meth:`gad.policy.Policy.act` gives (batch size free). A student's
-input is its observation history (oldest first, the current frame last), the current observation and the
-command; a teacher's is the privileged observation, which only the simulator has.
-
-Beside the exported file, ``<out>.json`` says what a deployment must feed and do: the input layout with
-each channel's scale, the joint order, the action convention (PD targets around the default pose plus
-the commanded style's posture offset), the PD gains and the control period.
-User errors (missing or foreign checkpoint, unwritable output) are one line on stderr and exit code 2.
+The exported graph is the actor's mean action with its input normaliser inside (:func:`deterministic_actor`).
+The spec (:func:`deployment_spec`) is what a deployment must feed and do: the input layout with each
+channel's scale (:func:`input_layout`), the joint order, the action convention (:func:`action_convention`),
+the PD gains and the control period. ``python -m gad.export`` is its command line.
 """
 
 from __future__ import annotations

@@ -1,13 +1,12 @@
-"""The paper's limping figure on data the project makes itself (``python -m gad.limp``): a walking teacher plus limping mocap.
+"""The paper's limping figure on data the project makes itself: a walking teacher plus limping clips.
 
-    python -m gad.limp dataset --out processed/limp                 # synthetic limp walks -> H1 -> dataset
-    python -m gad.limp train --out processed/limp --minutes 20      # a GAD student from the committed teacher
-    python -m gad.limp measure checkpoints/limp_student.pt --dataset processed/limp/datasets/<id>
-
-The limp (:mod:`motionkit.source.synthetic`, style ``limp``) has a stiff right knee and a shorter stance on that
-side. :func:`measure` rolls a policy at the clips' command (three push-free 500-step episodes) and reports its left/right asymmetry (stance-time
-ratio, knee flexion range ratio, :class:`gad.metrics.style_metric.Asymmetry`) beside the clips' and the teacher's;
-``moved`` is how far the student went from the teacher's value towards the clips' (1 = all the way).
+:func:`make_dataset` writes synthetic limp walks (:mod:`motionkit.source.synthetic`, style ``limp``: a stiff
+right knee, a shorter stance on that side), retargets them and builds their dataset; :func:`train` trains a GAD
+student on it from the committed teacher; :func:`measure` rolls a policy at the clips' command (three
+push-free 500-step episodes) and reports its left/right asymmetry (stance-time ratio, knee flexion range ratio,
+:class:`gad.metrics.style_metric.Asymmetry`) beside the clips' and the teacher's (:class:`LimpReport`;
+``moved`` is how far the student went from the teacher's value towards the clips', 1 = all the way);
+:func:`figure` draws the three filmstrips. ``python -m gad.limp`` is its command line.
 """
 
 from __future__ import annotations

@@ -1,13 +1,9 @@
-"""One policy walking at a command (or a schedule of commands), as a Rerun recording and a video (``python -m gad.play``).
+"""One policy walking at a command or a schedule of commands, recorded and summarised.
 
-    python -m gad.play checkpoints/teacher_h1.pt --command 1.0,0,0
-    python -m gad.play runs/gad/last.pt --schedule turns.json --steps 1000 --video
-
-A schedule is a JSON list of {"t": seconds, "command": [vx, vy, wz]}: from each entry's time on, its
-command (before the first entry, --command). One env, no pushes, the policy's mean action; the episode
-stops early if the robot falls. Prints the walked forward speed (heading frame) overall and per schedule
-segment, the survival, and each written file with how to open it. User errors (bad command or schedule,
-missing or foreign checkpoint) are one line on stderr and exit code 2.
+:func:`play` runs one push-free env with the policy's mean action, the command re-read every step from a
+:class:`Schedule` (stopping early if the robot falls); :func:`summary` gives the walked forward speed
+(heading frame) overall and per schedule segment and the survival; :func:`write_outputs` writes the Rerun
+recording (and an mp4). ``python -m gad.play`` is its command line.
 """
 
 from __future__ import annotations
