@@ -1,8 +1,8 @@
 """Differential IK with mink on the H1 MJCF (the default backend).
 
-One QP per iteration: the weighted frame targets (one batched task,
-:class:`motionkit.retarget.frame_tasks.FrameTargets`), a posture task, joint position
-limits and joint speed limits as hard constraints. Frames are solved in order,
+One QP per iteration: the weighted frame targets, a posture task, joint position
+limits and joint speed limits as hard constraints (mink's tasks and limits, each
+assembled once per QP: :mod:`motionkit.retarget.ik_terms`). Frames are solved in order,
 each warm-started from the previous solution.
 """
 
@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from motionkit.progress import Progress
 from motionkit.retarget.config import RetargetConfig
-from motionkit.retarget.frame_tasks import FrameTargets
+from motionkit.retarget.ik_terms import FrameTargets, PostureResidual, StackedLimits
 from motionkit.robot.h1 import H1Model, default_qpos
 
 Array = NDArray[np.float64]
@@ -40,20 +40,22 @@ class MinkSolver:
         cost = np.full(h1.model.nv, cfg.posture_weight)
         for name, c in cfg.posture_overrides:
             cost[h1.model.jnt_dofadr[h1.model.joint(name).id]] = c
-        cost[:6] = 0.0  # no posture on the floating base
-        self.posture = mink.PostureTask(h1.model, cost=cost)
-        self.limits: list = [mink.ConfigurationLimit(h1.model)]
-        if velocity_limits:
-            vel = {n: float(v) * cfg.velocity_limit_scale for n, v in zip(h1.joint_names, h1.velocity_limits, strict=True)}
-            self.limits.append(mink.VelocityLimit(h1.model, vel))
-        names = [t.robot_frame for t in cfg.targets]
-        self.pelvis = names.index("pelvis") if "pelvis" in names else 0
         q0 = default_qpos(h1)
-        self.configuration.update(q0)
         target = q0.copy()
         for name, v in cfg.neutral_pose:
             target[h1.model.jnt_qposadr[h1.model.joint(name).id]] = v
-        self.posture.set_target(target)
+        self.posture = PostureResidual(h1.model, cost, target)  # none on the floating base
+        position = mink.ConfigurationLimit(h1.model)
+        self.reset_limits: list[Any] = [StackedLimits(position)]  # mink duck-types its limits
+        """Joint position limits only (the first frame's convergence)."""
+        velocity = None
+        if velocity_limits:
+            vel = {n: float(v) * cfg.velocity_limit_scale for n, v in zip(h1.joint_names, h1.velocity_limits, strict=True)}
+            velocity = mink.VelocityLimit(h1.model, vel)
+        self.limits: list[Any] = [StackedLimits(position, velocity)]
+        names = [t.robot_frame for t in cfg.targets]
+        self.pelvis = names.index("pelvis") if "pelvis" in names else 0
+        self.configuration.update(q0)
 
     def set_targets(self, pos: Array, quat: Array) -> None:
         self.frames.set_targets(quat, pos)
@@ -75,7 +77,7 @@ class MinkSolver:
         self.configuration.update(q0)
         self.set_targets(pos, quat)
         saved = self.limits
-        self.limits = saved[:1]
+        self.limits = self.reset_limits
         try:
             self.step(1.0, self.cfg.first_frame_iterations)
         finally:

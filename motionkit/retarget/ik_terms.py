@@ -1,4 +1,8 @@
-"""Every frame target of the retarget as one batched mink task: the K frame tasks' residuals in a few array ops.
+"""The retarget's IK terms as mink's solver takes them, each assembled once per QP with no per-task overhead.
+
+- :class:`FrameTargets`: every frame target as one batched task.
+- :class:`PostureResidual`: mink's ``PostureTask`` (gain 1, no LM damping) with its constant weighted Jacobian built once.
+- :class:`StackedLimits`: mink's ``ConfigurationLimit`` and ``VelocityLimit`` as one constraint whose G is built once.
 
 mink's ``FrameTask`` computes, per frame b with target t, the body twist error e = log(T_bt) and its
 Jacobian -jlog(T_tb) J_b (J_b the body-frame Jacobian) and weighs both by the task's cost. With a dozen
@@ -190,3 +194,56 @@ class FrameTargets:
         """(H, c) of this task alone (mink uses :meth:`compute_qp_residual`)."""
         wj, we, _ = self.compute_qp_residual(configuration)
         return wj.T @ wj, -we @ wj
+
+
+class PostureResidual:
+    """mink's ``PostureTask`` (cost per dof, gain 1, no LM damping) as a residual with constant weighted Jacobian:
+    error q (-) q_target (``mj_differentiatePos``), free-joint dofs and zero-cost dofs left out."""
+
+    def __init__(self, model, cost: Array, target_q: Array) -> None:
+        import mujoco
+
+        self._mujoco, self.model = mujoco, model
+        cost = np.asarray(cost, dtype=np.float64).copy()
+        free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        for j in free:
+            cost[model.jnt_dofadr[j] : model.jnt_dofadr[j] + 6] = 0.0
+        self.rows = np.flatnonzero(cost != 0.0)
+        self.cost = cost[self.rows]
+        self.weighted_jacobian = np.eye(model.nv)[self.rows] * self.cost[:, None]
+        self.target_q = np.asarray(target_q, dtype=np.float64).copy()
+        self._e = np.empty(model.nv)
+
+    def compute_qp_residual(self, configuration) -> tuple[Array, Array, float]:
+        self._mujoco.mj_differentiatePos(self.model, self._e, 1.0, self.target_q, configuration.q)
+        return self.weighted_jacobian, -self.cost * self._e[self.rows], 0.0
+
+
+class StackedLimits:
+    """mink's joint position limits (a ``ConfigurationLimit``) and, optionally, its joint speed limits (a
+    ``VelocityLimit``) as one constraint: G is stacked once, h is two ``mj_differentiatePos`` and a copy."""
+
+    def __init__(self, position, velocity=None) -> None:
+        import mujoco
+        from mink.limits.limit import Constraint
+
+        if len(position._ball_qposadr) > 0:
+            raise ValueError("ball-joint limits are not stacked (the H1 has none)")
+        self._mujoco, self._constraint = mujoco, Constraint
+        self.position, self.model = position, position.model
+        p = position.projection_matrix
+        blocks = [p, -p]
+        self.speed = None if velocity is None or velocity.projection_matrix is None else np.asarray(velocity.limit)
+        if self.speed is not None:
+            blocks += [velocity.projection_matrix, -velocity.projection_matrix]
+        self.G = np.vstack(blocks)
+        self._up, self._down = np.empty(self.model.nv), np.empty(self.model.nv)
+
+    def compute_qp_inequalities(self, configuration, dt: float):
+        lim, q = self.position, configuration.q
+        self._mujoco.mj_differentiatePos(self.model, self._up, 1.0, q, lim.upper)
+        self._mujoco.mj_differentiatePos(self.model, self._down, 1.0, lim.lower, q)
+        h = [lim.gain * self._up[lim.indices], lim.gain * self._down[lim.indices]]
+        if self.speed is not None:
+            h += [dt * self.speed, dt * self.speed]
+        return self._constraint(G=self.G, h=np.concatenate(h))

@@ -8,7 +8,7 @@ import pytest
 from mink.solve_ik import _compute_qp_objective
 
 from motionkit.retarget.config import RetargetConfig
-from motionkit.retarget.frame_tasks import FrameTargets, se3_ljacinv, se3_log
+from motionkit.retarget.ik_terms import FrameTargets, se3_ljacinv, se3_log
 from motionkit.robot.h1 import default_qpos, load_h1
 from motionkit.rotations import quat_from_axis_angle
 
@@ -78,3 +78,28 @@ def test_lie_formulas_on_known_transforms():
 def test_unknown_frame_is_refused():
     with pytest.raises(ValueError, match="unknown frame"):
         FrameTargets(load_h1().model, [("no_such_link", "body")], np.ones(1), np.ones(1))
+
+
+def test_posture_residual_and_stacked_limits_match_minks_task_and_limits():
+    from mink.solve_ik import _compute_qp_inequalities
+
+    from motionkit.retarget.ik_terms import PostureResidual, StackedLimits
+
+    conf, _, _ = _case(5, near=False)
+    model = conf.model
+    rng = np.random.default_rng(5)
+    cost = rng.uniform(0.0, 2.0, model.nv)
+    cost[8] = 0.0  # a joint without posture cost
+    target = default_qpos(load_h1())
+    target[7:] += rng.normal(0.0, 0.2, model.nq - 7)
+    task = mink.PostureTask(model, cost=cost)
+    task.set_target(target)
+    h_ref, c_ref = _compute_qp_objective(conf, [task], 1e-12)
+    h, c = _compute_qp_objective(conf, [PostureResidual(model, cost, target)], 1e-12)
+    assert np.allclose(h, h_ref, atol=1e-12) and np.allclose(c, c_ref, atol=1e-12)
+    position = mink.ConfigurationLimit(model)
+    velocity = mink.VelocityLimit(model, {f"{n}": 2.0 + k for k, n in enumerate(load_h1().joint_names)})
+    for limits, stacked in (([position, velocity], StackedLimits(position, velocity)), ([position], StackedLimits(position))):
+        g_ref, b_ref = _compute_qp_inequalities(conf, limits, 0.02)
+        g, b = _compute_qp_inequalities(conf, [stacked], 0.02)
+        assert np.array_equal(g, g_ref) and np.allclose(b, b_ref, atol=1e-12)
