@@ -122,6 +122,10 @@ class FrameTargets:
             raise ValueError(f"unknown frame(s) {[f for f, i in zip(frames, ids, strict=True) if i < 0]}")
         self.ids = np.array(ids)
         self.is_body = np.array([t == "body" for _, t in frames])
+        self._body_rows, self._site_rows = np.flatnonzero(self.is_body), np.flatnonzero(~self.is_body)
+        self._all_bodies = bool(self.is_body.all())
+        self._body_ids, self._site_ids = self.ids[self._body_rows], self.ids[self._site_rows]
+        self._views: tuple[Any, tuple[Array, Array, Array, Array, Array]] | None = None
         k = len(frames)
         cost = np.concatenate([np.repeat(np.asarray(position_cost, float)[:, None], 3, 1),
                                np.repeat(np.asarray(orientation_cost, float)[:, None], 3, 1)], axis=1)  # fmt: skip
@@ -129,6 +133,10 @@ class FrameTargets:
         self.cost = cost.reshape(-1)[self.rows]
         self.targets = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (k, 1))  # (K, 7) wxyz + xyz
         self._jac = np.zeros((k, 6, model.nv))
+        jac_of = {"body": mujoco.mj_jacBody, "site": mujoco.mj_jacSite}
+        self._jac_calls = [
+            (jac_of[t], self._jac[r, :3], self._jac[r, 3:], i) for r, ((_, t), i) in enumerate(zip(frames, ids, strict=True))
+        ]
 
     def set_targets(self, quat: Array, pos: Array) -> None:
         self.targets = np.concatenate([quat, pos], axis=-1)
@@ -137,16 +145,22 @@ class FrameTargets:
         """Targets from (K, 7) rows of quaternion wxyz + position."""
         self.targets = np.asarray(wxyz_xyz, dtype=np.float64)
 
+    def _arrays(self, data) -> tuple[Array, Array, Array, Array, Array]:
+        """``data``'s xquat, xpos, xmat, site_xpos, site_xmat (views into its buffers, fetched once per data)."""
+        if self._views is None or self._views[0] is not data:
+            self._views = (data, (data.xquat, data.xpos, data.xmat, data.site_xpos, data.site_xmat))
+        return self._views[1]
+
     def poses(self, data) -> tuple[Array, Array, Array]:
         """(K, 4) wxyz, (K, 3) positions and (K, 3, 3) rotation matrices of the frames in ``data`` (world)."""
-        b, ids = self.is_body, self.ids
-        xmat = np.empty((len(ids), 9))
-        pos = np.empty((len(ids), 3))
-        xmat[b], pos[b] = data.xmat[ids[b]], data.xpos[ids[b]]
-        xmat[~b], pos[~b] = data.site_xmat[ids[~b]], data.site_xpos[ids[~b]]
-        quat = np.empty((len(ids), 4))
-        quat[b] = data.xquat[ids[b]]
-        for k in np.flatnonzero(~b):
+        xquat, xpos, xmat_b, site_xpos, site_xmat = self._arrays(data)
+        if self._all_bodies:
+            return xquat[self.ids], xpos[self.ids], xmat_b[self.ids].reshape(-1, 3, 3)
+        b, s = self._body_rows, self._site_rows
+        xmat, pos, quat = np.empty((len(self.ids), 9)), np.empty((len(self.ids), 3)), np.empty((len(self.ids), 4))
+        xmat[b], pos[b], quat[b] = xmat_b[self._body_ids], xpos[self._body_ids], xquat[self._body_ids]
+        xmat[s], pos[s] = site_xmat[self._site_ids], site_xpos[self._site_ids]
+        for k in s:
             self._mujoco.mju_mat2Quat(quat[k], xmat[k])
         return quat, pos, xmat.reshape(-1, 3, 3)
 
@@ -176,9 +190,8 @@ class FrameTargets:
         return self._jacobian(configuration.data, rot, self._error_and_jlog(quat, pos)[1])
 
     def _jacobian(self, data, rot: Array, jlog: Array) -> Array:
-        mj = self._mujoco
-        for k, (i, body) in enumerate(zip(self.ids, self.is_body, strict=True)):
-            (mj.mj_jacBody if body else mj.mj_jacSite)(self.model, data, self._jac[k, :3], self._jac[k, 3:], i)
+        for jac, jacp, jacr, i in self._jac_calls:
+            jac(self.model, data, jacp, jacr, i)
         rt = np.swapaxes(rot, 1, 2)  # world -> frame: J_b = blockdiag(R^T, R^T) J, folded into jlog first
         m = np.concatenate([jlog[:, :, :3] @ rt, jlog[:, :, 3:] @ rt], axis=2)
         return -(m @ self._jac)
