@@ -315,7 +315,7 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
         ppo = replace(ppo, policy_coef=0.0, entropy_coef=0.0, value_coef=0.0, adaptive_lr=False, lr=1e-3)
     mocap, styles, stats = (data.mocap, data.styles, data.stats) if data else (None, None, None)
     method = StudentMethod(cfg, env, ac, teacher_ac, stream, mocap, styles, stats, teacher_policy.action_reference, posture)
-    runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=_meta(cfg, teacher, data))
+    runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=_meta(cfg, teacher, data), config=cfg)
     if resume:
         runner.load(resume)
     runner.learn()

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import signal
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, is_dataclass
 from pathlib import Path
 
 import numpy as np
@@ -108,14 +108,17 @@ class OnPolicyRunner:
         ppo: PPOConfig | None = None,
         meta: dict | None = None,
         curricula: Curricula | None = None,
+        config: object | None = None,
     ) -> None:
-        """``curricula`` (default: :class:`gad.rl.curricula.Curricula` of ``run``) moves the env after each iteration."""
+        """``curricula`` (default: :class:`gad.rl.curricula.Curricula` of ``run``) moves the env after each iteration;
+        ``config`` (a dataclass: the run's whole resolved config) is written to ``config.json`` beside the meta."""
         self.curricula = curricula or Curricula(run)
         ppo = ppo or PPOConfig()
         self.env, self.ac, self.method, self.run, self.ppo_cfg = env, ac, method, run, ppo
         self.ppo = PPO(ac, ppo)
         self.it = 0
         self.meta = meta or {}
+        self.config = asdict(config) if config is not None and is_dataclass(config) and not isinstance(config, type) else {}
         self.dir = Path(run.log_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(run.seed)
@@ -227,7 +230,9 @@ class OnPolicyRunner:
         logger = RunLogger(self.dir, columns=RUN_COLUMNS + self.method.log_columns()) if distributed.rank() == 0 else None
         t_start = time.perf_counter()
         (self.dir / "config.json").write_text(
-            json.dumps({"run": asdict(self.run), "ppo": asdict(self.ppo_cfg), **self.meta}, indent=1, default=str)
+            json.dumps(
+                {"run": asdict(self.run), "ppo": asdict(self.ppo_cfg), **self.meta, "config": self.config}, indent=1, default=str
+            )
         )
         previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         torch.set_num_threads(self.run.torch_threads)

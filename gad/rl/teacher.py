@@ -48,7 +48,7 @@ def train_teacher(cfg: TeacherConfig, resume: str | None = None) -> OnPolicyRunn
         "run": asdict(cfg.run),
         "ppo": repr(cfg.ppo),
     }
-    runner = OnPolicyRunner(env, ac, Method(), cfg.run, cfg.ppo, meta=meta)
+    runner = OnPolicyRunner(env, ac, Method(), cfg.run, cfg.ppo, meta=meta, config=cfg)
     if resume:
         runner.load(resume)
     runner.learn()

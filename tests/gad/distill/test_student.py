@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -94,6 +95,9 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     train_student(cfg, teacher=str(teacher), dataset=str(ds))
     ac, meta = load_student(str(tmp_path / "last.pt"))
     assert meta["method"] == method
+    recorded = json.loads((tmp_path / "config.json").read_text())["config"]  # the whole resolved config
+    assert recorded["method"] == method and recorded["hold_joints"] == list(cfg.hold_joints)
+    assert recorded["dataset_disc"]["batch_size"] == 16
     header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
     expected = {
         "gad": {"teacher", "dataset"},
