@@ -11,7 +11,8 @@ import argparse
 import json
 from pathlib import Path
 
-from gad.argtypes import add_version
+from gad.argtypes import add_version, run_command
+from gad.errors import GadError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,19 +37,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     p = build_parser()
-    a = p.parse_args(argv)
+    return run_command(run, p.parse_args(argv))
+
+
+def run(a: argparse.Namespace) -> None:
     from gad.metrics.comparison import PAPER_RESULTS
     from gad.views.figures import comparison_bars, learning_curves, tradeoff_plot, tradeoff_points
 
-    if a.what == "curves":
-        runs = dict(r.split("=", 1) if "=" in r else (Path(r).name, r) for r in a.runs)
-        print(f"wrote {learning_curves(runs, a.out)}")
-    elif a.what == "tradeoff":
-        print(f"wrote {tradeoff_plot(tradeoff_points(a.points), a.out)}")
-    else:
-        paper = None if a.no_paper else PAPER_RESULTS
-        print(f"wrote {comparison_bars(json.loads(Path(a.results).read_text()), a.out, paper)}")
-    return 0
+    try:
+        if a.what == "curves":
+            runs = dict(r.split("=", 1) if "=" in r else (Path(r).name, r) for r in a.runs)
+            print(f"wrote {learning_curves(runs, a.out)}")
+        elif a.what == "tradeoff":
+            print(f"wrote {tradeoff_plot(tradeoff_points(a.points), a.out)}")
+        else:
+            paper = None if a.no_paper else PAPER_RESULTS
+            print(f"wrote {comparison_bars(json.loads(Path(a.results).read_text()), a.out, paper)}")
+    except OSError as e:
+        raise GadError(f"{e.filename or a.out}: {e.strerror}") from None
+    except json.JSONDecodeError as e:
+        raise GadError(f"not JSON ({e.msg}, line {e.lineno})") from None
+    except (KeyError, ValueError, TypeError, StopIteration) as e:
+        raise GadError(f"an input is not what `gad.plots {a.what}` reads ({type(e).__name__}: {e})") from None
 
 
 if __name__ == "__main__":

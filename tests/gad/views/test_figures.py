@@ -131,3 +131,14 @@ def test_smoothing_keeps_the_length_of_short_logs():
 
     y = np.array([1.0, np.nan, 3.0])
     assert _smooth(y).shape == (3,) and _smooth(np.arange(50.0)).shape == (50,)
+
+
+def test_plots_command_errors_are_one_line(tmp_path, capsys):
+    import gad.plots as gp
+
+    assert gp.main(["compare", str(tmp_path / "missing.json"), "--out", str(tmp_path / "b.png")]) == 2
+    (tmp_path / "bad.json").write_text("{not json")
+    assert gp.main(["compare", str(tmp_path / "bad.json"), "--out", str(tmp_path / "b.png")]) == 2
+    assert gp.main(["tradeoff", "1:only-two", "--out", str(tmp_path / "t.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all(line.startswith("error: ") for line in err)
