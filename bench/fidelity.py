@@ -2,6 +2,7 @@
 
     python bench/fidelity.py [--takes walk1_subject1_walk,walk3_subject4_walk,walk4_subject1,run2_subject4_run]
     python bench/fidelity.py --commit 77f62cb     # the same takes with an earlier commit's retarget, same run
+    python bench/fidelity.py --commit HEAD --set contact.hold_frames=4   # a config change against the default
 
 One process, one core. Per take: frames/s end to end (BVH -> H1 motion) and the evaluator's metrics
 (``motionkit evaluate``): foot slide in geometry contact, skimming, swing clearance against the scaled
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from _common import shared_data
 
+from motionkit.config_io import apply_overrides
 from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
 from motionkit.retarget import preset_for, retarget
 from motionkit.retarget.quality import evaluate
@@ -66,11 +68,12 @@ print(dt)
 """
 
 
-def _ours(src: Path, out: Path) -> float:
+def _ours(src: Path, out: Path, overrides: list[str]) -> float:
     h1 = load_h1()
+    cfg = apply_overrides(preset_for("lafan1"), overrides)
     load_bvh(src)  # warm caches
     t = time.perf_counter()
-    m = retarget(load_bvh(src), preset_for("lafan1"), h1)
+    m = retarget(load_bvh(src), cfg, h1)
     dt = time.perf_counter() - t
     write_motion(m, out)
     return dt
@@ -92,6 +95,7 @@ def main() -> None:
     p.add_argument("--takes", default=",".join(TAKES))
     p.add_argument("--commit", default=None, help="also retarget with this commit (git worktree), same takes, same run")
     p.add_argument("--json", default=None, help="write every take's metrics here")
+    p.add_argument("--set", action="append", default=[], help="KEY=VALUE override of this checkout's config (repeatable)")
     a = p.parse_args()
     data = shared_data()
     results: dict = {}
@@ -109,7 +113,7 @@ def main() -> None:
                 print(take)
                 rows = {}
                 out = Path(d) / f"{take}.npz"
-                dt = _ours(src, out)
+                dt = _ours(src, out, a.set)
                 ours = read_motion(out)
                 rows["ours"] = (evaluate(ours, load_bvh(src)), ours.num_frames / dt)
                 if tree is not None:
