@@ -22,7 +22,7 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=32)
     a = p.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from gad.evaluate import HEADER, evaluate_policy
+    from gad.metrics.evaluation import HEADER, evaluate_policy
     from gad.policy import load_policy
 
     pol = load_policy(str(TEACHER))

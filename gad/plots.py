@@ -41,7 +41,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(a: argparse.Namespace) -> None:
-    from gad.metrics.comparison import PAPER_RESULTS
     from gad.views.figures import comparison_bars, learning_curves, tradeoff_plot, tradeoff_points
 
     try:
@@ -51,6 +50,8 @@ def run(a: argparse.Namespace) -> None:
         elif a.what == "tradeoff":
             print(f"wrote {tradeoff_plot(tradeoff_points(a.points), a.out)}")
         else:
+            from gad.metrics.comparison import PAPER_RESULTS  # its module rolls policies: imported only here
+
             paper = None if a.no_paper else PAPER_RESULTS
             print(f"wrote {comparison_bars(json.loads(Path(a.results).read_text()), a.out, paper)}")
     except OSError as e:

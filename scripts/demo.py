@@ -144,10 +144,10 @@ class Views:
     """What the demo shows of one policy: its evaluation row, its style report and its showcases."""
 
     eval_row: str
-    report: Any  # gad.metrics.style_report.StyleReport
-    notes: dict
-    shows: list
-    skipped: list
+    report: Any  # gad.metrics.style_report.StyleReport (imported by the functions that run gad)
+    notes: dict[str, str]  # style -> the style metric as markdown
+    shows: list[Any]  # gad.views.showcase.Showcase records
+    skipped: list[str]  # one line per showcase that could not be rendered
 
 
 def source_of(ds_path: Path, sources: dict[str, Path]):

@@ -39,7 +39,7 @@ from gad.rl.ppo import PPOConfig
 from gad.rl.runner import OnPolicyRunner
 from motionkit.data.dataset import load_dataset
 from motionkit.data.features import AMP_DIM, layout_slices
-from motionkit.robot.h1 import NUM_JOINTS, per_joint
+from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS, per_joint
 
 DISC_LOGS = ("total", "lsq", "gp", "d_real", "d_fake")
 
@@ -85,7 +85,8 @@ class StudentMethod(Method):
         bc = np.ones(NUM_JOINTS, np.float32)
         if not cfg.imitate_posture_joints:
             bc[self.posture_joints] = 0.0
-        self.hold_joints = joint_indices(cfg.hold_joints)
+        held = tuple(n for n in cfg.hold_joints if n in cfg.style_posture) if posture is not None else ()
+        self.hold_joints = joint_indices(held) if not SPECS[cfg.method].imitation else np.zeros(0, np.int64)
         bc[self.hold_joints] = 1.0  # held joints keep their (zero) target through the fade
         self.bc_mask_after = torch.as_tensor(bc, device=cfg.run.device)
         self.gen = torch.Generator().manual_seed(cfg.run.seed)
@@ -292,6 +293,9 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
     if cfg.method not in SPECS:
         raise GadError(f"unknown method {cfg.method!r}; choose from {', '.join(SPECS)}")
     spec = SPECS[cfg.method]
+    unknown = sorted({n for n in (*cfg.style_posture, *cfg.hold_joints) if n not in H1_JOINTS})
+    if unknown:
+        raise GadError(f"style_posture / hold_joints: unknown H1 joint(s) {unknown}; the joints are {', '.join(H1_JOINTS)}")
     if spec.mocap and dataset is None:
         raise GadError(f"method {cfg.method} needs a motionkit dataset (--dataset ID or folder)")
     torch.manual_seed(cfg.run.seed)

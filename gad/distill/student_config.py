@@ -48,7 +48,7 @@ class StudentConfig:
     the other joints only, so the upper body is free to follow the dataset discriminator."""
     hold_joints: tuple[str, ...] = ("left_shoulder_yaw", "right_shoulder_yaw")
     """``style_posture`` joints that the warm start and its fade teach to hold the style's mean pose (imitation
-    target 0) instead of copying the teacher: its shoulder yaw is a chattering feedback that no clip has."""
+    target 0) instead of copying the teacher, whose shoulder yaw chatters; RL methods only (not DAgger's)."""
     handover_std_posture: float = 0.3
     """Action std of the ``style_posture`` joints at the handover (the others take ``handover_std``)."""
     rl_lr: float = 1e-4

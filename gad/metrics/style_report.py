@@ -32,6 +32,7 @@ from gad.distill.student_config import StudentConfig
 from gad.distill.styles import StyleSampler, StyleTable, check_dataset
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import LOCO_COMMANDS, fixed_sampler
+from gad.errors import GadError
 from gad.metrics.style_metric import StyleScore, descriptor, gap_closed, score_style, standardiser
 from gad.policy import Policy, load_policy
 from motionkit.data.dataset import load_dataset
@@ -116,7 +117,7 @@ def style_commands(dataset, clips: tuple[str, ...]) -> dict[str, float]:
     for style in clips:
         v = [velocity_profile(dataset.clip(e), 0.0)[:, 0] for e in dataset.manifest["clips"] if e["style"] == style]
         if not v:
-            raise ValueError(f"dataset {dataset.dataset_id} has no clip of style {style!r}")
+            raise GadError(f"dataset {dataset.dataset_id} has no clip of style {style!r}")
         out[style] = float(np.clip(np.concatenate(v).mean(), *LOCO_COMMANDS.vx))
     return out
 
@@ -187,7 +188,7 @@ def style_reports(
         for c in clips:
             s, s2 = rollout_transitions(pol, commands[c], seeds, envs, steps, skip, posture)
             if len(s) < 2:
-                raise ValueError(f"{path}: fell before {skip} steps at the {c} command ({commands[c]:+.2f} m/s)")
+                raise GadError(f"{path}: fell before {skip} steps at the {c} command ({commands[c]:+.2f} m/s)")
             scores.append(score_style(c, commands[c], descriptor(s, s2, fps), frames, std))
         reports.append(StyleReport(name, tuple(scores)))
     return reports, frames, commands

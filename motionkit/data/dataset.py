@@ -39,7 +39,6 @@ from motionkit.data.segment import (
 from motionkit.errors import DatasetError, MotionkitError
 from motionkit.io_utils import npz_bytes, sha256_bytes, sha256_file, umask
 from motionkit.parallel import parallel_map
-from motionkit.progress import Progress
 from motionkit.robot.h1 import H1_JOINTS
 from motionkit.robot.motion import RobotMotion
 
@@ -79,11 +78,7 @@ def _segments(inputs: list[Input], cfg: SegmentConfig) -> list[tuple[Segment, Ro
     for name, m, _ in inputs:
         if not (np.isfinite(m.root_pos_w).all() and np.isfinite(m.joint_pos).all()):
             raise DatasetError(f"{name}: motion contains NaN")
-    segs = []
-    with Progress(len(inputs), "segmenting, motion") as bar:
-        for name, m, sha in inputs:
-            segs += [(s, m, sha) for s in segment_motion(m, cfg, name)]
-            bar.advance()
+    segs = [(s, m, sha) for name, m, sha in inputs for s in segment_motion(m, cfg, name)]
     if not segs:
         raise DatasetError(
             f"no clip of at least {cfg.min_duration_s} s falls in any style bin ({', '.join(b.name for b in cfg.styles)})"

@@ -24,6 +24,7 @@ from motionkit.data.formats import SUFFIX, write_motion
 from motionkit.errors import MotionkitError
 from motionkit.io_utils import atomic_write_text, sha256_file
 from motionkit.parallel import parallel_map
+from motionkit.progress import Progress
 from motionkit.retarget import PRESETS, preset_for, retarget
 from motionkit.source.ingest import load_bvh
 
@@ -118,7 +119,13 @@ def run_job(job: Job) -> JobResult:
     try:
         motion = load_bvh(job.src, mapping=job.options.mapping)
         cfg = resolve_config(motion.mapping.name if motion.mapping else None, job.options, motion.fps)
-        r = retarget(motion, cfg)
+        with Progress(motion.num_frames, f"retargeting {Path(job.src).name}, frame") as bar:
+
+            def frame_done(i: int, n: int) -> None:
+                bar.total = max(n, 1)  # the IK's own count (a leading T-pose is cut first)
+                bar.advance()
+
+            r = retarget(motion, cfg, on_frame=frame_done)
         out = Path(job.out)
         notes: list[str] = []
         write_motion(r, out, job.options.fmt, log=notes.append)

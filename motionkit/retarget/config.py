@@ -8,7 +8,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
+
+FrameHook = Callable[[int, int], None]
+"""Called by the IK after each frame with (frames done, frames in all): progress display at the edges."""
 
 KEYPOINTS = (
     "pelvis",

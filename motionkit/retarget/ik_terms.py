@@ -21,11 +21,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from motionkit.errors import RetargetError
 from motionkit.rotations import quat_conj, quat_mul, quat_rotate_inv, quat_to_rotvec
 
 Array = NDArray[np.float64]
 
-EPS = float(np.finfo(np.float64).eps)
+EPS = 1e-10
+"""Small-angle threshold of mink's Lie-group code for float64 (compared with the angle or its square, as there)."""
 
 
 def skew(v: Array) -> Array:
@@ -58,7 +60,8 @@ def so3_ljacinv(phi: Array) -> Array:
     small = theta < EPS
     th = np.where(small, 1.0, theta)
     series = (1.0 / 12.0) * (1.0 + t2 / 60.0 * (1.0 + t2 / 42.0 * (1.0 + t2 / 40.0)))
-    beta = np.where(small, series, (1.0 - th * np.sin(th) / (2.0 * (1.0 - np.cos(th)))) / th**2)
+    with np.errstate(divide="ignore", invalid="ignore"):  # 1 - cos(theta) vanishes below ~1e-8 (as in mink)
+        beta = np.where(small, series, (1.0 - th * np.sin(th) / (2.0 * (1.0 - np.cos(th)))) / th**2)
     s = skew(phi)
     return np.eye(3) - 0.5 * s + beta[:, None, None] * (s @ s)
 
@@ -83,8 +86,8 @@ def se3_q(c: Array) -> Array:
 
 
 def se3_ljacinv(c: Array) -> Array:
-    """(K, 6, 6) inverse left Jacobians of SE(3) at tangents (K, 6); the identity where the rotation is below
-    machine precision (as mink)."""
+    """(K, 6, 6) inverse left Jacobians of SE(3) at tangents (K, 6); the identity where the squared rotation
+    angle is below :data:`EPS` (as mink)."""
     ji = so3_ljacinv(c[:, 3:])
     out = np.zeros((len(c), 6, 6))
     out[:, :3, :3] = ji
@@ -100,7 +103,8 @@ class FrameTargets:
     ``position_cost`` and ``orientation_cost`` (K,) are each frame's task costs; :meth:`set_targets` takes the
     (K, 4) wxyz and (K, 3) world target poses. mink's ``solve_ik`` calls :meth:`compute_qp_residual`. The
     twist errors and jlog come from mink's compiled Lie-group kernels when present (one call per frame),
-    else from the batched formulas above (same numbers, slower on a dozen frames).
+    else from the batched formulas above (mink's Python formulas and thresholds, batched; slower on a dozen
+    frames).
     """
 
     def __init__(self, model, frames: list[tuple[str, str]], position_cost: Array, orientation_cost: Array) -> None:
@@ -115,11 +119,13 @@ class FrameTargets:
         self.model = model
         kinds = {t for _, t in frames}
         if not kinds <= {"body", "site"}:
-            raise ValueError(f"frame types {sorted(kinds)}: body or site only")
+            raise RetargetError(f"frame types {sorted(kinds)}: body or site only")
+        if np.any(np.asarray(position_cost) < 0) or np.any(np.asarray(orientation_cost) < 0):
+            raise RetargetError("frame target costs must be >= 0")
         self.frames = frames
         ids = [mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{t.upper()}"), n) for n, t in frames]
         if min(ids) < 0:
-            raise ValueError(f"unknown frame(s) {[f for f, i in zip(frames, ids, strict=True) if i < 0]}")
+            raise RetargetError(f"unknown frame(s) {[f for f, i in zip(frames, ids, strict=True) if i < 0]}")
         self.ids = np.array(ids)
         self.is_body = np.array([t == "body" for _, t in frames])
         self._body_rows, self._site_rows = np.flatnonzero(self.is_body), np.flatnonzero(~self.is_body)
@@ -240,8 +246,8 @@ class StackedLimits:
         import mujoco
         from mink.limits.limit import Constraint
 
-        if len(position._ball_qposadr) > 0:
-            raise ValueError("ball-joint limits are not stacked (the H1 has none)")
+        if len(position._ball_qposadr) > 0 or position.projection_matrix is None:
+            raise RetargetError("only hinge and slide joint limits are stacked (the H1 has no ball joint)")
         self._mujoco, self._constraint = mujoco, Constraint
         self.position, self.model = position, position.model
         p = position.projection_matrix

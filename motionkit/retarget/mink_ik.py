@@ -13,8 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.progress import Progress
-from motionkit.retarget.config import RetargetConfig
+from motionkit.retarget.config import FrameHook, RetargetConfig
 from motionkit.retarget.ik_terms import FrameTargets, PostureResidual, StackedLimits
 from motionkit.robot.h1 import H1Model, default_qpos
 
@@ -83,18 +82,18 @@ class MinkSolver:
         finally:
             self.limits = saved
 
-    def solve(self, pos: Array, quat: Array, fps: float) -> Array:
-        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq)."""
+    def solve(self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None) -> Array:
+        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame."""
         t = pos.shape[0]
         out = np.zeros((t, self.h1.nq))
         self.reset(pos[0], quat[0])
         out[0] = self.configuration.q
         dt = 1.0 / fps
         poses = np.concatenate([quat, pos], axis=-1)  # (T, K, 7), built once for the clip
-        with Progress(t - 1, "retargeting (mink), frame") as bar:
-            for i in range(1, t):
-                self.frames.set_poses(poses[i])
-                self.step(dt, self.cfg.iterations)
-                out[i] = self.configuration.q
-                bar.advance()
+        for i in range(1, t):
+            self.frames.set_poses(poses[i])
+            self.step(dt, self.cfg.iterations)
+            out[i] = self.configuration.q
+            if on_frame is not None:
+                on_frame(i, t - 1)
         return out

@@ -13,7 +13,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from motionkit.errors import RetargetError
 from motionkit.io_utils import sha256_file
-from motionkit.retarget.config import RetargetConfig, preset_for
+from motionkit.retarget.config import FrameHook, RetargetConfig, preset_for
 from motionkit.retarget.mink_ik import MinkSolver
 from motionkit.retarget.placo_ik import PlacoSolver
 from motionkit.retarget.targets import Targets, build_targets, neutral_correction, source_frames
@@ -91,8 +91,11 @@ def ground_offsets(soles: Array, stance: NDArray[np.bool_], sigma: float) -> Arr
     return base + need
 
 
-def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | None = None) -> RobotMotion:
-    """Retarget ``motion`` (ingested BVH) to the H1. See the package doc for the steps."""
+def retarget(
+    motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | None = None, on_frame: FrameHook | None = None
+) -> RobotMotion:
+    """Retarget ``motion`` (ingested BVH) to the H1. See the package doc for the steps. ``on_frame(i, T)`` is
+    called after each IK frame (a progress display)."""
     h1 = h1 or load_h1()
     cfg = cfg or preset_for(motion.mapping.name if motion.mapping else None, motion.fps)
     neutral = None
@@ -101,7 +104,7 @@ def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | No
         neutral = {k: v for k, v in neutral_correction(frames, 0).items() if k in ("pelvis", "torso")}
     motion, start = trim_tpose(motion, cfg)
     targets = build_targets(motion, cfg, h1, neutral)
-    qpos = solve(targets, motion.fps, cfg, h1)
+    qpos = solve(targets, motion.fps, cfg, h1, on_frame)
     qpos = smooth_qpos(qpos, cfg.smoothing_sigma)
     lo, hi = h1.joint_limits[:, 0], h1.joint_limits[:, 1]
     qpos[:, 7:] = np.clip(qpos[:, 7:], lo, hi)  # hard limits, after smoothing
@@ -123,12 +126,12 @@ def retarget(motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | No
     return RobotMotion.from_qpos(qpos, motion.fps, contacts=targets.stance, valid=valid, meta=meta)
 
 
-def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model) -> Array:
+def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model, on_frame: FrameHook | None = None) -> Array:
     """Run the configured IK backend over the targets. -> (T, nq) qpos."""
     if cfg.backend == "mink":
-        return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps)
+        return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame)
     if cfg.backend == "placo":
-        return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps)
+        return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame)
     raise RetargetError(f"unknown IK backend {cfg.backend!r} (mink or placo)")
 
 

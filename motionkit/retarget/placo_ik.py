@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.progress import Progress
-from motionkit.retarget.config import RetargetConfig
+from motionkit.retarget.config import FrameHook, RetargetConfig
 from motionkit.robot.h1 import H1Model, default_qpos
 from motionkit.robot.urdf import cached_urdf_path
 from motionkit.rotations import matrix_from_quat, quat_from_matrix
@@ -85,8 +84,8 @@ class PlacoSolver:
             self.solver.solve(True)
             self.robot.update_kinematics()
 
-    def solve(self, pos: Array, quat: Array, fps: float) -> Array:
-        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq)."""
+    def solve(self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None) -> Array:
+        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame."""
         t = pos.shape[0]
         for n, v in zip(self.h1.joint_names, self.h1.velocity_limits * self.cfg.velocity_limit_scale, strict=True):
             self.robot.set_velocity_limit(n, float(v))
@@ -99,10 +98,10 @@ class PlacoSolver:
         self._iterate(self.cfg.first_frame_iterations, 1.0, False)
         out[0] = self._qpos()
         h = 1.0 / fps / self.cfg.iterations
-        with Progress(t - 1, "retargeting (placo), frame") as bar:
-            for i in range(1, t):
-                self.set_targets(pos[i], quat[i])
-                self._iterate(self.cfg.iterations, h, True)
-                out[i] = self._qpos()
-                bar.advance()
+        for i in range(1, t):
+            self.set_targets(pos[i], quat[i])
+            self._iterate(self.cfg.iterations, h, True)
+            out[i] = self._qpos()
+            if on_frame is not None:
+                on_frame(i, t - 1)
         return out

@@ -48,15 +48,21 @@ def test_silenced_by_the_environment(monkeypatch):
     assert out.getvalue() == ""
 
 
-def test_a_retarget_shows_its_frames_on_a_terminal(monkeypatch, tmp_path):
-    """The retarget's per-frame loop draws its progress on a terminal."""
+def test_a_batch_retarget_shows_each_takes_frames_on_a_terminal(monkeypatch, tmp_path):
+    """The retarget itself prints nothing (its ``on_frame`` hook counts every IK frame); the batch job, at the
+    file edge, draws the frames of the take it is on."""
     from motionkit.retarget import retarget
+    from motionkit.retarget.batch import Job, RetargetOptions, run_job
     from motionkit.source.ingest import load_bvh
     from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
-    m = load_bvh(write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(speed=1.0, duration=1.0)))
+    src = write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(speed=1.0, duration=1.0))
     term = _Terminal()
     monkeypatch.setattr(sys, "stderr", term)
     monkeypatch.delenv(NO_PROGRESS_ENV, raising=False)
-    retarget(m)
-    assert re.search(r"\rretargeting \(mink\), frame  (\d+)/\1", term.getvalue()), term.getvalue()[-200:]
+    seen: list[tuple[int, int]] = []
+    retarget(load_bvh(src), on_frame=lambda i, n: seen.append((i, n)))
+    assert term.getvalue() == "" and seen and seen[-1][0] == seen[-1][1] == len(seen)
+    result = run_job(Job(str(src), str(tmp_path / "walk.npz"), "k", RetargetOptions()))
+    assert result.ok, result.error
+    assert re.search(r"\rretargeting walk\.bvh, frame  \d+/\d+", term.getvalue()), term.getvalue()[-200:]

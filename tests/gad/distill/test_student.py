@@ -92,9 +92,11 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     cfg = dataclasses.replace(
         cfg, disc=dataclasses.replace(cfg.disc, **small), dataset_disc=dataclasses.replace(cfg.dataset_disc, **small)
     )
-    train_student(cfg, teacher=str(teacher), dataset=str(ds))
+    runner = train_student(cfg, teacher=str(teacher), dataset=str(ds))
     ac, meta = load_student(str(tmp_path / "last.pt"))
     assert meta["method"] == method
+    imitation_only = method in ("dagger", "dagger-style")  # they copy the teacher throughout: nothing held
+    assert (len(runner.method.hold_joints) == 0) == imitation_only
     recorded = json.loads((tmp_path / "config.json").read_text())["config"]  # the whole resolved config
     assert recorded["method"] == method and recorded["hold_joints"] == list(cfg.hold_joints)
     assert recorded["dataset_disc"]["batch_size"] == 16
@@ -226,3 +228,15 @@ def test_style_posture_lr_and_imitation_mask_after_the_warm_start(tiny_assets, t
     no_posture = dataclasses.replace(cfg, style_posture=(), run=dataclasses.replace(cfg.run, log_dir=str(tmp_path / "plain")))
     train_student(dataclasses.replace(no_posture, run=dataclasses.replace(no_posture.run, iterations=1)), str(teacher), str(ds))
     assert load_policy(str(tmp_path / "plain" / "last.pt")).posture is None
+
+
+def test_unknown_posture_or_held_joints_are_one_clear_error(tiny_assets, tmp_path):
+    import dataclasses
+
+    from gad.distill.student import train_student
+    from gad.errors import GadError
+
+    teacher, ds = tiny_assets
+    cfg = dataclasses.replace(_tiny_gad(tmp_path, 1), hold_joints=("left_shoulder_yawn",))
+    with pytest.raises(GadError, match="left_shoulder_yawn"):
+        train_student(cfg, teacher=str(teacher), dataset=str(ds))

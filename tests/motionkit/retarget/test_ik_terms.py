@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from mink.solve_ik import _compute_qp_objective
 
+from motionkit.errors import RetargetError
 from motionkit.retarget.config import RetargetConfig
 from motionkit.retarget.ik_terms import FrameTargets, se3_ljacinv, se3_log
 from motionkit.robot.h1 import default_qpos, load_h1
@@ -17,9 +18,9 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _case(seed: int, near: bool):
-    """A bent H1 and targets for the retarget's frames plus a site (``near``: targets at the frames' own poses,
-    up to 1e-9: the small-angle branches)."""
+def _case(seed: int, near: float):
+    """A bent H1 and targets for the retarget's frames plus a site (``near`` > 0: targets at the frames' own
+    poses, up to that much: the small-angle branches and the band above them)."""
     h1 = load_h1()
     rng = np.random.default_rng(seed)
     conf = mink.Configuration(h1.model)
@@ -34,7 +35,7 @@ def _case(seed: int, near: bool):
     k = len(frames)
     if near:
         poses = np.array([conf.get_transform_frame_to_world(n, t).wxyz_xyz for n, t in frames])
-        quat, pos = _unit(poses[:, :4] + rng.normal(0, 1e-9, (k, 4))), poses[:, 4:] + 1e-9
+        quat, pos = _unit(poses[:, :4] + rng.normal(0, near, (k, 4))), poses[:, 4:] + near
     else:
         quat = quat_from_axis_angle(_unit(rng.normal(size=(k, 3))), rng.uniform(0.0, 3.0, k))
         pos = rng.normal(0.0, 0.5, (k, 3)) + [0.0, 0.0, 1.0]
@@ -49,7 +50,7 @@ def _case(seed: int, near: bool):
 
 
 @pytest.mark.parametrize("compiled", [True, False])
-@pytest.mark.parametrize("near", [False, True])
+@pytest.mark.parametrize("near", [0.0, 1e-9, 1e-6])
 def test_errors_jacobians_and_objective_match_minks_frame_tasks(compiled, near):
     conf, tasks, ours = _case(3, near)
     if not compiled:
@@ -76,7 +77,7 @@ def test_lie_formulas_on_known_transforms():
 
 
 def test_unknown_frame_is_refused():
-    with pytest.raises(ValueError, match="unknown frame"):
+    with pytest.raises(RetargetError, match="unknown frame"):
         FrameTargets(load_h1().model, [("no_such_link", "body")], np.ones(1), np.ones(1))
 
 
@@ -85,7 +86,7 @@ def test_posture_residual_and_stacked_limits_match_minks_task_and_limits():
 
     from motionkit.retarget.ik_terms import PostureResidual, StackedLimits
 
-    conf, _, _ = _case(5, near=False)
+    conf, _, _ = _case(5, near=0.0)
     model = conf.model
     rng = np.random.default_rng(5)
     cost = rng.uniform(0.0, 2.0, model.nv)
