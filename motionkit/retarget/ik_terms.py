@@ -92,7 +92,8 @@ def se3_ljacinv(c: Array) -> Array:
     out = np.zeros((len(c), 6, 6))
     out[:, :3, :3] = ji
     out[:, 3:, 3:] = ji
-    out[:, :3, 3:] = -ji @ se3_q(c) @ ji
+    with np.errstate(invalid="ignore", over="ignore"):  # rows below EPS are replaced by the identity next
+        out[:, :3, 3:] = -ji @ se3_q(c) @ ji
     out[np.einsum("ki,ki->k", c[:, 3:], c[:, 3:]) < EPS] = np.eye(6)
     return out
 
