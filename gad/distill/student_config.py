@@ -29,9 +29,9 @@ class StudentConfig:
     run: RunConfig = field(default_factory=lambda: RunConfig(log_dir="runs/gad", stage2="never"))
     disc: DiscConfig = field(default_factory=DiscConfig)
     """The teacher discriminator (and SD-Full's single one): the paper's least-squares form."""
-    dataset_disc: DiscConfig = field(default_factory=lambda: DiscConfig(form="wasserstein", grad_penalty=10.0, lr=1e-4))
-    """The dataset (style) discriminator: a bounded Wasserstein critic whose reward still ranks a student far
-    from the mocap (``form="lsq"``, ``grad_penalty=5``, ``lr=3e-4`` is the paper's)."""
+    dataset_disc: DiscConfig = field(default_factory=lambda: DiscConfig(form="wasserstein", grad_penalty=10.0, lr=1e-4, eta=0.1))
+    """The dataset (style) discriminator: a bounded Wasserstein critic with a soft boundary, whose reward still
+    ranks a student far from the mocap (``form="lsq"``, ``grad_penalty=5``, ``lr=3e-4`` is the paper's)."""
     style_posture: tuple[str, ...] = UPPER_BODY
     """Joints whose pose the student takes around each style's mean clip pose (:mod:`gad.distill.posture`); () = the
     H1 default pose for every joint (the paper's form)."""
