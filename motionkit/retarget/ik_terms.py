@@ -130,9 +130,7 @@ class FrameTargets:
         self.ids = np.array(ids)
         self.is_body = np.array([t == "body" for _, t in frames])
         self._body_rows, self._site_rows = np.flatnonzero(self.is_body), np.flatnonzero(~self.is_body)
-        self._all_bodies = bool(self.is_body.all())
         self._body_ids, self._site_ids = self.ids[self._body_rows], self.ids[self._site_rows]
-        self._views: tuple[Any, tuple[Array, Array, Array, Array, Array]] | None = None
         k = len(frames)
         cost = np.concatenate([np.repeat(np.asarray(position_cost, float)[:, None], 3, 1),
                                np.repeat(np.asarray(orientation_cost, float)[:, None], 3, 1)], axis=1)  # fmt: skip
@@ -146,27 +144,18 @@ class FrameTargets:
         ]
 
     def set_targets(self, quat: Array, pos: Array) -> None:
-        self.targets = np.concatenate([quat, pos], axis=-1)
+        self.set_poses(np.concatenate([quat, pos], axis=-1))
 
     def set_poses(self, wxyz_xyz: Array) -> None:
         """Targets from (K, 7) rows of quaternion wxyz + position."""
         self.targets = np.asarray(wxyz_xyz, dtype=np.float64)
 
-    def _arrays(self, data) -> tuple[Array, Array, Array, Array, Array]:
-        """``data``'s xquat, xpos, xmat, site_xpos, site_xmat (views into its buffers, fetched once per data)."""
-        if self._views is None or self._views[0] is not data:
-            self._views = (data, (data.xquat, data.xpos, data.xmat, data.site_xpos, data.site_xmat))
-        return self._views[1]
-
     def poses(self, data) -> tuple[Array, Array, Array]:
         """(K, 4) wxyz, (K, 3) positions and (K, 3, 3) rotation matrices of the frames in ``data`` (world)."""
-        xquat, xpos, xmat_b, site_xpos, site_xmat = self._arrays(data)
-        if self._all_bodies:
-            return xquat[self.ids], xpos[self.ids], xmat_b[self.ids].reshape(-1, 3, 3)
         b, s = self._body_rows, self._site_rows
         xmat, pos, quat = np.empty((len(self.ids), 9)), np.empty((len(self.ids), 3)), np.empty((len(self.ids), 4))
-        xmat[b], pos[b], quat[b] = xmat_b[self._body_ids], xpos[self._body_ids], xquat[self._body_ids]
-        xmat[s], pos[s] = site_xmat[self._site_ids], site_xpos[self._site_ids]
+        xmat[b], pos[b], quat[b] = data.xmat[self._body_ids], data.xpos[self._body_ids], data.xquat[self._body_ids]
+        xmat[s], pos[s] = data.site_xmat[self._site_ids], data.site_xpos[self._site_ids]
         for k in s:
             self._mujoco.mju_mat2Quat(quat[k], xmat[k])
         return quat, pos, xmat.reshape(-1, 3, 3)
@@ -209,11 +198,6 @@ class FrameTargets:
         e, jlog = self._error_and_jlog(quat, pos)
         j = self._jacobian(configuration.data, rot, jlog).reshape(-1, self.model.nv)[self.rows]
         return self.cost[:, None] * j, self.cost * -e.reshape(-1)[self.rows], 0.0
-
-    def compute_qp_objective(self, configuration) -> tuple[Array, Array]:
-        """(H, c) of this task alone (mink uses :meth:`compute_qp_residual`)."""
-        wj, we, _ = self.compute_qp_residual(configuration)
-        return wj.T @ wj, -we @ wj
 
 
 class PostureResidual:
