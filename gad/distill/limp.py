@@ -44,19 +44,26 @@ def make_dataset(out: Path, seconds: float = 8.0) -> Path:
     return build_dataset(inputs, SegmentConfig(min_duration_s=1.5), root=out / "datasets").path
 
 
-def train(
-    dataset: Path, log_dir: Path, minutes: float, envs: int = 64, teacher: Path = TEACHER, resume: str | None = None
-) -> Path:
-    """A GAD student of the limp dataset from ``teacher``; returns its checkpoint. Its commands stay inside the
-    clips' velocity ranges (the clips are slow walks), the teacher discriminator's weight is small (0.1) and the
-    dataset's large (2.0), and 30 % of its episodes start from clip frames."""
+STIFF_JOINTS: tuple[str, ...] = ("right_knee",)
+"""The limp's stiff joint: held at the clips' mean pose through the warm start (posture by construction)."""
+
+
+def student_config(
+    log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[str, ...] = STIFF_JOINTS
+) -> StudentConfig:
+    """The limp student's recipe. Its commands stay inside the clips' velocity ranges (the clips are slow walks),
+    the teacher discriminator's weight is small (0.1) and the dataset's large (2.0), and 30 % of its episodes
+    start from clip frames. The recipe's style posture covers the arms and the ``stiff`` joints; the warm start
+    holds those at the clips' mean (with the shoulder yaws) instead of copying the teacher's, and the teacher
+    discriminator does not see them."""
     base = StudentConfig()
-    cfg = replace(
+    return replace(
         base,
         env=replace(base.env, num_envs=envs),
         clips=("slow",),
         run=replace(base.run, iterations=10**6, time_limit_s=60 * minutes, log_dir=str(log_dir), save_every=25),
-        style_posture=(),
+        style_posture=(*base.style_posture, *stiff),
+        hold_joints=(*base.hold_joints, *stiff),
         warmstart_iters=200,
         warmstart_fade=100,
         style_command_prob=1.0,
@@ -64,7 +71,19 @@ def train(
         w_dataset=2.0,
         reference_init=0.3,
     )
-    train_student(cfg, teacher=str(teacher), dataset=str(dataset), resume=resume)
+
+
+def train(
+    dataset: Path,
+    log_dir: Path,
+    minutes: float,
+    envs: int = 64,
+    teacher: Path = TEACHER,
+    resume: str | None = None,
+    stiff: tuple[str, ...] = STIFF_JOINTS,
+) -> Path:
+    """A GAD student of the limp dataset from ``teacher`` (:func:`student_config`); returns its checkpoint."""
+    train_student(student_config(log_dir, minutes, envs, stiff), teacher=str(teacher), dataset=str(dataset), resume=resume)
     return log_dir / "last.pt"
 
 

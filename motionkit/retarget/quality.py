@@ -151,8 +151,9 @@ def tilt_errors(robot: dict[str, Array], human: dict[str, Array], neutral_h: dic
 # ----------------------------------------------------------------------------- keypoints
 
 
-def keypoint_errors(robot: dict[str, Array], human: dict[str, Array]) -> dict[str, float]:
-    """Pelvis-relative keypoints in each side's hip heading frame, after the best uniform scale of human -> robot."""
+def keypoint_residuals(robot: dict[str, Array], human: dict[str, Array]) -> tuple[dict[str, Array], float]:
+    """(robot - s * human) per keypoint, (T, 3) each, pelvis-relative in each side's hip heading frame (x forward,
+    y left, z up), with s the least-squares uniform scale of human -> robot over all keypoints; and s."""
 
     def local(p: dict[str, Array]) -> dict[str, Array]:
         hip_c = 0.5 * (p["left_hip"] + p["right_hip"])
@@ -163,10 +164,15 @@ def keypoint_errors(robot: dict[str, Array], human: dict[str, Array]) -> dict[st
     r, h = local({k: robot[k] for k in names}), local({k: human[k] for k in names})
     rr, hh = np.stack([r[k] for k in names], 1), np.stack([h[k] for k in names], 1)  # (T, K, 3)
     s = float(np.sum(rr * hh) / max(np.sum(hh * hh), 1e-12))  # least-squares uniform scale
-    err = np.linalg.norm(rr - s * hh, axis=-1).mean(axis=0)  # (K,)
-    by = dict(zip(names, err, strict=True))
+    return {k: rr[:, i] - s * hh[:, i] for i, k in enumerate(names)}, s
+
+
+def keypoint_errors(robot: dict[str, Array], human: dict[str, Array]) -> dict[str, float]:
+    """Mean distance per keypoint group (:data:`KEYPOINT_GROUPS`) and over all (:func:`keypoint_residuals`)."""
+    res, s = keypoint_residuals(robot, human)
+    by = {k: float(np.linalg.norm(d, axis=-1).mean()) for k, d in res.items()}
     out = {f"keypoint_err_{g}_m": float(np.mean([by[k] for k in ks if k in by])) for g, ks in KEYPOINT_GROUPS.items()}
-    out["keypoint_err_all_m"] = float(err.mean())
+    out["keypoint_err_all_m"] = float(np.mean(list(by.values())))
     out["keypoint_scale"] = s
     return out
 

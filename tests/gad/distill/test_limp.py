@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gad.distill.limp import LimpReport, make_dataset, measure
+from gad.distill.limp import STIFF_JOINTS, LimpReport, make_dataset, measure, student_config
+from gad.distill.posture import UPPER_BODY
 from gad.metrics.style_metric import Asymmetry, gait_asymmetry
 from motionkit.retarget import retarget
 from motionkit.robot.h1 import H1_JOINTS
@@ -57,3 +58,13 @@ def test_measure_puts_the_teacher_beside_the_limp_clips(tmp_path):
     assert r.clips.knee_range_ratio > 1.8 and abs(r.teacher.knee_range_ratio - 1) < 0.3
     assert r.student == r.teacher and r.moved("knee_range_ratio") == pytest.approx(0.0)
     assert 0.2 < r.command_vx < 1.0 and r.survival > 400
+
+
+def test_the_limp_recipe_holds_the_stiff_knee_at_the_clips_pose(tmp_path):
+    cfg = student_config(tmp_path, minutes=1.0)
+    assert STIFF_JOINTS == ("right_knee",)
+    assert set(cfg.style_posture) == {*UPPER_BODY, "right_knee"}  # offset to the clips' mean, unseen by D_teacher
+    assert "right_knee" in cfg.hold_joints and "left_knee" not in cfg.hold_joints  # held through the warm start
+    plain = student_config(tmp_path, minutes=1.0, stiff=())
+    assert "right_knee" not in plain.style_posture and "right_knee" not in plain.hold_joints
+    assert cfg.run.time_limit_s == 60.0 and cfg.clips == ("slow",) and cfg.w_dataset > cfg.w_teacher

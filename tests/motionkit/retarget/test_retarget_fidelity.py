@@ -82,3 +82,19 @@ def test_alignment_facts_and_tpose_switch(walk):
     assert start > 0 and r.num_frames == m.num_frames - start and r.meta["source_fps"] == 30.0
     keep = retarget(m, dataclasses.replace(preset_for("lafan1"), skip_tpose=False))
     assert keep.meta["source_start_frame"] == 0 and keep.num_frames == m.num_frames
+
+
+def test_keypoint_residuals_are_in_the_hip_heading_frame_after_the_uniform_scale():
+    from motionkit.retarget.quality import ROBOT_KEYPOINTS, keypoint_errors, keypoint_residuals
+
+    rng = np.random.default_rng(0)
+    human = {k: rng.normal(size=(50, 3)) for k in ROBOT_KEYPOINTS}
+    human["left_hip"], human["right_hip"] = np.tile([0.0, 0.1, 1.0], (50, 1)), np.tile([0.0, -0.1, 1.0], (50, 1))
+    robot = {k: 0.8 * v for k, v in human.items()}  # the same pose at 0.8 the size
+    res, s = keypoint_residuals(robot, human)
+    assert s == pytest.approx(0.8) and max(float(np.abs(d).max()) for d in res.values()) < 1e-9
+    yaw90 = {k: np.stack([-v[:, 1], v[:, 0], v[:, 2]], 1) for k, v in robot.items()}  # robot turned to face +y
+    yaw90["left_elbow"] = yaw90["left_elbow"] + np.array([0.0, 0.05, 0.0])  # 5 cm along its own forward axis
+    res, _ = keypoint_residuals(yaw90, human)
+    assert res["left_elbow"].mean(0)[0] == pytest.approx(0.05, abs=0.01)  # read as forward, not as left
+    assert keypoint_errors(yaw90, human)["keypoint_err_arms_m"] > keypoint_errors(robot, human)["keypoint_err_arms_m"]
