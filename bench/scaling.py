@@ -1,10 +1,13 @@
-"""How cost grows with the work: the env over 64-1024 envs, a dataset build over 1k-100k frames, a batch
-retarget over 1 and 2 workers. Each size runs in its own process, so peak memory (max RSS) is its own.
+"""How cost grows with the work: the env over 64-1024 envs, a dataset build and a retarget over 1k-100k
+frames, a batch retarget over 1 and 2 workers. Each size runs in its own process, so peak memory (max RSS)
+is its own.
 
-    python bench/scaling.py [--what env,dataset,batch] [--envs 64,256,1024] [--frames 1000,10000,100000]
+    python bench/scaling.py [--what env,dataset,retarget,batch] [--envs 64,256,1024] [--frames 1000,10000,100000]
 
 The dataset inputs are made here: an H1 motion that walks at the four style speeds in turn (50 Hz). The
-batch inputs are synthetic BVH walks (``motionkit synth``).
+retarget and batch inputs are synthetic BVH walks (``motionkit synth``); the retarget case times the
+retarget alone (BVH parsed before, the one-off start-up of a first retarget in the process apart) and reports
+the peak memory before and after it beside the size of the output arrays.
 """
 
 from __future__ import annotations
@@ -76,6 +79,35 @@ def dataset_case(frames: int) -> dict:
     return {"frames_per_s": frames / dt, "us_per_frame": dt / frames * 1e6, "clips": clips, "peak_mib": _peak_mib()}
 
 
+def retarget_case(frames: int) -> dict:
+    from motionkit.retarget import retarget
+    from motionkit.robot.h1 import load_h1
+    from motionkit.source.ingest import load_bvh
+    from motionkit.source.synthetic import GaitConfig, write_gait_bvh
+
+    h1 = load_h1()
+    with tempfile.TemporaryDirectory() as d:
+        src = load_bvh(write_gait_bvh(Path(d) / "walk.bvh", GaitConfig(speed=1.2, duration=frames / 30.0 + 1.0)))
+    t0 = time.perf_counter()
+    retarget(src.slice(0, 60), None, h1)  # the one-off start-up (imports, model caches), reported apart
+    startup = time.perf_counter() - t0
+    before = _peak_mib()
+    t0 = time.perf_counter()
+    m = retarget(src, None, h1)
+    dt = time.perf_counter() - t0
+    out_mib = sum(a.nbytes for a in (m.root_pos_w, m.root_quat_w, m.joint_pos)) / 2**20
+    n = m.num_frames
+    return {
+        "frames": n,
+        "frames_per_s": n / dt,
+        "us_per_frame": dt / n * 1e6,
+        "peak_mib": _peak_mib(),
+        "before_mib": before,
+        "out_mib": out_mib,
+        "startup_s": startup,
+    }
+
+
 def batch_case(workers: int, files: int) -> dict:
     from motionkit.retarget.batch import RetargetOptions, run_batch
     from motionkit.source.synthetic import GaitConfig, write_gait_bvh
@@ -98,7 +130,7 @@ def _child(what: str, size: int, extra: int) -> dict:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--what", default="env,dataset,batch")
+    p.add_argument("--what", default="env,dataset,retarget,batch")
     p.add_argument("--envs", default="64,256,1024")
     p.add_argument("--steps", type=int, default=100, help="env steps per size")
     p.add_argument("--frames", default="1000,10000,100000")
@@ -111,6 +143,7 @@ def main() -> None:
             "env": lambda: env_case(size, extra),
             "dataset": lambda: dataset_case(size),
             "batch": lambda: batch_case(size, extra),
+            "retarget": lambda: retarget_case(size),
         }
         print(json.dumps(fn[what]()))
         return
@@ -125,6 +158,16 @@ def main() -> None:
         for n in (int(x) for x in a.frames.split(",")):
             r = _child("dataset", n, 0)
             print(f"{n:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['clips']:6d} {r['peak_mib']:9.0f}")
+    if "retarget" in whats:
+        print(
+            f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>12s} {'start-up s':>11s} {'MiB before':>11s} {'peak MiB':>9s} {'output MiB':>11s}"
+        )
+        for n in (int(x) for x in a.frames.split(",")):
+            r = _child("retarget", n, 0)
+            print(
+                f"{r['frames']:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['startup_s']:11.2f} {r['before_mib']:11.0f} "
+                f"{r['peak_mib']:9.0f} {r['out_mib']:11.1f}"
+            )
     if "batch" in whats:
         print(f"{'workers':>8s} {'frames/s':>10s} {'files':>6s} {'parent MiB':>11s}")
         for w in (1, 2):

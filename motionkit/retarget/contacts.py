@@ -67,17 +67,55 @@ def lock_weights(stance: Mask, blend_frames: int) -> Array:
     before and after; where two ramps overlap (a short swing) the weights are
     scaled to sum to 1, so the blended target stays continuous.
     """
-    t = stance.shape[0]
-    idx = np.arange(t)
-    rs = runs(stance)
+    return run_weights(runs(stance), stance.shape[0], blend_frames)
+
+
+def _ramp(s: int, e: int, t: int, blend_frames: int) -> tuple[int, int, Array]:
+    """The frames [lo, hi) where run [s, e) has weight, and its weights there (1 inside, a linear ramp outside)."""
+    lo, hi = max(0, s - blend_frames), min(t, e + blend_frames)
+    idx = np.arange(lo, hi)
+    d = np.where(idx < s, s - idx, np.where(idx >= e, idx - e + 1, 0)).astype(float)
+    return lo, hi, np.clip(1.0 - d / (blend_frames + 1), 0.0, 1.0)
+
+
+def run_weights(rs: list[tuple[int, int]], t: int, blend_frames: int) -> Array:
+    """:func:`lock_weights` of given half-open runs ``rs`` over ``t`` frames, dense (K, T)."""
     w = np.zeros((len(rs), t))
     for k, (s, e) in enumerate(rs):
-        d = np.where(idx < s, s - idx, np.where(idx >= e, idx - e + 1, 0)).astype(float)
-        w[k] = np.clip(1.0 - d / (blend_frames + 1), 0.0, 1.0) if blend_frames > 0 else (d == 0)
+        lo, hi, wk = _ramp(s, e, t, blend_frames)
+        w[k, lo:hi] = wk
     total = w.sum(axis=0)
     over = total > 1.0
     w[:, over] /= total[over]
     return w
+
+
+def blend_locked(rs: list[tuple[int, int]], locked: Array, free: Array, blend_frames: int, align: bool = False) -> Array:
+    """``free`` (T, D) with each run's ``locked`` value (K, D) blended in by :func:`lock_weights`' weights; with
+    ``align`` (quaternions) each locked value takes the sign nearer the free one. Cost and memory grow with T
+    and the runs' lengths, not with T x K."""
+    t = free.shape[0]
+    total, acc = np.zeros(t), np.zeros_like(free)
+    for k, (s, e) in enumerate(rs):
+        lo, hi, w = _ramp(s, e, t, blend_frames)
+        v = np.broadcast_to(locked[k], (hi - lo, free.shape[1]))
+        if align:
+            v = v * np.where(np.einsum("tc,tc->t", free[lo:hi], v) < 0, -1.0, 1.0)[:, None]
+        total[lo:hi] += w
+        acc[lo:hi] += w[:, None] * v
+    norm = 1.0 / np.maximum(total, 1.0)
+    return acc * norm[:, None] + (1.0 - total * norm)[:, None] * free
+
+
+def held_runs(rs: list[tuple[int, int]], t: int, hold_frames: int) -> list[tuple[int, int]]:
+    """Each stance run grown by up to ``hold_frames`` on each side, never into more than a third of the swing
+    beside it (nor past the take's ends): the horizontal lock of one step never reaches the next step's."""
+    out = []
+    for k, (s, e) in enumerate(rs):
+        before = s - (rs[k - 1][1] if k > 0 else -3 * hold_frames)
+        after = (rs[k + 1][0] if k + 1 < len(rs) else t + 3 * hold_frames) - e
+        out.append((max(0, s - min(hold_frames, before // 3)), min(t, e + min(hold_frames, after // 3))))
+    return out
 
 
 def lock_feet(
@@ -89,42 +127,48 @@ def lock_feet(
     ``ground_z`` and fixed at the run's median horizontal position; targets blend
     back to the free ones over ``blend_frames`` before and after the run. The
     horizontal lock lasts ``hold_frames`` longer on each side than the vertical
-    one, so a foot lifts before it moves on and arrives before it sets down
-    (no skimming along the floor).
+    one (at most a third of the swing beside it, :func:`held_runs`), so a foot
+    lifts before it moves on and arrives before it sets down (no skimming along
+    the floor).
     """
-    w = lock_weights(stance, blend_frames)  # (K, T)
-    if w.shape[0] == 0:
+    rs = runs(stance)
+    if not rs:
         return pos.copy(), quat.copy()
-    w_xy = w
-    if hold_frames > 0:
-        grown = np.convolve(stance.astype(float), np.ones(2 * hold_frames + 1), mode="same") > 0
-        w_xy = _regroup(lock_weights(grown, blend_frames), runs(grown), runs(stance))
+    xy_runs = held_runs(rs, len(stance), hold_frames) if hold_frames > 0 else rs
     yaw = yaw_of(quat)
     locked_p, locked_q = [], []
-    for s, e in runs(stance):
+    for s, e in rs:
         xy = np.median(pos[s:e, :2], axis=0)
         mean_yaw = float(np.arctan2(np.sin(yaw[s:e]).mean(), np.cos(yaw[s:e]).mean()))
         locked_p.append([xy[0], xy[1], ground_z])
         locked_q.append(quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(mean_yaw)))
     lp, lq = np.array(locked_p), np.array(locked_q)  # (K, 3), (K, 4)
-    free = 1.0 - w.sum(axis=0)  # (T,)
-    free_xy = 1.0 - w_xy.sum(axis=0)
     out_p = np.concatenate(
-        [w_xy.T @ lp[:, :2] + free_xy[:, None] * pos[:, :2], (w.T @ lp[:, 2:] + free[:, None] * pos[:, 2:])], 1
+        [blend_locked(xy_runs, lp[:, :2], pos[:, :2], blend_frames), blend_locked(rs, lp[:, 2:], pos[:, 2:], blend_frames)], 1
     )
-    # weighted quaternion average (signs aligned to the free orientation), renormalised
-    sign = np.where(np.einsum("tc,kc->kt", quat, lq) < 0, -1.0, 1.0)  # (K, T)
-    out_q = np.einsum("kt,kc->tc", w * sign, lq) + free[:, None] * quat
+    out_q = blend_locked(rs, lq, quat, blend_frames, align=True)  # a weighted quaternion average, renormalised
     out_q /= np.linalg.norm(out_q, axis=-1, keepdims=True)
     return out_p, out_q
 
 
-def _regroup(w_grown: Array, grown_runs: list[tuple[int, int]], stance_runs: list[tuple[int, int]]) -> Array:
-    """Weights of the grown runs re-indexed to the stance runs they contain (merged runs share one lock)."""
-    out = np.zeros((len(stance_runs), w_grown.shape[1]))
-    for k, (s, e) in enumerate(stance_runs):
-        g = next(i for i, (gs, ge) in enumerate(grown_runs) if gs <= s and e <= ge)
-        first = next(j for j, (s2, _) in enumerate(stance_runs) if grown_runs[g][0] <= s2 < grown_runs[g][1])
-        if first == k:  # the first stance run of a merged group carries the group's weight
-            out[k] = w_grown[g]
-    return out
+def frames_from_stance(stance: Mask) -> Array:
+    """(T,) frames from each frame to the nearest stance frame (0 in stance; T where there is none)."""
+    t = stance.shape[0]
+    idx = np.flatnonzero(stance)
+    if len(idx) == 0:
+        return np.full(t, float(t))
+    pos = np.searchsorted(idx, np.arange(t))
+    before = np.abs(np.arange(t) - idx[np.clip(pos - 1, 0, len(idx) - 1)])
+    after = np.abs(idx[np.clip(pos, 0, len(idx) - 1)] - np.arange(t))
+    return np.minimum(before, after).astype(float)
+
+
+def swing_floor(z: Array, low_offset: Array, stance: Mask, clearance: float, ramp_frames: int) -> Array:
+    """Foot frame target heights (T,) whose lowest foot point (``z + low_offset``, the offset from the target's
+    orientation) stays ``clearance`` (m) above the floor from ``ramp_frames`` frames after a stance on, rising
+    linearly from the stance edge: a swing foot stays clear of the floor even where the human's barely lifts,
+    instead of brushing it at walking speed."""
+    if clearance <= 0.0:
+        return z
+    ramp = np.clip(frames_from_stance(stance) / max(ramp_frames, 1), 0.0, 1.0)
+    return np.maximum(z, clearance * ramp - low_offset)

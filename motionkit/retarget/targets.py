@@ -13,9 +13,18 @@ from numpy.typing import NDArray
 
 from motionkit.errors import RetargetError
 from motionkit.retarget.config import RetargetConfig
-from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet
-from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1Model, arm_geometry
-from motionkit.rotations import frame_from_y_z, quat_conj, quat_from_axis_angle, quat_mul, quat_rotate, yaw_of, yaw_quat
+from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet, swing_floor
+from motionkit.robot.h1 import FOOT_SOLE_DEPTH, FootGeometry, H1Model, arm_geometry
+from motionkit.rotations import (
+    frame_from_y_z,
+    matrix_from_quat,
+    quat_conj,
+    quat_from_axis_angle,
+    quat_mul,
+    quat_rotate,
+    yaw_of,
+    yaw_quat,
+)
 from motionkit.source.measure import human_height
 from motionkit.source.motion import Motion
 
@@ -188,6 +197,9 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
             if cfg.contact.lock:
                 side = 0 if tgt.source.startswith("left") else 1
                 p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cfg.contact.blend_frames, cfg.contact.hold_frames)
+                cc = cfg.contact
+                low = FootGeometry.from_model(h1.model).lowest_offsets(side, matrix_from_quat(q))
+                p[:, 2] = swing_floor(p[:, 2], low, stance[:, side], cc.swing_clearance, cc.swing_ramp_frames)
         pos[:, k] = p
         quat[:, k] = q
     return Targets(pos, quat, stance, float(scale), float(leg_scale), float(height), kp)

@@ -341,6 +341,12 @@ class FootGeometry:
         b = list(self.bodies)
         return self.heights_of_feet(pos_w[..., b, :], rot_w[..., b, :, :])
 
+    def lowest_offsets(self, side: int, foot_rot_w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(...,) height of foot ``side``'s lowest collision point below (negative) its body origin, for body
+        orientations (..., 3, 3)."""
+        z = np.einsum("...j,pj->...p", foot_rot_w[..., 2, :], self.points_b[side])
+        return np.min(z - self.radius[side], axis=-1)
+
     def heights_of_feet(self, foot_pos_w: NDArray[np.float64], foot_rot_w: NDArray[np.float64]) -> NDArray[np.float64]:
         """(..., 2) lowest collision point of each foot from the two foot poses (..., 2, 3) / (..., 2, 3, 3)."""
         z = foot_pos_w[..., 2:3] + np.einsum("...fj,fpj->...fp", foot_rot_w[..., 2, :], self.points_b)

@@ -11,7 +11,7 @@ import pytest
 from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
 from motionkit.errors import MotionFormatError, RetargetError
 from motionkit.retarget import preset_for, retarget
-from motionkit.retarget.contacts import clean_mask, lock_weights, runs
+from motionkit.retarget.contacts import clean_mask, frames_from_stance, held_runs, lock_feet, lock_weights, runs, swing_floor
 from motionkit.retarget.quality import evaluate
 from motionkit.robot.h1 import load_h1
 from motionkit.source.ingest import load_bvh
@@ -130,6 +130,49 @@ def test_contact_helpers():
     w2 = lock_weights(np.array([1, 1, 0, 0, 1, 1], bool), blend_frames=2)
     np.testing.assert_allclose(w2.sum(axis=0), 1.0)
     np.testing.assert_allclose(w2[0], [1, 1, 2 / 3, 1 / 3, 0, 0])
+
+
+def test_a_swing_foot_keeps_its_clearance_from_the_floor():
+    stance = np.array([1, 1, 0, 0, 0, 0, 0, 0, 1, 1], bool)
+    np.testing.assert_array_equal(frames_from_stance(stance), [0, 0, 1, 2, 3, 3, 2, 1, 0, 0])
+    z = np.full(10, 0.07)  # a flat foot frame at its standing height throughout: a swing that never lifts
+    low = np.full(10, -0.07)  # its lowest point 7 cm below the frame
+    lifted = swing_floor(z, low, stance, clearance=0.03, ramp_frames=3)
+    np.testing.assert_allclose(lifted + low, [0, 0, 0.01, 0.02, 0.03, 0.03, 0.02, 0.01, 0, 0], atol=1e-12)
+    high = np.full(10, 0.2)  # a foot already higher is left alone, and 0 turns the floor off
+    np.testing.assert_array_equal(swing_floor(high, low, stance, 0.03, 3), high)
+    np.testing.assert_array_equal(swing_floor(z, low, stance, 0.0, 3), z)
+
+
+def test_foot_locks_cost_memory_in_proportion_to_the_take_not_to_take_x_steps():
+    import tracemalloc
+
+    t = 20_000
+    stance = (np.arange(t) % 32) < 20  # 625 steps
+    pos = np.zeros((t, 3))
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
+    tracemalloc.start()
+    lock_feet(pos, quat, stance, 0.07, blend_frames=2, hold_frames=2)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 20 * 2**20  # a (steps, frames) weight matrix alone would be 95 MiB
+
+
+def test_the_horizontal_hold_never_reaches_the_next_step():
+    rs = [(2, 10), (16, 24), (27, 40)]  # swings of 6 and 3 frames
+    assert held_runs(rs, 42, hold_frames=4) == [(0, 12), (14, 25), (26, 42)]  # a third of each swing, the ends whole
+    t = 42
+    stance = np.zeros(t, bool)
+    for s, e in rs:
+        stance[s:e] = True
+    x = np.linspace(0.0, 4.0, t)  # a foot moving forward at a constant speed
+    pos = np.stack([x, np.zeros(t), np.full(t, 0.05)], 1)
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
+    p, _ = lock_feet(pos, quat, stance, 0.0, blend_frames=0, hold_frames=4)
+    for s, e in rs:  # each stance keeps its own lock: the steps stay apart
+        assert np.ptp(p[s:e, 0]) == 0.0
+    assert len({round(float(p[s, 0]), 6) for s, _ in rs}) == 3
+    assert p[13, 0] > p[11, 0] and p[13, 0] < p[15, 0]  # in the swing between, the foot moves on
 
 
 def test_formats_round_trip(tmp_path):

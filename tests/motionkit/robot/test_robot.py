@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from motionkit.errors import RobotModelError
-from motionkit.robot.h1 import H1_JOINTS, H1_SITES, load_h1, resolve_h1_mjcf
+from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1_JOINTS, H1_SITES, FootGeometry, load_h1, resolve_h1_mjcf
 from motionkit.robot.urdf import cached_urdf_path
+from motionkit.rotations import matrix_from_quat, quat_from_axis_angle
 
 
 def test_h1_facts():
@@ -55,3 +56,17 @@ def test_urdf_fk_matches_mjcf():
         for s in H1_SITES:
             worst = max(worst, np.abs(pd.oMf[pm.getFrameId(s)].translation - d.site(s).xpos).max())
     assert worst < 1e-3
+
+
+def test_lowest_foot_point_below_its_body_for_any_orientation():
+    feet = FootGeometry.from_model(load_h1().model)
+    flat = np.eye(3)[None]
+    assert feet.lowest_offsets(0, flat)[0] == pytest.approx(-FOOT_SOLE_DEPTH, abs=0.01)  # the sole of a flat foot
+    pitched = matrix_from_quat(quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), np.array([0.3])))
+    assert feet.lowest_offsets(1, pitched)[0] < feet.lowest_offsets(1, flat)[0] - 0.01  # a tilted foot reaches lower
+    pos = np.array([[[0.0, 0.1, 0.2], [0.0, -0.1, 0.3]]])
+    rot = np.stack([flat[0], pitched[0]])[None]
+    z = feet.heights_of_feet(pos, rot)[0]
+    assert z[0] == pytest.approx(0.2 + feet.lowest_offsets(0, flat)[0]) and z[1] == pytest.approx(
+        0.3 + feet.lowest_offsets(1, pitched)[0]
+    )
