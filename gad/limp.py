@@ -36,7 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--minutes", type=float, default=20.0, help="wall-clock training minutes (default %(default)s)")
     t.add_argument("--envs", type=int, default=64, help="parallel envs (default %(default)s)")
     t.add_argument("--resume", default=None, help="continue this checkpoint for another --minutes")
-    t.add_argument("--stiff", default="right_knee", help="comma-separated joints held at the clips' mean pose through the warm start ('' = none; default %(default)s)")
+    t.add_argument(
+        "--stiff",
+        default="right_knee",
+        help="comma-separated joints held at the clips' mean pose through the warm start ('' = none; default %(default)s)",
+    )
     m = sub.add_parser("measure", help="asymmetry of a student beside its clips and its teacher")
     m.add_argument("student", help="the limp student checkpoint")
     m.add_argument("--dataset", required=True, help="the limp dataset (id or folder)")
@@ -57,7 +61,9 @@ def main(argv: list[str] | None = None) -> int:
         elif a.cmd == "train":
             stiff = tuple(j for j in a.stiff.split(",") if j)
             ds = make_dataset(Path(a.out))
-            print(f"dataset {ds}; checkpoint {train(ds, Path(a.out) / 'runs' / 'gad', a.minutes, a.envs, resume=a.resume, stiff=stiff)}")
+            print(
+                f"dataset {ds}; checkpoint {train(ds, Path(a.out) / 'runs' / 'gad', a.minutes, a.envs, resume=a.resume, stiff=stiff)}"
+            )
         else:
             r = measure(a.student, a.dataset, a.teacher)
             print(f"at vx {r.command_vx:+.2f} m/s: {'':8s} stance ratio  knee range ratio  (left / right)")

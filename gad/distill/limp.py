@@ -48,9 +48,7 @@ STIFF_JOINTS: tuple[str, ...] = ("right_knee",)
 """The limp's stiff joint: held at the clips' mean pose through the warm start (posture by construction)."""
 
 
-def student_config(
-    log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[str, ...] = STIFF_JOINTS
-) -> StudentConfig:
+def student_config(log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[str, ...] = STIFF_JOINTS) -> StudentConfig:
     """The limp student's recipe. Its commands stay inside the clips' velocity ranges (the clips are slow walks),
     the teacher discriminator's weight is small (0.1) and the dataset's large (2.0), and 30 % of its episodes
     start from clip frames. The recipe's style posture covers the arms and the ``stiff`` joints; the warm start
