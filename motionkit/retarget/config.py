@@ -100,7 +100,7 @@ class ContactConfig:
     """Frames the horizontal lock outlasts the vertical one at each end of a stance (lift, then move on)."""
     lock: bool = True
     """Lock stance feet (flat, on the ground, fixed horizontally)."""
-    swing_clearance: float = 0.04
+    swing_clearance: float = 0.025
     """Height (m) of the lowest foot point above the floor that a swing foot keeps (0 = none)."""
     swing_ramp_frames: int = 3
     """Frames after (and before) a stance over which that clearance rises from 0."""
