@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", required=True, help="PNG to write")
     b.add_argument("--no-paper", action="store_true", help="leave out the paper's reported values")
     t = sub.add_parser("tradeoff", help="G per style and linear tracking against the dataset weight")
-    t.add_argument("points", nargs="+", help="W:EVAL_JSON:STYLE_JSON per student")
+    t.add_argument("points", nargs="+", help="W:EVAL_JSON[,EVAL_JSON...]:STYLE_JSON per student (evaluations averaged)")
     t.add_argument("--out", required=True, help="PNG to write")
     return p
 

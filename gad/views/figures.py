@@ -81,12 +81,13 @@ def comparison_bars(
 
 
 def tradeoff_points(specs: list[str]) -> list[dict]:
-    """``W:EVAL_JSON:STYLE_JSON`` (a ``gad.evaluate --json`` and a ``gad.style_gap --json`` file of one student
-    trained at dataset weight W) -> points with the weight, linear tracking and G per style of that student."""
+    """``W:EVAL_JSON[,EVAL_JSON...]:STYLE_JSON`` (``gad.evaluate --json`` files, e.g. one per evaluation seed, and
+    a ``gad.style_gap --json`` file of one student trained at dataset weight W) -> points with the weight, linear
+    tracking (the mean over the evaluation files) and G per style of that student."""
     out = []
     for spec in specs:
-        w, ev, st = spec.split(":", 2)
-        lin = next(iter(json.loads(Path(ev).read_text()).values()))["lin_track"]
+        w, evs, st = spec.split(":", 2)
+        lin = np.mean([next(iter(json.loads(Path(ev).read_text()).values()))["lin_track"] for ev in evs.split(",")])
         rows = [r for r in json.loads(Path(st).read_text())["rows"] if "g" in r and not r["policy"].startswith("teacher")]
         out.append({"w_dataset": float(w), "lin_track": float(lin), "g": {r["style"]: float(r["g"]) for r in rows}})
     return sorted(out, key=lambda p: p["w_dataset"])
@@ -105,7 +106,7 @@ def tradeoff_plot(points: list[dict], path: str | Path) -> Path:
     a1.set(xlabel="w_dataset", ylabel="G (gap closed vs teacher)", title="style")
     a1.legend(fontsize=8)
     a2.plot(w, [p["lin_track"] for p in points], "o-")
-    a2.set(xlabel="w_dataset", ylabel="linear tracking", title="tracking")
+    a2.set(xlabel="w_dataset", ylabel="linear tracking (mean over evaluations)", title="tracking")
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -142,3 +142,23 @@ def test_plots_command_errors_are_one_line(tmp_path, capsys):
     assert gp.main(["tradeoff", "1:only-two", "--out", str(tmp_path / "t.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and all(line.startswith("error: ") for line in err)
+
+
+def test_tradeoff_points_average_the_evaluations_and_leave_the_teacher_out(tmp_path, monkeypatch):
+    import json
+
+    from gad.views.figures import tradeoff_plot, tradeoff_points
+
+    evs = []
+    for k, lin in enumerate((4.0, 5.0)):  # two evaluation seeds of one student
+        evs.append(tmp_path / f"e{k}.json")
+        evs[-1].write_text(json.dumps({"gad": {"lin_track": lin}}))
+    rows = [{"policy": "teacher", "style": "slow", "g": 0.0}, {"policy": "gad:0", "style": "slow", "g": 0.4}]
+    (tmp_path / "s.json").write_text(json.dumps({"rows": rows}))
+    (tmp_path / "e2.json").write_text(json.dumps({"gad": {"lin_track": 5.5}}))
+    pts = tradeoff_points([f"2:{evs[0]},{evs[1]}:{tmp_path / 's.json'}", f"0:{tmp_path / 'e2.json'}:{tmp_path / 's.json'}"])
+    assert [p["w_dataset"] for p in pts] == [0.0, 2.0]  # sorted by weight
+    assert pts[1]["lin_track"] == pytest.approx(4.5) and pts[1]["g"] == {"slow": 0.4}
+    seen = _labels_of_last_figure(monkeypatch)
+    assert _png_size(tradeoff_plot(pts, tmp_path / "t.png"))[0] > 100
+    assert all(x and y for x, y in seen[-1])
