@@ -111,7 +111,7 @@ def main() -> None:
             for take in a.takes.split(","):
                 src = data / "lafan1" / f"{take}.bvh"
                 print(take)
-                rows = {}
+                rows: dict[str, tuple[dict[str, float], float | None]] = {}
                 out = Path(d) / f"{take}.npz"
                 dt = _ours(src, out, a.set)
                 ours = read_motion(out)

@@ -44,7 +44,7 @@ def solve_naive(solver: MinkSolver, pos: np.ndarray, quat: np.ndarray, *, tol: f
         for task, p_i, q_i in zip(frame_tasks, pos[i], quat[i], strict=True):
             task.set_target(mink.SE3(np.concatenate([q_i, p_i])))
         for stage in (stage1, list(range(len(frame_tasks)))):
-            tasks = [frame_tasks[k] for k in stage] + [solver.posture]
+            tasks: list = [frame_tasks[k] for k in stage] + [solver.posture]
             prev = np.inf
             for _ in range(max_iters):
                 v = mink.solve_ik(solver.configuration, tasks, 1.0, solver="daqp", damping=solver.cfg.damping, limits=limits)

@@ -1,8 +1,8 @@
-"""How cost grows with the work: the env over 64-1024 envs, a dataset build and a retarget over 1k-100k
+"""How cost grows with the work: the env and teacher training over 64-1024 envs, a dataset build and a retarget over 1k-100k
 frames, a batch retarget over 1 and 2 workers. Each size runs in its own process, so peak memory (max RSS)
 is its own.
 
-    python bench/scaling.py [--what env,dataset,retarget,batch] [--envs 64,256,1024] [--frames 1000,10000,100000]
+    python bench/scaling.py [--what env,train,dataset,retarget,batch] [--envs 64,256,1024] [--frames 1000,10000,100000]
 
 The dataset inputs are made here: an H1 motion that walks at the four style speeds in turn (50 Hz). The
 retarget and batch inputs are synthetic BVH walks (``motionkit synth``); the retarget case times the
@@ -62,6 +62,23 @@ def walking_motion(frames: int):
     pos[:, 2] = 0.98
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (frames, 1))
     return RobotMotion(fps, pos, quat, q)
+
+
+def train_case(envs: int, iterations: int, update_threads: int = 1) -> dict:
+    """Teacher PPO training (``gad.train teacher``) at ``envs``: policy steps per second of wall time with the
+    update, collection and update seconds per iteration, over the iterations after the first 3."""
+    from gad.rl.logger import read_log
+
+    with tempfile.TemporaryDirectory() as d:
+        cmd = [sys.executable, "-m", "gad.train", "teacher", "--envs", str(envs), "--iterations", str(iterations)]
+        cmd += ["--log-dir", d, "--update-threads", str(update_threads)]
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        log = {k: np.asarray(v[3:], dtype=float) for k, v in read_log(Path(d) / "log.csv").items()}
+    return {
+        "steps_per_s": float(log["steps_per_s"].mean()),
+        "collect_s": float(log["collect_s"].mean()),
+        "update_s": float(log["update_s"].mean()),
+    }
 
 
 def dataset_case(frames: int) -> dict:
@@ -130,11 +147,12 @@ def _child(what: str, size: int, extra: int) -> dict:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--what", default="env,dataset,retarget,batch")
+    p.add_argument("--what", default="env,train,dataset,retarget,batch")
     p.add_argument("--envs", default="64,256,1024")
     p.add_argument("--steps", type=int, default=100, help="env steps per size")
     p.add_argument("--frames", default="1000,10000,100000")
     p.add_argument("--files", type=int, default=4, help="synthetic BVH files of the batch case")
+    p.add_argument("--iterations", type=int, default=12, help="teacher PPO iterations per size (train case)")
     p.add_argument("--child", nargs=3, default=None, help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
@@ -144,6 +162,7 @@ def main() -> None:
             "dataset": lambda: dataset_case(size),
             "batch": lambda: batch_case(size, extra),
             "retarget": lambda: retarget_case(size),
+            "train": lambda: train_case(size, extra),
         }
         print(json.dumps(fn[what]()))
         return
@@ -153,6 +172,11 @@ def main() -> None:
         for n in (int(x) for x in a.envs.split(",")):
             r = _child("env", n, a.steps)
             print(f"{n:8d} {r['steps_per_s']:10.0f} {r['us_per_env_step']:12.1f} {r['peak_mib']:9.0f}")
+    if "train" in whats:
+        print(f"{'envs':>8s} {'steps/s':>10s} {'collect s/it':>13s} {'update s/it':>12s}   (teacher PPO, with the update)")
+        for n in (int(x) for x in a.envs.split(",")):
+            r = _child("train", n, a.iterations)
+            print(f"{n:8d} {r['steps_per_s']:10.0f} {r['collect_s']:13.3f} {r['update_s']:12.3f}")
     if "dataset" in whats:
         print(f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>12s} {'clips':>6s} {'peak MiB':>9s}")
         for n in (int(x) for x in a.frames.split(",")):
