@@ -2,7 +2,7 @@
 
     python bench/arm_keypoints.py [--takes walk4_subject1,dance1_subject1]
 
-For each shared take with a Unitree CSV: the evaluator's keypoint residuals (robot - s * human, pelvis-relative
+For each shared take with a Unitree CSV: the evaluator's keypoint residuals (robot - s * human, relative to the hip centre
 in the hip heading frame after the least-squares uniform scale s, :func:`motionkit.retarget.quality.keypoint_residuals`)
 of the shoulders and elbows: mean distance and mean residual vector (x forward, y left, z up). A residual that is
 the same for both retargets and for shoulder and elbow is the H1's proportions, not the IK.

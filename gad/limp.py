@@ -38,8 +38,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--resume", default=None, help="continue this checkpoint for another --minutes")
     t.add_argument(
         "--stiff",
-        default="right_knee",
-        help="comma-separated joints held at the clips' mean pose through the warm start ('' = none; default %(default)s)",
+        default=None,
+        help="comma-separated joints held at the clips' mean pose through the warm start, besides the arms' posture "
+        "('' = none; default: the limp's stiff right knee)",
     )
     m = sub.add_parser("measure", help="asymmetry of a student beside its clips and its teacher")
     m.add_argument("student", help="the limp student checkpoint")
@@ -53,13 +54,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     p = build_parser()
     a = p.parse_args(argv)
-    from gad.distill.limp import figure, make_dataset, measure, train
+    from gad.distill.limp import STIFF_JOINTS, figure, make_dataset, measure, train
 
     try:
         if a.cmd == "dataset":
             print(f"dataset {make_dataset(Path(a.out))}")
         elif a.cmd == "train":
-            stiff = tuple(j for j in a.stiff.split(",") if j)
+            stiff = STIFF_JOINTS if a.stiff is None else tuple(j for j in a.stiff.split(",") if j)
             ds = make_dataset(Path(a.out))
             print(
                 f"dataset {ds}; checkpoint {train(ds, Path(a.out) / 'runs' / 'gad', a.minutes, a.envs, resume=a.resume, stiff=stiff)}"

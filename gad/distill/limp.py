@@ -33,6 +33,8 @@ from motionkit.views.plots import labelled_filmstrips
 SPEEDS = (0.5, 0.7, 0.9)
 """Forward speeds (m/s) of the synthetic limp walks: all in the ``slow`` style bin."""
 TEACHER = PRETRAINED_TEACHER
+STIFF_JOINTS: tuple[str, ...] = ("right_knee",)
+"""The limp's stiff joint: held at the clips' mean pose through the warm start (posture by construction)."""
 
 
 def make_dataset(out: Path, seconds: float = 8.0) -> Path:
@@ -42,10 +44,6 @@ def make_dataset(out: Path, seconds: float = 8.0) -> Path:
         bvh = write_gait_bvh(out / "bvh" / f"limp_{k}.bvh", GaitConfig(speed=v, duration=seconds, seed=k, style="limp"))
         inputs.append(input_entry(write_motion(retarget(load_bvh(bvh)), out / "retargeted" / f"limp_{k}.npz")))
     return build_dataset(inputs, SegmentConfig(min_duration_s=1.5), root=out / "datasets").path
-
-
-STIFF_JOINTS: tuple[str, ...] = ("right_knee",)
-"""The limp's stiff joint: held at the clips' mean pose through the warm start (posture by construction)."""
 
 
 def student_config(log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[str, ...] = STIFF_JOINTS) -> StudentConfig:

@@ -101,9 +101,9 @@ class ContactConfig:
     lock: bool = True
     """Lock stance feet (flat, on the ground, fixed horizontally)."""
     swing_clearance: float = 0.025
-    """Height (m) of the lowest foot point above the floor that a swing foot keeps (0 = none)."""
+    """Height (m) of the lowest foot point above the floor that a swing foot keeps (0 = the floor only; with ``lock``)."""
     swing_ramp_frames: int = 3
-    """Frames after (and before) a stance over which that clearance rises from 0."""
+    """Frames after (and before) a stance over which that clearance rises from 0 (:func:`~motionkit.retarget.contacts.swing_floor`)."""
 
 
 @dataclass(frozen=True)

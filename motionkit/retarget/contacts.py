@@ -152,11 +152,11 @@ def lock_feet(
 
 
 def frames_from_stance(stance: Mask) -> Array:
-    """(T,) frames from each frame to the nearest stance frame (0 in stance; T where there is none)."""
+    """(T,) frames from each frame to the nearest stance frame (0 in stance; inf where there is none)."""
     t = stance.shape[0]
     idx = np.flatnonzero(stance)
     if len(idx) == 0:
-        return np.full(t, float(t))
+        return np.full(t, np.inf)
     pos = np.searchsorted(idx, np.arange(t))
     before = np.abs(np.arange(t) - idx[np.clip(pos - 1, 0, len(idx) - 1)])
     after = np.abs(idx[np.clip(pos, 0, len(idx) - 1)] - np.arange(t))
@@ -165,10 +165,8 @@ def frames_from_stance(stance: Mask) -> Array:
 
 def swing_floor(z: Array, low_offset: Array, stance: Mask, clearance: float, ramp_frames: int) -> Array:
     """Foot frame target heights (T,) whose lowest foot point (``z + low_offset``, the offset from the target's
-    orientation) stays ``clearance`` (m) above the floor from ``ramp_frames`` frames after a stance on, rising
-    linearly from the stance edge: a swing foot stays clear of the floor even where the human's barely lifts,
-    instead of brushing it at walking speed."""
-    if clearance <= 0.0:
-        return z
+    orientation) is never below the floor and, from ``ramp_frames`` frames before or after a stance on (rising
+    linearly from the stance edge), ``clearance`` (m) above it: a swing foot stays clear of the floor even where
+    the human's barely lifts, instead of brushing it at walking speed. ``clearance`` 0 keeps only the floor."""
     ramp = np.clip(frames_from_stance(stance) / max(ramp_frames, 1), 0.0, 1.0)
     return np.maximum(z, clearance * ramp - low_offset)

@@ -152,7 +152,7 @@ def tilt_errors(robot: dict[str, Array], human: dict[str, Array], neutral_h: dic
 
 
 def keypoint_residuals(robot: dict[str, Array], human: dict[str, Array]) -> tuple[dict[str, Array], float]:
-    """(robot - s * human) per keypoint, (T, 3) each, pelvis-relative in each side's hip heading frame (x forward,
+    """(robot - s * human) per keypoint, (T, 3) each, relative to each side's hip centre in its hip heading frame (x forward,
     y left, z up), with s the least-squares uniform scale of human -> robot over all keypoints; and s."""
 
     def local(p: dict[str, Array]) -> dict[str, Array]:

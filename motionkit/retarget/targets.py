@@ -184,6 +184,7 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
     elif cfg.arms != "hips":
         raise RetargetError(f"arms must be 'shoulder' or 'hips', not {cfg.arms!r}")
     t = motion.num_frames
+    feet = FootGeometry.from_model(h1.model)
     ident = np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
     pos = np.zeros((t, len(cfg.targets), 3))
     quat = np.zeros((t, len(cfg.targets), 4))
@@ -198,7 +199,7 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
                 side = 0 if tgt.source.startswith("left") else 1
                 p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cfg.contact.blend_frames, cfg.contact.hold_frames)
                 cc = cfg.contact
-                low = FootGeometry.from_model(h1.model).lowest_offsets(side, matrix_from_quat(q))
+                low = feet.lowest_offsets(side, matrix_from_quat(q))
                 p[:, 2] = swing_floor(p[:, 2], low, stance[:, side], cc.swing_clearance, cc.swing_ramp_frames)
         pos[:, k] = p
         quat[:, k] = q

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -145,15 +146,13 @@ def test_plots_command_errors_are_one_line(tmp_path, capsys):
 
 
 def test_tradeoff_points_average_the_evaluations_and_leave_the_teacher_out(tmp_path, monkeypatch):
-    import json
-
     from gad.views.figures import tradeoff_plot, tradeoff_points
 
     evs = []
     for k, lin in enumerate((4.0, 5.0)):  # two evaluation seeds of one student
         evs.append(tmp_path / f"e{k}.json")
         evs[-1].write_text(json.dumps({"gad": {"lin_track": lin}}))
-    rows = [{"policy": "teacher", "style": "slow", "g": 0.0}, {"policy": "gad:0", "style": "slow", "g": 0.4}]
+    rows = [{"policy": "gad:0", "style": "slow", "g": 0.4}, {"policy": "teacher", "style": "slow", "g": 0.0}]
     (tmp_path / "s.json").write_text(json.dumps({"rows": rows}))
     (tmp_path / "e2.json").write_text(json.dumps({"gad": {"lin_track": 5.5}}))
     pts = tradeoff_points([f"2:{evs[0]},{evs[1]}:{tmp_path / 's.json'}", f"0:{tmp_path / 'e2.json'}:{tmp_path / 's.json'}"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import tracemalloc
 
 import mujoco
 import numpy as np
@@ -11,7 +12,17 @@ import pytest
 from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
 from motionkit.errors import MotionFormatError, RetargetError
 from motionkit.retarget import preset_for, retarget
-from motionkit.retarget.contacts import clean_mask, frames_from_stance, held_runs, lock_feet, lock_weights, runs, swing_floor
+from motionkit.retarget.contacts import (
+    blend_locked,
+    clean_mask,
+    frames_from_stance,
+    held_runs,
+    lock_feet,
+    lock_weights,
+    run_weights,
+    runs,
+    swing_floor,
+)
 from motionkit.retarget.quality import evaluate
 from motionkit.robot.h1 import load_h1
 from motionkit.source.ingest import load_bvh
@@ -139,14 +150,28 @@ def test_a_swing_foot_keeps_its_clearance_from_the_floor():
     low = np.full(10, -0.07)  # its lowest point 7 cm below the frame
     lifted = swing_floor(z, low, stance, clearance=0.03, ramp_frames=3)
     np.testing.assert_allclose(lifted + low, [0, 0, 0.01, 0.02, 0.03, 0.03, 0.02, 0.01, 0, 0], atol=1e-12)
-    high = np.full(10, 0.2)  # a foot already higher is left alone, and 0 turns the floor off
+    high = np.full(10, 0.2)  # a foot already higher is left alone; clearance 0 keeps only the floor itself
     np.testing.assert_array_equal(swing_floor(high, low, stance, 0.03, 3), high)
     np.testing.assert_array_equal(swing_floor(z, low, stance, 0.0, 3), z)
+    sunk = np.full(10, 0.05)  # lowest point 2 cm under the floor: raised to it, in stance too
+    np.testing.assert_allclose(swing_floor(sunk, low, stance, 0.0, 3) + low, 0.0, atol=1e-12)
+    no_stance = swing_floor(z[:2], low[:2], np.zeros(2, bool), 0.03, 3)  # a foot that never stands swings clear
+    np.testing.assert_allclose(no_stance + low[:2], 0.03)
+
+
+def test_blended_locks_equal_the_dense_weights():
+    rng = np.random.default_rng(3)
+    for t in (1, 2, 7, 40):
+        for blend in (0, 1, 3):
+            stance = rng.random(t) < 0.5
+            stance[[0, -1]] = True  # stances at both ends of the take
+            rs = runs(stance)
+            locked, free = rng.normal(size=(len(rs), 3)), rng.normal(size=(t, 3))
+            w = run_weights(rs, t, blend)
+            np.testing.assert_allclose(blend_locked(rs, locked, free, blend), w.T @ locked + (1 - w.sum(0))[:, None] * free)
 
 
 def test_foot_locks_cost_memory_in_proportion_to_the_take_not_to_take_x_steps():
-    import tracemalloc
-
     t = 20_000
     stance = (np.arange(t) % 32) < 20  # 625 steps
     pos = np.zeros((t, 3))

@@ -98,3 +98,14 @@ def test_keypoint_residuals_are_in_the_hip_heading_frame_after_the_uniform_scale
     res, _ = keypoint_residuals(yaw90, human)
     assert res["left_elbow"].mean(0)[0] == pytest.approx(0.05, abs=0.01)  # read as forward, not as left
     assert keypoint_errors(yaw90, human)["keypoint_err_arms_m"] > keypoint_errors(robot, human)["keypoint_err_arms_m"]
+
+
+def test_the_swing_floor_lifts_a_swing_foot_that_brushes_the_floor(tmp_path):
+    low_walk = load_bvh(write_gait_bvh(tmp_path / "shuffle.bvh", GaitConfig(speed=1.0, duration=4.0, style="limp")))
+    base = preset_for("lafan1")
+    off = dataclasses.replace(base, contact=dataclasses.replace(base.contact, swing_clearance=0.0))
+    on = dataclasses.replace(base, contact=dataclasses.replace(base.contact, swing_clearance=0.04))
+    q_off, q_on = evaluate(retarget(low_walk, off), low_walk), evaluate(retarget(low_walk, on), low_walk)
+    assert q_off["skim_frac"] > 0.02  # the limp's stiff leg swings its foot just above the floor
+    assert q_on["skim_frac"] < 0.5 * q_off["skim_frac"] and q_on["slide_geom_mps"] < 0.5 * q_off["slide_geom_mps"]
+    assert q_on["penetration_max_m"] < 0.005
