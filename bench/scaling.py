@@ -6,8 +6,9 @@ is its own.
 
 The dataset inputs are made here: an H1 motion that walks at the four style speeds in turn (50 Hz). The
 retarget and batch inputs are synthetic BVH walks (``motionkit synth``); the retarget case times the
-retarget alone (BVH parsed before, the one-off start-up of a first retarget in the process apart) and reports
-the peak memory before and after it beside the size of the output arrays.
+retarget alone (BVH parsed before, the one-off start-up of a first retarget in the process apart) and, in a
+second untimed pass under ``tracemalloc``, the peak of the retarget's own allocations beside the size of its
+output arrays.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -108,18 +110,21 @@ def retarget_case(frames: int) -> dict:
     t0 = time.perf_counter()
     retarget(src.slice(0, 60), None, h1)  # the one-off start-up (imports, model caches), reported apart
     startup = time.perf_counter() - t0
-    before = _peak_mib()
     t0 = time.perf_counter()
     m = retarget(src, None, h1)
     dt = time.perf_counter() - t0
     out_mib = sum(a.nbytes for a in (m.root_pos_w, m.root_quat_w, m.joint_pos)) / 2**20
     n = m.num_frames
+    del m
+    tracemalloc.start()  # a second, untimed pass: the retarget's own allocations at their peak
+    retarget(src, None, h1)
+    alloc_peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
     return {
         "frames": n,
         "frames_per_s": n / dt,
         "us_per_frame": dt / n * 1e6,
-        "peak_mib": _peak_mib(),
-        "before_mib": before,
+        "alloc_peak_mib": alloc_peak,
         "out_mib": out_mib,
         "startup_s": startup,
     }
@@ -184,13 +189,13 @@ def main() -> None:
             print(f"{n:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['clips']:6d} {r['peak_mib']:9.0f}")
     if "retarget" in whats:
         print(
-            f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>12s} {'start-up s':>11s} {'MiB before':>11s} {'peak MiB':>9s} {'output MiB':>11s}"
+            f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>12s} {'start-up s':>11s} {'alloc peak MiB':>15s} {'output MiB':>11s}"
         )
         for n in (int(x) for x in a.frames.split(",")):
             r = _child("retarget", n, 0)
             print(
-                f"{r['frames']:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['startup_s']:11.2f} {r['before_mib']:11.0f} "
-                f"{r['peak_mib']:9.0f} {r['out_mib']:11.1f}"
+                f"{r['frames']:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['startup_s']:11.2f} "
+                f"{r['alloc_peak_mib']:15.1f} {r['out_mib']:11.1f}"
             )
     if "batch" in whats:
         print(f"{'workers':>8s} {'frames/s':>10s} {'files':>6s} {'parent MiB':>11s}")
