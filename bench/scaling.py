@@ -143,10 +143,9 @@ def batch_case(workers: int, files: int) -> dict:
     return {"frames_per_s": frames / dt, "files": files, "peak_mib_parent": _peak_mib()}
 
 
-def _child(what: str, size: int, extra: int) -> dict:
-    out = subprocess.run(
-        [sys.executable, __file__, "--child", what, str(size), str(extra)], capture_output=True, text=True, check=True
-    ).stdout
+def _child(what: str, size: int, extra: int, *more: int) -> dict:
+    cmd = [sys.executable, __file__, "--child", what, str(size), str(extra), *map(str, more)]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -158,7 +157,8 @@ def main() -> None:
     p.add_argument("--frames", default="1000,10000,100000")
     p.add_argument("--files", type=int, default=4, help="synthetic BVH files of the batch case")
     p.add_argument("--iterations", type=int, default=12, help="teacher PPO iterations per size (train case)")
-    p.add_argument("--child", nargs=3, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--update-threads", type=int, default=1, help="torch threads of the PPO update (train case)")
+    p.add_argument("--child", nargs="+", default=None, help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
         what, size, extra = a.child[0], int(a.child[1]), int(a.child[2])
@@ -167,7 +167,7 @@ def main() -> None:
             "dataset": lambda: dataset_case(size),
             "batch": lambda: batch_case(size, extra),
             "retarget": lambda: retarget_case(size),
-            "train": lambda: train_case(size, extra),
+            "train": lambda: train_case(size, extra, int(a.child[3]) if len(a.child) > 3 else 1),
         }
         print(json.dumps(fn[what]()))
         return
@@ -180,7 +180,7 @@ def main() -> None:
     if "train" in whats:
         print(f"{'envs':>8s} {'steps/s':>10s} {'collect s/it':>13s} {'update s/it':>12s}   (teacher PPO, with the update)")
         for n in (int(x) for x in a.envs.split(",")):
-            r = _child("train", n, a.iterations)
+            r = _child("train", n, a.iterations, a.update_threads)
             print(f"{n:8d} {r['steps_per_s']:10.0f} {r['collect_s']:13.3f} {r['update_s']:12.3f}")
     if "dataset" in whats:
         print(f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>12s} {'clips':>6s} {'peak MiB':>9s}")
