@@ -195,10 +195,10 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
         p = kp[tgt.source] + quat_rotate(q, np.broadcast_to(np.array(tgt.offset_b), (t, 3)))
         if tgt.source.endswith("_ankle"):
             p[:, 2] = np.maximum(p[:, 2], FOOT_SOLE_DEPTH)  # never below the floor
-            if cfg.contact.lock:
+            cc = cfg.contact
+            if cc.lock:
                 side = 0 if tgt.source.startswith("left") else 1
-                p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cfg.contact.blend_frames, cfg.contact.hold_frames)
-                cc = cfg.contact
+                p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cc.blend_frames, cc.hold_frames)
                 low = feet.lowest_offsets(side, matrix_from_quat(q))
                 p[:, 2] = swing_floor(p[:, 2], low, stance[:, side], cc.swing_clearance, cc.swing_ramp_frames)
         pos[:, k] = p
