@@ -45,8 +45,13 @@ METRICS = (
 )
 ROOT = Path(__file__).resolve().parents[1]
 
+WARMUP_FRAMES = 30
+"""Each timed retarget follows a retarget of the take's first frames in the same process (imports, model and
+caches loaded), so the first take and a fresh subprocess time the same work as the others."""
+
 _RETARGET_AT = """
 import sys, time
+WARMUP_FRAMES = {warmup}
 sys.path.insert(0, {tree!r})
 try:
     from motionkit.source.ingest import load_bvh
@@ -59,7 +64,7 @@ except ImportError:  # the flat layout of earlier commits
     from motionkit.retarget import preset_for, retarget
     from motionkit.robot import load_h1
 h1 = load_h1()
-load_bvh({src!r})
+retarget(load_bvh({src!r}).slice(0, WARMUP_FRAMES), preset_for("lafan1"), h1)  # imports, model, caches
 t = time.perf_counter()
 m = retarget(load_bvh({src!r}), preset_for("lafan1"), h1)
 dt = time.perf_counter() - t
@@ -71,7 +76,7 @@ print(dt)
 def _ours(src: Path, out: Path, overrides: list[str]) -> float:
     h1 = load_h1()
     cfg = apply_overrides(preset_for("lafan1"), overrides)
-    load_bvh(src)  # warm caches
+    retarget(load_bvh(src).slice(0, WARMUP_FRAMES), cfg, h1)  # imports, model, caches
     t = time.perf_counter()
     m = retarget(load_bvh(src), cfg, h1)
     dt = time.perf_counter() - t
@@ -80,7 +85,7 @@ def _ours(src: Path, out: Path, overrides: list[str]) -> float:
 
 
 def _at_commit(tree: Path, src: Path, out: Path) -> float:
-    code = _RETARGET_AT.format(tree=str(tree), src=str(src), out=str(out))
+    code = _RETARGET_AT.format(warmup=WARMUP_FRAMES, tree=str(tree), src=str(src), out=str(out))
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tree)
     return float(r.stdout.strip().splitlines()[-1])
 

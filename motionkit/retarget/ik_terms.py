@@ -242,6 +242,12 @@ class StackedLimits:
             blocks += [velocity.projection_matrix, -velocity.projection_matrix]
         self.G = np.vstack(blocks)
         self._up, self._down = np.empty(self.model.nv), np.empty(self.model.nv)
+        dofs = np.asarray(position.indices)
+        self._dofs, self._qadr = dofs, self.model.jnt_qposadr[self.model.dof_jntid[dofs]]
+        self._q_upper, self._q_lower = position.upper[self._qadr], position.lower[self._qadr]
+        self._speed_nv = np.full(self.model.nv, np.inf)
+        if self.speed is not None:
+            self._speed_nv[np.asarray(velocity.indices)] = self.speed
 
     def compute_qp_inequalities(self, configuration, dt: float):
         lim, q = self.position, configuration.q
@@ -251,3 +257,13 @@ class StackedLimits:
         if self.speed is not None:
             h += [dt * self.speed, dt * self.speed]
         return self._constraint(G=self.G, h=np.concatenate(h))
+
+    def bounds(self, configuration, dt: float) -> tuple[Array, Array]:
+        """(nv,) lower and upper bounds on the step dq that G dq <= h states: its rows are boxes (+-inf on dofs
+        without a limit). A hinge's or slide's position difference is a subtraction of its qpos."""
+        q = configuration.q[self._qadr]
+        gain = self.position.gain
+        upper, lower = dt * self._speed_nv, -dt * self._speed_nv
+        upper[self._dofs] = np.minimum(upper[self._dofs], gain * (self._q_upper - q))
+        lower[self._dofs] = np.maximum(lower[self._dofs], gain * (self._q_lower - q))
+        return lower, upper

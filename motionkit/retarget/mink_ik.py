@@ -4,20 +4,46 @@ One QP per iteration: the weighted frame targets, a posture task, joint position
 limits and joint speed limits as hard constraints (mink's tasks and limits, each
 assembled once per QP: :mod:`motionkit.retarget.ik_terms`). Frames are solved in order,
 each warm-started from the previous solution.
+
+The QP is mink's ``solve_ik`` problem (same H, c, G, h). Its limits are boxes on the step, so when the
+unconstrained minimiser -H^-1 c lies inside them it is the QP's unique solution and one linear solve
+replaces the QP; otherwise DAQP solves the full problem, as mink would (:func:`ik_velocity`).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import daqp
 import numpy as np
 from numpy.typing import NDArray
 
+from motionkit.errors import RetargetError
 from motionkit.retarget.config import FrameHook, RetargetConfig
 from motionkit.retarget.ik_terms import FrameTargets, PostureResidual, StackedLimits
 from motionkit.robot.h1 import H1Model, default_qpos
 
 Array = NDArray[np.float64]
+
+DAQP_INF = 1e30
+"""DAQP's infinity: bounds at or beyond it are not constraints."""
+
+
+def ik_velocity(residuals: list[tuple[Array, Array]], limits: StackedLimits, configuration: Any, dt: float, damping: float) -> Array:
+    """(nv,) tangent velocity solving mink's ``solve_ik`` QP for weighted residuals (W (R, nv), e (R,)), the
+    stacked limits and Levenberg-Marquardt ``damping``: min 1/2 dq^T H dq + c^T dq, H = W^T W + damping I,
+    c = -W^T e, subject to the limits; v = dq / dt."""
+    w = np.concatenate([r[0] for r in residuals])
+    e = np.concatenate([r[1] for r in residuals])
+    h = w.T @ w
+    h.flat[:: h.shape[0] + 1] += damping
+    c = -(e @ w)
+    lower, upper = limits.bounds(configuration, dt)
+    n = len(c)
+    dq, _, flag, _ = daqp.solve(h, c, np.zeros((0, n)), np.minimum(upper, DAQP_INF), np.maximum(lower, -DAQP_INF), np.zeros(n, dtype=np.intc))
+    if flag <= 0:
+        raise RetargetError(f"the IK step has no solution within the joint limits (DAQP exit flag {flag})")
+    return dq / dt
 
 
 class MinkSolver:
@@ -26,7 +52,6 @@ class MinkSolver:
     def __init__(self, h1: H1Model, cfg: RetargetConfig, *, velocity_limits: bool = True) -> None:
         import mink
 
-        self._mink = mink
         self.h1 = h1
         self.cfg = cfg
         self.configuration = mink.Configuration(h1.model)
@@ -45,13 +70,13 @@ class MinkSolver:
             target[h1.model.jnt_qposadr[h1.model.joint(name).id]] = v
         self.posture = PostureResidual(h1.model, cost, target)  # none on the floating base
         position = mink.ConfigurationLimit(h1.model)
-        self.reset_limits: list[Any] = [StackedLimits(position)]  # mink duck-types its limits
+        self.reset_limits = StackedLimits(position)
         """Joint position limits only (the first frame's convergence)."""
         velocity = None
         if velocity_limits:
             vel = {n: float(v) * cfg.velocity_limit_scale for n, v in zip(h1.joint_names, h1.velocity_limits, strict=True)}
             velocity = mink.VelocityLimit(h1.model, vel)
-        self.limits: list[Any] = [StackedLimits(position, velocity)]
+        self.limits = StackedLimits(position, velocity)
         names = [t.robot_frame for t in cfg.targets]
         self.pelvis = names.index("pelvis") if "pelvis" in names else 0
         self.configuration.update(q0)
@@ -61,11 +86,11 @@ class MinkSolver:
 
     def step(self, dt: float, iterations: int) -> None:
         """Run ``iterations`` IK steps towards the current targets, each of duration dt/iterations."""
-        tasks: list[Any] = [self.frames, self.posture]  # mink's solver duck-types its tasks
         h = dt / iterations
+        conf = self.configuration
         for _ in range(iterations):
-            v = self._mink.solve_ik(self.configuration, tasks, h, solver="daqp", damping=self.cfg.damping, limits=self.limits)
-            self.configuration.integrate_inplace(v, h)
+            residuals = [self.frames.compute_qp_residual(conf)[:2], self.posture.compute_qp_residual(conf)[:2]]
+            conf.integrate_inplace(ik_velocity(residuals, self.limits, conf, h, self.cfg.damping), h)
 
     def reset(self, pos: Array, quat: Array) -> None:
         """Start a clip: put the base on the first pelvis target and converge without speed limits."""

@@ -104,3 +104,40 @@ def test_posture_residual_and_stacked_limits_match_minks_task_and_limits():
         g_ref, b_ref = _compute_qp_inequalities(conf, limits, 0.02)
         g, b = _compute_qp_inequalities(conf, [stacked], 0.02)
         assert np.array_equal(g, g_ref) and np.allclose(b, b_ref, atol=1e-12)
+
+
+def test_stacked_limits_bounds_are_the_rows_of_g_and_h():
+    """Each dof's upper bound is the smallest h of its +1 rows, its lower bound minus the smallest h of its -1 rows."""
+    from motionkit.retarget.ik_terms import StackedLimits
+
+    conf, _, _ = _case(7, near=0.0)
+    model = conf.model
+    position = mink.ConfigurationLimit(model)
+    velocity = mink.VelocityLimit(model, {n: 1.0 + 0.5 * k for k, n in enumerate(load_h1().joint_names)})
+    for stacked in (StackedLimits(position, velocity), StackedLimits(position)):
+        ineq = stacked.compute_qp_inequalities(conf, 0.05)
+        lower, upper = stacked.bounds(conf, 0.05)
+        for d in range(model.nv):
+            up_rows, down_rows = ineq.G[:, d] == 1.0, ineq.G[:, d] == -1.0
+            assert upper[d] == pytest.approx(ineq.h[up_rows].min() if up_rows.any() else np.inf, abs=1e-12)
+            assert lower[d] == pytest.approx(-ineq.h[down_rows].min() if down_rows.any() else -np.inf, abs=1e-12)
+        assert np.all(np.abs(ineq.G).sum(axis=1) == 1.0)  # every row is a box on one dof
+
+
+@pytest.mark.parametrize(("near", "dt", "limited"), [(1e-3, 1.0, False), (0.0, 0.01, True)])
+def test_ik_velocity_is_minks_solve_ik(near, dt, limited):
+    """The step of the retarget's solver equals mink's ``solve_ik`` on the same terms: targets near the frames
+    (no limit active) and far targets in a short step (speed limits active on many joints)."""
+    from motionkit.retarget.ik_terms import PostureResidual, StackedLimits
+    from motionkit.retarget.mink_ik import ik_velocity
+
+    conf, _, ours = _case(11, near=near)
+    model = conf.model
+    posture = PostureResidual(model, np.full(model.nv, 0.3), default_qpos(load_h1()))
+    limits = StackedLimits(mink.ConfigurationLimit(model), mink.VelocityLimit(model, dict.fromkeys(load_h1().joint_names, 2.0)))
+    ref = mink.solve_ik(conf, [ours, posture], dt, solver="daqp", damping=1e-3, limits=[limits])
+    v = ik_velocity([ours.compute_qp_residual(conf)[:2], posture.compute_qp_residual(conf)[:2]], limits, conf, dt, 1e-3)
+    lower, upper = limits.bounds(conf, dt)
+    active = int(np.sum((ref * dt <= lower + 1e-9) | (ref * dt >= upper - 1e-9)))
+    assert (active > 5) if limited else (active == 0)
+    assert np.allclose(v, ref, atol=1e-7 * max(1.0, np.abs(ref).max()))
