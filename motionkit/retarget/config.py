@@ -104,6 +104,10 @@ class ContactConfig:
     """Height (m) of the lowest foot point above the floor that a swing foot keeps (0 = the floor only; with ``lock``)."""
     swing_ramp_frames: int = 3
     """Frames after (and before) a stance over which that clearance rises from 0 (:func:`~motionkit.retarget.contacts.swing_floor`)."""
+    swing_ceiling: float = 2.2
+    """Most a swing foot's lowest point rises, in multiples of the scaled human foot's lowest point (0 = no ceiling; :func:`~motionkit.retarget.contacts.swing_ceiling`)."""
+    swing_ceiling_min: float = 0.035
+    """Lowest ceiling (m), above ``swing_clearance`` so the IK's tracking error does not bring a low swing foot into skimming."""
 
 
 @dataclass(frozen=True)

@@ -163,6 +163,22 @@ def frames_from_stance(stance: Mask) -> Array:
     return np.minimum(before, after).astype(float)
 
 
+def lowest_foot_height(ankle_z: Array, toe_z: Array) -> Array:
+    """(T,) lowest point of a human foot above the floor: min(heel, toe), the heel being the ankle above its
+    floor level and the toe the toe joint above its own (both 0 in flat stance), never below 0."""
+    return np.maximum(np.minimum(ankle_z - floor_level(ankle_z), toe_z - floor_level(toe_z)), 0.0)
+
+
+def swing_ceiling(z: Array, low_offset: Array, human_low: Array, factor: float, lowest: float) -> Array:
+    """Foot frame target heights (T,) whose lowest foot point is at most ``factor`` times the scaled human's
+    lowest foot point ``human_low`` (T,), or ``lowest`` (m), whichever is higher. A flat H1 foot that follows
+    the human ankle lifts as a whole where the human foot rolls over its toe, so without a ceiling its swing
+    rises to the human heel's height rather than to the human foot's lowest point. ``factor`` 0 disables it."""
+    if factor <= 0:
+        return z
+    return np.minimum(z, np.maximum(factor * human_low, lowest) - low_offset)
+
+
 def swing_floor(z: Array, low_offset: Array, stance: Mask, clearance: float, ramp_frames: int) -> Array:
     """Foot frame target heights (T,) whose lowest foot point (``z + low_offset``, the offset from the target's
     orientation) is never below the floor and, from ``ramp_frames`` frames before or after a stance on (rising

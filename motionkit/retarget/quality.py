@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.retarget.config import RetargetConfig, preset_for
-from motionkit.retarget.contacts import clean_mask, floor_level
+from motionkit.retarget.contacts import clean_mask, lowest_foot_height
 from motionkit.retarget.targets import build_targets
 from motionkit.robot.h1 import FOOT_BODIES, FootGeometry, H1Model, h1_tree, load_h1
 from motionkit.robot.kinematics import forward_kinematics
@@ -181,16 +181,9 @@ def keypoint_errors(robot: dict[str, Array], human: dict[str, Array]) -> dict[st
 
 
 def human_foot_heights(source: Motion, leg_scale: float) -> Array:
-    """(T, 2) lowest human foot point above its stance level, scaled: min(heel, toe) per foot.
-
-    The heel is the ankle minus its stance height (its low percentile), the toe the toe joint minus
-    its own; both are on the floor in flat stance.
-    """
-    out = []
-    for side in ("left", "right"):
-        a, t = source.canonical(f"{side}_ankle")[:, 2], source.canonical(f"{side}_toe")[:, 2]
-        out.append(np.maximum(np.minimum(a - floor_level(a), t - floor_level(t)), 0.0) * leg_scale)
-    return np.stack(out, -1)
+    """(T, 2) lowest human foot point above its stance level (:func:`lowest_foot_height`), scaled."""
+    c = source.canonical
+    return np.stack([lowest_foot_height(c(f"{s}_ankle")[:, 2], c(f"{s}_toe")[:, 2]) * leg_scale for s in ("left", "right")], -1)
 
 
 def foot_metrics(kin: RobotKinematics, stance: NDArray[np.bool_] | None) -> dict[str, float]:

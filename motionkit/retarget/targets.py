@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from motionkit.errors import RetargetError
 from motionkit.retarget.config import RetargetConfig
-from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet, swing_floor
+from motionkit.retarget.contacts import detect_stance, floor_level, lock_feet, lowest_foot_height, swing_ceiling, swing_floor
 from motionkit.robot.h1 import FOOT_SOLE_DEPTH, FootGeometry, H1Model, arm_geometry
 from motionkit.rotations import (
     frame_from_y_z,
@@ -200,6 +200,8 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
                 side = 0 if tgt.source.startswith("left") else 1
                 p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cc.blend_frames, cc.hold_frames)
                 low = feet.lowest_offsets(side, matrix_from_quat(q))
+                human_low = leg_scale * lowest_foot_height(c(f"{tgt.source[:-6]}_ankle")[:, 2], c(f"{tgt.source[:-6]}_toe")[:, 2])
+                p[:, 2] = swing_ceiling(p[:, 2], low, human_low, cc.swing_ceiling, cc.swing_ceiling_min)
                 p[:, 2] = swing_floor(p[:, 2], low, stance[:, side], cc.swing_clearance, cc.swing_ramp_frames)
         pos[:, k] = p
         quat[:, k] = q

@@ -20,7 +20,9 @@ from motionkit.retarget.contacts import (
     lock_feet,
     lock_weights,
     run_weights,
+    lowest_foot_height,
     runs,
+    swing_ceiling,
     swing_floor,
 )
 from motionkit.retarget.quality import evaluate
@@ -157,6 +159,19 @@ def test_a_swing_foot_keeps_its_clearance_from_the_floor():
     np.testing.assert_allclose(swing_floor(sunk, low, stance, 0.0, 3) + low, 0.0, atol=1e-12)
     no_stance = swing_floor(z[:2], low[:2], np.zeros(2, bool), 0.03, 3)  # a foot that never stands swings clear
     np.testing.assert_allclose(no_stance + low[:2], 0.03)
+
+
+def test_a_swing_foot_rises_no_higher_than_the_ceiling_from_the_human_foot():
+    ankle = np.array([0.08, 0.08, 0.15, 0.20, 0.12, 0.08])  # a heel that rises by 12 cm ...
+    toe = np.array([0.02, 0.02, 0.02, 0.05, 0.03, 0.02])  # ... while the toe rolls and lifts 3 cm at most
+    human_low = lowest_foot_height(ankle, toe)
+    np.testing.assert_allclose(human_low, [0, 0, 0, 0.03, 0.01, 0], atol=1e-12)  # the lower of heel and toe
+    z = np.array([0.07, 0.07, 0.14, 0.19, 0.11, 0.07])  # a flat H1 foot that follows the ankle
+    low = np.full(6, -0.07)
+    capped = swing_ceiling(z, low, human_low, factor=2.0, lowest=0.035)
+    np.testing.assert_allclose(capped + low, [0, 0, 0.035, 0.06, 0.035, 0], atol=1e-12)  # 2x the human's, 3.5 cm at least
+    np.testing.assert_array_equal(swing_ceiling(z, low, human_low, factor=0.0, lowest=0.035), z)  # 0: off
+    assert np.all(capped <= z)  # it only lowers
 
 
 def test_blended_locks_equal_the_dense_weights():

@@ -109,3 +109,13 @@ def test_the_swing_floor_lifts_a_swing_foot_that_brushes_the_floor(tmp_path):
     assert q_off["skim_frac"] > 0.02  # the limp's stiff leg swings its foot just above the floor
     assert q_on["skim_frac"] < 0.5 * q_off["skim_frac"] and q_on["slide_geom_mps"] < 0.5 * q_off["slide_geom_mps"]
     assert q_on["penetration_max_m"] < 0.005
+
+
+def test_the_swing_ceiling_keeps_a_flat_foot_nearer_the_human_foots_lowest_point(tmp_path):
+    """A slow synthetic walk rolls its foot over the toe; the flat H1 foot that follows the ankle lifts higher."""
+    walk = load_bvh(write_gait_bvh(tmp_path / "walk.bvh", GaitConfig(speed=0.6, duration=4.0)))
+    base = preset_for("lafan1")
+    off = dataclasses.replace(base, contact=dataclasses.replace(base.contact, swing_ceiling=0.0))
+    q_off, q_on = evaluate(retarget(walk, off), walk), evaluate(retarget(walk, base), walk)
+    assert q_on["clearance_ratio"] < 0.95 * q_off["clearance_ratio"]
+    assert q_on["penetration_max_m"] < 0.005
