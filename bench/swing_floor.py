@@ -35,13 +35,17 @@ def main() -> None:
         walks = [GaitConfig(speed=v, duration=8.0, seed=k, style="limp") for k, v in enumerate(SPEEDS)]
         srcs = [load_bvh(write_gait_bvh(Path(d) / f"limp_{k}.bvh", g)) for k, g in enumerate(walks)]
     base = apply_overrides(preset_for("lafan1"), a.set)
-    print(f"{'clearance m':>11s} {'stance L/R':>10s} {'knee L/R':>9s} {'slide m/s':>10s} {'skim':>6s} {'kp all m':>9s} {'clear/human':>11s}")
+    print(
+        f"{'clearance m':>11s} {'stance L/R':>10s} {'knee L/R':>9s} {'slide m/s':>10s} {'skim':>6s} {'kp all m':>9s} {'clear/human':>11s}"
+    )
     for c in (float(x) for x in a.clearances.split(",")):
         cfg = dataclasses.replace(base, contact=dataclasses.replace(base.contact, swing_clearance=c))
         out = [retarget(s, cfg) for s in srcs]
         asym = gait_asymmetry(np.concatenate([m.joint_pos for m in out]), np.concatenate([m.contacts for m in out]))
         q = [evaluate(m, s) for m, s in zip(out, srcs, strict=True)]
-        mean = {k: float(np.mean([x[k] for x in q])) for k in ("slide_geom_mps", "skim_frac", "keypoint_err_all_m", "clearance_ratio")}
+        mean = {
+            k: float(np.mean([x[k] for x in q])) for k in ("slide_geom_mps", "skim_frac", "keypoint_err_all_m", "clearance_ratio")
+        }
         print(
             f"{c:11.3f} {asym.stance_ratio:10.3f} {asym.knee_range_ratio:9.3f} {mean['slide_geom_mps']:10.3f} "
             f"{mean['skim_frac']:6.3f} {mean['keypoint_err_all_m']:9.3f} {mean['clearance_ratio']:11.2f}"

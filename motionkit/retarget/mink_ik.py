@@ -29,7 +29,9 @@ DAQP_INF = 1e30
 """DAQP's infinity: bounds at or beyond it are not constraints."""
 
 
-def ik_velocity(residuals: list[tuple[Array, Array]], limits: StackedLimits, configuration: Any, dt: float, damping: float) -> Array:
+def ik_velocity(
+    residuals: list[tuple[Array, Array]], limits: StackedLimits, configuration: Any, dt: float, damping: float
+) -> Array:
     """(nv,) tangent velocity solving mink's ``solve_ik`` QP for weighted residuals (W (R, nv), e (R,)), the
     stacked limits and Levenberg-Marquardt ``damping``: min 1/2 dq^T H dq + c^T dq, H = W^T W + damping I,
     c = -W^T e, subject to the limits; v = dq / dt."""
@@ -40,7 +42,9 @@ def ik_velocity(residuals: list[tuple[Array, Array]], limits: StackedLimits, con
     c = -(e @ w)
     lower, upper = limits.bounds(configuration, dt)
     n = len(c)
-    dq, _, flag, _ = daqp.solve(h, c, np.zeros((0, n)), np.minimum(upper, DAQP_INF), np.maximum(lower, -DAQP_INF), np.zeros(n, dtype=np.intc))
+    dq, _, flag, _ = daqp.solve(
+        h, c, np.zeros((0, n)), np.minimum(upper, DAQP_INF), np.maximum(lower, -DAQP_INF), np.zeros(n, dtype=np.intc)
+    )
     if flag <= 0:
         raise RetargetError(f"the IK step has no solution within the joint limits (DAQP exit flag {flag})")
     return dq / dt
