@@ -118,9 +118,8 @@ class MinkSolver:
         self.reset(pos[0], quat[0])
         out[0] = self.configuration.q
         dt = 1.0 / fps
-        poses = np.concatenate([quat, pos], axis=-1)  # (T, K, 7), built once for the clip
         for i in range(1, t):
-            self.frames.set_poses(poses[i])
+            self.frames.set_targets(quat[i], pos[i])
             self.step(dt, self.cfg.iterations)
             out[i] = self.configuration.q
             if on_frame is not None:

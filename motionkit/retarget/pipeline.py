@@ -37,28 +37,37 @@ def trim_tpose(motion: Motion, cfg: RetargetConfig) -> tuple[Motion, int]:
     return motion.slice(start), start
 
 
+FK_CHUNK = 512
+"""Frames per forward-kinematics pass of the checks after the IK: their memory stays flat in the take's length."""
+
+
 def sole_heights(h1: H1Model, qpos: Array) -> Array:
     """(T, 2) lowest point of each foot's collision capsules (m)."""
 
     feet = FootGeometry.from_model(h1.model)
-    poses = forward_kinematics(h1_tree(), qpos, list(feet.bodies))
-    return feet.sole_heights(poses.pos_w, poses.rot_w)
+    tree = h1_tree()
+    out = np.empty((qpos.shape[0], 2))
+    for a in range(0, qpos.shape[0], FK_CHUNK):
+        poses = forward_kinematics(tree, qpos[a : a + FK_CHUNK], list(feet.bodies))
+        out[a : a + FK_CHUNK] = feet.sole_heights(poses.pos_w, poses.rot_w)
+    return out
 
 
 def tracking_errors(h1: H1Model, qpos: Array, targets: Targets, cfg: RetargetConfig) -> Array:
     """(T,) largest distance of a position-weighted robot frame of ``cfg.valid_groups`` from its target (m)."""
 
     tree = KinematicTree.from_model(h1.model)
-    poses = forward_kinematics(tree, qpos)
+    checked = [(k, t) for k, t in enumerate(cfg.targets) if t.position_weight > 0 and t.group in cfg.valid_groups]
     err = np.zeros(qpos.shape[0])
-    for k, t in enumerate(cfg.targets):
-        if t.position_weight <= 0 or t.group not in cfg.valid_groups:
-            continue
-        if t.frame_type == "site":
-            p = site_positions(tree, poses, [tree.site_id(t.robot_frame)])[:, 0]
-        else:
-            p = poses.pos_w[:, tree.body_id(t.robot_frame)]
-        err = np.maximum(err, np.linalg.norm(p - targets.positions_w[:, k], axis=1))
+    for a in range(0, qpos.shape[0], FK_CHUNK):
+        poses = forward_kinematics(tree, qpos[a : a + FK_CHUNK])
+        e = err[a : a + FK_CHUNK]
+        for k, t in checked:
+            if t.frame_type == "site":
+                p = site_positions(tree, poses, [tree.site_id(t.robot_frame)])[:, 0]
+            else:
+                p = poses.pos_w[:, tree.body_id(t.robot_frame)]
+            np.maximum(e, np.linalg.norm(p - targets.positions_w[a : a + FK_CHUNK, k], axis=1), out=e)
     return err
 
 
