@@ -198,6 +198,23 @@ def test_foot_locks_cost_memory_in_proportion_to_the_take_not_to_take_x_steps():
     assert peak < 20 * 2**20  # a (steps, frames) weight matrix alone would be 95 MiB
 
 
+def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
+    """Sole heights and tracking errors computed in 7-frame passes (chunk edges everywhere) equal one pass."""
+    import motionkit.retarget.pipeline as pipeline
+    from motionkit.retarget.targets import build_targets
+
+    h1, cfg = load_h1(), preset_for("lafan1")
+    m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=1.0, duration=1.0)))
+    qpos = pipeline.solve(build_targets(m, cfg, h1), m.fps, cfg, h1)
+    targets = build_targets(m, cfg, h1)
+    whole = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets, cfg)
+    monkeypatch.setattr(pipeline, "FK_CHUNK", 7)
+    parts = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets, cfg)
+    assert qpos.shape[0] > 3 * 7 and whole[1].max() > 0
+    for a, b in zip(whole, parts, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+
+
 def test_the_horizontal_hold_never_reaches_the_next_step():
     rs = [(2, 10), (16, 24), (27, 40)]  # swings of 6 and 3 frames
     assert held_runs(rs, 42, hold_frames=4) == [(0, 12), (14, 25), (26, 42)]  # a third of each swing, the ends whole
