@@ -3,6 +3,7 @@
     python bench/fidelity.py [--takes walk1_subject1_walk,walk3_subject4_walk,walk4_subject1,run2_subject4_run]
     python bench/fidelity.py --commit 77f62cb     # the same takes with an earlier commit's retarget, same run
     python bench/fidelity.py --commit HEAD --set contact.hold_frames=4   # a config change against the default
+    python bench/fidelity.py --takes bandai/dataset-2_walk_normal_001,cmu/02_01   # other sources (DIR/NAME)
 
 One process, one core. Per take: frames/s end to end (BVH -> H1 motion) and the evaluator's metrics
 (``motionkit evaluate``): foot slide in geometry contact, skimming, swing clearance against the scaled
@@ -75,7 +76,8 @@ print(dt)
 
 def _ours(src: Path, out: Path, overrides: list[str]) -> float:
     h1 = load_h1()
-    cfg = apply_overrides(preset_for("lafan1"), overrides)
+    head = load_bvh(src)
+    cfg = apply_overrides(preset_for(head.mapping.name if head.mapping else None, head.fps), overrides)
     retarget(load_bvh(src).slice(0, WARMUP_FRAMES), cfg, h1)  # imports, model, caches
     t = time.perf_counter()
     m = retarget(load_bvh(src), cfg, h1)
@@ -114,7 +116,8 @@ def main() -> None:
         try:
             print(f"  {'':10s} {'frames/s':>9s} " + " ".join(f"{label:>11s}" for _, label in METRICS))
             for take in a.takes.split(","):
-                src = data / "lafan1" / f"{take}.bvh"
+                src = data / (take if "/" in take else f"lafan1/{take}")
+                src = src.with_suffix(".bvh")
                 print(take)
                 rows: dict[str, tuple[dict[str, float], float | None]] = {}
                 out = Path(d) / f"{take}.npz"
@@ -126,7 +129,7 @@ def main() -> None:
                     dt_old = _at_commit(tree, src, old)
                     m_old = read_motion(old)
                     rows[a.commit[:10]] = (evaluate(m_old, load_bvh(src)), m_old.num_frames / dt_old)
-                csv = data / "unitree_h1_csv" / f"{take}.csv"
+                csv = data / "unitree_h1_csv" / f"{Path(take).name}.csv"
                 if csv.is_file():
                     start = ours.meta["source_start_frame"]
                     theirs = read_unitree_csv(csv).slice(start, start + ours.num_frames)

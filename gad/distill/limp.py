@@ -25,7 +25,7 @@ from gad.views.showcase import rollout_motion
 from motionkit.data.dataset import build_dataset, input_entry, load_dataset
 from motionkit.data.formats import write_motion
 from motionkit.data.segment import SegmentConfig
-from motionkit.retarget import retarget
+from motionkit.retarget import RetargetConfig, preset_for, retarget
 from motionkit.source.ingest import load_bvh
 from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 from motionkit.views.plots import labelled_filmstrips
@@ -37,12 +37,23 @@ STIFF_JOINTS: tuple[str, ...] = ("right_knee",)
 """The limp's stiff joint: held at the clips' mean pose through the warm start (posture by construction)."""
 
 
+def limp_retarget_config() -> RetargetConfig:
+    """The limp clips' retarget: the LaFAN1 preset with a 2.5 cm swing floor and no swing ceiling. The stiff leg
+    swings its foot just above the floor with the knee straight; a higher floor can only be cleared by bending
+    that knee, and a ceiling at the human foot's lowest point takes knee flexion from the healthy leg, so either
+    takes out the knee asymmetry the clips are made to carry (``python bench/swing_floor.py``; docs/results.md)."""
+    base = preset_for("lafan1")
+    return replace(base, contact=replace(base.contact, swing_clearance=0.025, swing_ceiling=0.0))
+
+
 def make_dataset(out: Path, seconds: float = 8.0) -> Path:
-    """Synthetic limp BVH at :data:`SPEEDS` -> retarget -> a one-style (``slow``) dataset; returns its folder."""
+    """Synthetic limp BVH at :data:`SPEEDS` -> retarget (:func:`limp_retarget_config`) -> a one-style (``slow``)
+    dataset; returns its folder."""
     inputs = []
+    cfg = limp_retarget_config()
     for k, v in enumerate(SPEEDS):
         bvh = write_gait_bvh(out / "bvh" / f"limp_{k}.bvh", GaitConfig(speed=v, duration=seconds, seed=k, style="limp"))
-        inputs.append(input_entry(write_motion(retarget(load_bvh(bvh)), out / "retargeted" / f"limp_{k}.npz")))
+        inputs.append(input_entry(write_motion(retarget(load_bvh(bvh), cfg), out / "retargeted" / f"limp_{k}.npz")))
     return build_dataset(inputs, SegmentConfig(min_duration_s=1.5), root=out / "datasets").path
 
 

@@ -90,6 +90,10 @@ class ContactConfig:
     """A foot point is low when within this height (m, source scale) of its floor level."""
     speed_threshold: float = 0.3
     """A foot point is still when slower than this (m/s, source scale)."""
+    speed_threshold_body: float = 0.0
+    """... or than this share of the body's horizontal speed, where that is higher (0 = the fixed threshold only)."""
+    one_sided_speed: bool = False
+    """Foot speed as the slower of the backward and forward differences (a frame a foot lands or lifts on is still)."""
     min_stance_frames: int = 3
     """Shorter stance runs are dropped (flicker)."""
     max_gap_frames: int = 2
@@ -100,13 +104,13 @@ class ContactConfig:
     """Frames the horizontal lock outlasts the vertical one at each end of a stance (lift, then move on)."""
     lock: bool = True
     """Lock stance feet (flat, on the ground, fixed horizontally)."""
-    swing_clearance: float = 0.025
+    swing_clearance: float = 0.035
     """Height (m) of the lowest foot point above the floor that a swing foot keeps (0 = the floor only; with ``lock``)."""
     swing_ramp_frames: int = 3
     """Frames after (and before) a stance over which that clearance rises from 0 (:func:`~motionkit.retarget.contacts.swing_floor`)."""
-    swing_ceiling: float = 2.2
+    swing_ceiling: float = 2.0
     """Most a swing foot's lowest point rises, in multiples of the scaled human foot's lowest point (0 = no ceiling; :func:`~motionkit.retarget.contacts.swing_ceiling`)."""
-    swing_ceiling_min: float = 0.035
+    swing_ceiling_min: float = 0.045
     """Lowest ceiling (m), above ``swing_clearance`` so the IK's tracking error does not bring a low swing foot into skimming."""
 
 
@@ -182,25 +186,48 @@ class RetargetConfig:
 
 PRESETS: dict[str, RetargetConfig] = {
     "lafan1": RetargetConfig(),
-    "bandai": RetargetConfig(name="bandai", skip_tpose=False),
-    # CMU at 120 fps: smaller per-frame motion; smoothing windows scaled to the same time span.
-    "cmu": RetargetConfig(name="cmu", skip_tpose=False, target_smoothing_sigma=4.0, smoothing_sigma=4.0),
+    # Bandai's runs are sprints at 30 fps: stance lasts 3-4 frames and its feet move more per frame.
+    "bandai": RetargetConfig(
+        name="bandai", skip_tpose=False, contact=ContactConfig(speed_threshold_body=0.25, one_sided_speed=True)
+    ),
+    "cmu": RetargetConfig(name="cmu", skip_tpose=False),
 }
-
+"""The shipped configs per source skeleton, each as its recipe at :data:`PRESET_FPS` (:func:`preset_for` scales it)."""
 
 PRESET_FPS = 30.0
-"""Frame rate the smoothing widths (in frames) of the default preset are tuned for."""
+"""Frame rate the per-frame widths of the presets (smoothing, stance and lock frame counts) are tuned for."""
+
+NATIVE_FPS: dict[str, float] = {"cmu": 120.0}
+"""Frame rate a preset is scaled to when :func:`preset_for` is given none (the skeleton's usual capture rate)."""
+
+
+def at_fps(cfg: RetargetConfig, fps: float) -> RetargetConfig:
+    """``cfg`` (tuned at :data:`PRESET_FPS`) with every width in frames scaled to ``fps``: the smoothing sigmas
+    and the stance, blend, hold and swing-ramp frame counts span the same time (counts rounded, at least 1)."""
+    k = fps / PRESET_FPS
+    if abs(k - 1.0) < 1e-6:
+        return cfg
+
+    def n(frames: int) -> int:
+        return max(1, int(round(frames * k)))
+
+    c = cfg.contact
+    contact = dataclasses.replace(
+        c,
+        min_stance_frames=n(c.min_stance_frames),
+        max_gap_frames=n(c.max_gap_frames),
+        blend_frames=n(c.blend_frames),
+        hold_frames=n(c.hold_frames) if c.hold_frames > 0 else 0,
+        swing_ramp_frames=n(c.swing_ramp_frames),
+    )
+    return dataclasses.replace(
+        cfg, target_smoothing_sigma=cfg.target_smoothing_sigma * k, smoothing_sigma=cfg.smoothing_sigma * k, contact=contact
+    )
 
 
 def preset_for(source_name: str | None, fps: float | None = None) -> RetargetConfig:
-    """The shipped config for a source skeleton name; for an unknown one (an inferred mapping),
-    LaFAN1's with its smoothing widths scaled from 30 fps to ``fps`` (the same time span)."""
-    if source_name in PRESETS:
-        return PRESETS[source_name]
-    base = PRESETS["lafan1"]
-    if fps is None or abs(fps - PRESET_FPS) < 1e-6:
-        return base
-    k = fps / PRESET_FPS
-    return dataclasses.replace(
-        base, target_smoothing_sigma=base.target_smoothing_sigma * k, smoothing_sigma=base.smoothing_sigma * k
-    )
+    """The shipped config for a source skeleton name (LaFAN1's for an unknown one, an inferred mapping), scaled to
+    ``fps`` (:func:`at_fps`; without ``fps``, to the skeleton's :data:`NATIVE_FPS` or left at 30 fps)."""
+    name = source_name if source_name in PRESETS else "lafan1"
+    fps = fps if fps is not None else NATIVE_FPS.get(name, PRESET_FPS)
+    return at_fps(PRESETS[name], fps)

@@ -41,22 +41,36 @@ def floor_level(z: Array) -> float:
     return float(np.percentile(z, 10.0))
 
 
-def detect_stance(ankle_w: Array, toe_w: Array, fps: float, cfg: ContactConfig) -> Mask:
+def point_speed(p: Array, fps: float, one_sided: bool) -> Array:
+    """(T,) horizontal speed of a point track (T, 3): central differences, or with ``one_sided`` the slower of
+    the backward and forward ones (a foot that lands or lifts between two frames is still on the frame it
+    stands on, on whichever side of it the motion is)."""
+    if not one_sided:
+        return np.linalg.norm(np.gradient(p[:, :2], 1.0 / fps, axis=0), axis=-1)
+    step = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=-1) * fps  # (T-1,)
+    back = np.concatenate([step[:1], step])
+    fwd = np.concatenate([step, step[-1:]])
+    return np.minimum(back, fwd)
+
+
+def detect_stance(ankle_w: Array, toe_w: Array, fps: float, cfg: ContactConfig, body_speed: Array | None = None) -> Mask:
     """Stance of one foot from ankle and toe tracks (T, 3), source scale.
 
-    A frame is stance when either the heel (ankle) or the toe is low (within
-    ``height_margin`` of its floor level) and that same point is slower than
-    ``speed_threshold`` horizontally.
+    A frame is stance when either the heel (ankle) or the toe is low (within ``height_margin`` of its floor
+    level) and that same point is slower than ``speed_threshold``, or than ``speed_threshold_body`` times the
+    body's horizontal speed ``body_speed`` (T,) where that is higher (a running stance foot moves more per
+    frame than a walking one).
     """
     t = ankle_w.shape[0]
     if t < 2:
         return np.ones(t, bool)
+    limit = np.full(t, cfg.speed_threshold)
+    if body_speed is not None and cfg.speed_threshold_body > 0:
+        limit = np.maximum(limit, cfg.speed_threshold_body * body_speed)
     stance = np.zeros(t, bool)
     for p in (ankle_w, toe_w):
-        v = np.gradient(p[:, :2], 1.0 / fps, axis=0)
-        speed = np.linalg.norm(v, axis=-1)
         low = p[:, 2] < floor_level(p[:, 2]) + cfg.height_margin
-        stance |= low & (speed < cfg.speed_threshold)
+        stance |= low & (point_speed(p, fps, cfg.one_sided_speed) < limit)
     return clean_mask(stance, cfg.min_stance_frames, cfg.max_gap_frames)
 
 

@@ -173,7 +173,11 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
     leg_scale = cfg.leg_scale if cfg.leg_scale is not None else H1_LEG_LENGTH / human_leg_length(motion)
     if not (0.2 < scale < 5.0 and 0.2 < leg_scale < 5.0):
         raise RetargetError(f"{motion.source}: implausible scales body={scale:.3f} leg={leg_scale:.3f} (check unit_scale)")
-    stance = np.stack([detect_stance(c(f"{s}_ankle"), c(f"{s}_toe"), motion.fps, cfg.contact) for s in ("left", "right")], -1)
+    hip_c = 0.5 * (c("left_hip") + c("right_hip"))
+    body_speed = np.linalg.norm(np.gradient(hip_c[:, :2], 1.0 / motion.fps, axis=0), axis=-1)
+    stance = np.stack(
+        [detect_stance(c(f"{s}_ankle"), c(f"{s}_toe"), motion.fps, cfg.contact, body_speed) for s in ("left", "right")], -1
+    )
     kp = _keypoints(motion, scale, leg_scale)
     hip_t = kp["hip_center"]
     frames = source_frames(motion, cfg.trunk_up, cfg.toe_down_gain)

@@ -12,9 +12,11 @@ import pytest
 from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
 from motionkit.errors import MotionFormatError, RetargetError
 from motionkit.retarget import preset_for, retarget
+from motionkit.retarget.config import ContactConfig
 from motionkit.retarget.contacts import (
     blend_locked,
     clean_mask,
+    detect_stance,
     frames_from_stance,
     held_runs,
     lock_feet,
@@ -213,6 +215,45 @@ def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
     assert qpos.shape[0] > 3 * 7 and whole[1].max() > 0
     for a, b in zip(whole, parts, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def test_presets_keep_their_widths_in_time_at_any_frame_rate():
+    from motionkit.retarget.config import at_fps
+
+    base = preset_for("lafan1")
+    at120 = preset_for(None, 120.0)
+    assert at120.smoothing_sigma == pytest.approx(4 * base.smoothing_sigma)
+    c, c120 = base.contact, at120.contact
+    assert (c120.min_stance_frames, c120.max_gap_frames, c120.blend_frames) == (
+        4 * c.min_stance_frames,
+        4 * c.max_gap_frames,
+        4 * c.blend_frames,
+    )
+    assert (c120.hold_frames, c120.swing_ramp_frames) == (4 * c.hold_frames, 4 * c.swing_ramp_frames)
+    assert (
+        preset_for("cmu") == preset_for("cmu", 120.0) and preset_for("cmu").contact.min_stance_frames == 4 * c.min_stance_frames
+    )
+    assert at_fps(base, 30.0) == base and at_fps(base, 10.0).contact.max_gap_frames >= 1
+
+
+def test_a_sprint_stance_is_found_from_one_sided_speed_and_the_body_speed():
+    """A foot that stands 3 frames at 30 fps inside a 4 m/s stride, creeping at 0.5 m/s as mocap feet do: central
+    differences over its edges include the stride, and 0.5 m/s is over the fixed threshold; the slower one-sided
+    difference and a threshold from the body's speed find all three frames, and only those."""
+    fps, step, creep = 30.0, 4.0 / 30.0, 0.5 / 30.0
+    stand = 1.6 + creep * np.arange(3)
+    x = np.concatenate([1.6 - step * np.arange(12, 0, -1), stand, stand[-1] + step * np.arange(1, 16)])
+    t = len(x)
+    z = np.full(t, 0.15)
+    z[12:15], z[11], z[15] = 0.0, 0.02, 0.02  # down onto the floor, three frames on it, off again
+    foot = np.stack([x, np.zeros(t), z], 1)
+    body = np.full(t, 4.0)
+    cc = ContactConfig(min_stance_frames=2)
+    central = detect_stance(foot, foot, fps, cc, body)
+    one_sided = detect_stance(foot, foot, fps, dataclasses.replace(cc, one_sided_speed=True))
+    both = detect_stance(foot, foot, fps, dataclasses.replace(cc, one_sided_speed=True, speed_threshold_body=0.25), body)
+    assert not central[12:15].all() and not one_sided[12:15].any()
+    np.testing.assert_array_equal(np.flatnonzero(both), [12, 13, 14])
 
 
 def test_the_horizontal_hold_never_reaches_the_next_step():
