@@ -150,11 +150,23 @@ class StudentMethod(Method):
             return replace(base, adaptive_lr=False, lr=self.cfg.rl_lr)
         return base
 
+    def _anchoring(self) -> bool:
+        """The posture anchor runs: imitation over, a posture and its styles known, a weight given."""
+        return (
+            self.cfg.posture_anchor > 0 and self._bc_weight() == 0.0 and len(self.posture_joints) > 0 and self.styles is not None
+        )
+
     def aux_target(self, obs):
         """The imitation target: the teacher's action in the student's convention (around the default pose, or
-        the style posture), 0 (hold that pose) on ``hold_joints``."""
+        the style posture), 0 (hold that pose) on ``hold_joints``. Once imitation is over and the posture
+        anchor runs, each sample's style instead (one-hot in the first S columns, S <= 19)."""
         if self._bc_weight() == 0.0:
-            return None
+            if not self._anchoring():
+                return None
+            hot = self.styles.one_hot(obs.command.numpy())
+            aux = torch.zeros(len(hot), NUM_JOINTS)
+            aux[:, : hot.shape[1]] = hot
+            return aux.to(obs.command.device)
         with torch.no_grad():
             a = self.teacher.act_mean(obs.privileged)
         if self.teacher_reference:
@@ -165,7 +177,10 @@ class StudentMethod(Method):
     def extra_loss(self):
         coef = self._bc_weight()
         if coef == 0.0:
-            return None
+            if not self._anchoring():
+                return None
+            joints, n_styles, w = torch.as_tensor(self.posture_joints), len(self.styles.names), self.cfg.posture_anchor
+            return lambda dist, aux: w * posture_anchor_loss(dist.mean[:, joints], aux[:, :n_styles])
         c = self.cfg
         if self.spec.imitation or self.imitating(self.it) or c.warmstart_iters == 0:
             return lambda dist, aux: coef * ((dist.mean - aux) ** 2).mean()
@@ -216,6 +231,15 @@ class StudentMethod(Method):
             if sl.name in sd:
                 sl.disc.load_state_dict(sd[sl.name]["model"])
                 sl.disc.opt.load_state_dict(sd[sl.name]["opt"])
+
+
+def posture_anchor_loss(actions: torch.Tensor, style_one_hot: torch.Tensor) -> torch.Tensor:
+    """Sum over styles and joints of the squared per-style batch mean of ``actions`` (N, J), weighted by each
+    style's share of the batch; ``style_one_hot`` (N, S). The style posture puts action 0 at the clips' mean
+    pose, so this holds each style's mean pose there and leaves the swing around it (the variance) free."""
+    counts = style_one_hot.sum(0)  # (S,)
+    means = (style_one_hot.T @ actions) / counts.clamp(min=1.0)[:, None]  # (S, J)
+    return ((counts / counts.sum().clamp(min=1.0))[:, None] * means**2).sum()
 
 
 def features_without(joints: np.ndarray) -> tuple[int, ...] | None:

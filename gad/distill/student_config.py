@@ -49,6 +49,9 @@ class StudentConfig:
     hold_joints: tuple[str, ...] = ("left_shoulder_yaw", "right_shoulder_yaw")
     """``style_posture`` joints that the warm start and its fade teach to hold the style's mean pose (imitation
     target 0) instead of copying the teacher, whose shoulder yaw chatters; RL methods only (not DAgger's)."""
+    posture_anchor: float = 0.0
+    """Weight of a loss on each style's batch-mean action of the ``style_posture`` joints once imitation is over
+    (:func:`~gad.distill.student.posture_anchor_loss`): their mean pose stays at the clips' (0 = off)."""
     handover_std_posture: float = 0.3
     """Action std of the ``style_posture`` joints at the handover (the others take ``handover_std``)."""
     rl_lr: float = 1e-4

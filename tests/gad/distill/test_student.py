@@ -240,3 +240,38 @@ def test_unknown_posture_or_held_joints_are_one_clear_error(tiny_assets, tmp_pat
     cfg = dataclasses.replace(_tiny_gad(tmp_path, 1), hold_joints=("left_shoulder_yawn",))
     with pytest.raises(GadError, match="left_shoulder_yawn"):
         train_student(cfg, teacher=str(teacher), dataset=str(ds))
+
+
+def test_posture_anchor_loss_by_hand():
+    """Per-style batch means of the actions, squared, weighted by the style's share; the swing around them is free."""
+    from gad.distill.student import posture_anchor_loss
+
+    hot = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    swing = torch.tensor([[0.3], [-0.3], [0.5], [-0.5]])  # zero-mean in each style
+    assert float(posture_anchor_loss(swing, hot)) == pytest.approx(0.0, abs=1e-12)
+    shifted = swing + torch.tensor([[0.2], [0.2], [0.0], [0.0]])  # style 0 drifts by 0.2
+    assert float(posture_anchor_loss(shifted, hot)) == pytest.approx(0.5 * 0.2**2)
+    mixed = swing + torch.tensor([[0.2], [0.2], [-0.2], [-0.2]])  # opposite drifts do not cancel across styles
+    assert float(posture_anchor_loss(mixed, hot)) == pytest.approx(0.2**2)
+
+
+def test_the_posture_anchor_runs_after_the_fade_on_the_posture_joints(tiny_assets, tmp_path):
+    from gad.distill.posture import joint_indices
+    from gad.distill.student import train_student
+
+    teacher, ds = tiny_assets
+    cfg = _tiny_gad(tmp_path, 3, warmstart_iters=1, warmstart_fade=1, posture_anchor=1.0)
+    runner = train_student(cfg, teacher=str(teacher), dataset=str(ds))
+    m = runner.method
+    assert m._anchoring()  # iteration 2: warm start (0) and fade (1) are over
+    aux = m.aux_target(m.env.obs)
+    n_styles = len(m.styles.names)
+    assert torch.all(aux[:, :n_styles].sum(1) == 1.0) and torch.all(aux[:, n_styles:] == 0.0)
+    loss = m.extra_loss()
+    mean = torch.zeros(len(aux), 19)
+    mean[:, 0] = 1.0  # a leg joint: not anchored
+    assert float(loss(SimpleNamespace(mean=mean), aux)) == 0.0
+    mean[:, joint_indices(cfg.style_posture)[0]] = 0.5
+    assert float(loss(SimpleNamespace(mean=mean), aux)) == pytest.approx(0.25)
+    m.it = 0  # inside the warm start the imitation loss is the extra loss, not the anchor
+    assert not m._anchoring()
