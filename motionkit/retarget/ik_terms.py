@@ -260,10 +260,13 @@ class StackedLimits:
 
     def bounds(self, configuration, dt: float) -> tuple[Array, Array]:
         """(nv,) lower and upper bounds on the step dq that G dq <= h states: its rows are boxes (+-inf on dofs
-        without a limit). A hinge's or slide's position difference is a subtraction of its qpos."""
+        without a limit). A hinge's or slide's position difference is a subtraction of its qpos. Where the rows
+        contradict each other (a joint more than one speed-limited step outside its range, where G dq <= h has no
+        solution), the bound is the speed-limited step back towards the range."""
         q = configuration.q[self._qadr]
         gain = self.position.gain
         upper, lower = dt * self._speed_nv, -dt * self._speed_nv
         upper[self._dofs] = np.minimum(upper[self._dofs], gain * (self._q_upper - q))
         lower[self._dofs] = np.maximum(lower[self._dofs], gain * (self._q_lower - q))
-        return lower, upper
+        # a joint further outside its range than one speed-limited step: that step back towards the range
+        return lower, np.maximum(upper, lower)

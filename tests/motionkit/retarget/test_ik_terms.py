@@ -141,3 +141,21 @@ def test_ik_velocity_is_minks_solve_ik(near, dt, limited):
     active = int(np.sum((ref * dt <= lower + 1e-9) | (ref * dt >= upper - 1e-9)))
     assert (active > 5) if limited else (active == 0)
     assert np.allclose(v, ref, atol=1e-7 * max(1.0, np.abs(ref).max()))
+
+
+def test_a_joint_far_outside_its_range_steps_back_at_its_speed_limit():
+    from motionkit.retarget.ik_terms import StackedLimits
+
+    conf, _, _ = _case(7, near=0.0)
+    model = conf.model
+    position = mink.ConfigurationLimit(model)
+    velocity = mink.VelocityLimit(model, dict.fromkeys(load_h1().joint_names, 1.0))
+    stacked = StackedLimits(position, velocity)
+    q = conf.q.copy()
+    j = model.joint("left_knee")
+    q[model.jnt_qposadr[j.id]] = model.jnt_range[j.id][1] + 0.5  # 0.5 rad past its upper limit
+    conf.update(q)
+    lower, upper = stacked.bounds(conf, 0.01)
+    d = model.jnt_dofadr[j.id]
+    assert np.all(lower <= upper)
+    assert lower[d] == pytest.approx(-0.01) and upper[d] == pytest.approx(-0.01)  # back at 1 rad/s
