@@ -65,9 +65,10 @@ except ImportError:  # the flat layout of earlier commits
     from motionkit.retarget import preset_for, retarget
     from motionkit.robot import load_h1
 h1 = load_h1()
-retarget(load_bvh({src!r}).slice(0, WARMUP_FRAMES), preset_for("lafan1"), h1)  # imports, model, caches
+head = load_bvh({src!r})
+retarget(head.slice(0, WARMUP_FRAMES), None, h1)  # imports, model, caches; that commit's preset for the take
 t = time.perf_counter()
-m = retarget(load_bvh({src!r}), preset_for("lafan1"), h1)
+m = retarget(load_bvh({src!r}), None, h1)
 dt = time.perf_counter() - t
 write_motion(m, {out!r})
 print(dt)
@@ -78,7 +79,7 @@ def _ours(src: Path, out: Path, overrides: list[str]) -> float:
     h1 = load_h1()
     head = load_bvh(src)
     cfg = apply_overrides(preset_for(head.mapping.name if head.mapping else None, head.fps), overrides)
-    retarget(load_bvh(src).slice(0, WARMUP_FRAMES), cfg, h1)  # imports, model, caches
+    retarget(head.slice(0, WARMUP_FRAMES), cfg, h1)  # imports, model, caches
     t = time.perf_counter()
     m = retarget(load_bvh(src), cfg, h1)
     dt = time.perf_counter() - t

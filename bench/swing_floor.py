@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gad.distill.limp import SPEEDS
+from gad.distill.limp import SPEEDS, limp_retarget_config
 from gad.metrics.style_metric import gait_asymmetry
 from motionkit.config_io import apply_overrides
-from motionkit.retarget import preset_for, retarget
+from motionkit.retarget import retarget
 from motionkit.retarget.quality import evaluate
 from motionkit.source.ingest import load_bvh
 from motionkit.source.synthetic import GaitConfig, write_gait_bvh
@@ -34,7 +34,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         walks = [GaitConfig(speed=v, duration=8.0, seed=k, style="limp") for k, v in enumerate(SPEEDS)]
         srcs = [load_bvh(write_gait_bvh(Path(d) / f"limp_{k}.bvh", g)) for k, g in enumerate(walks)]
-    base = apply_overrides(preset_for("lafan1"), a.set)
+    base = apply_overrides(limp_retarget_config(), a.set)  # the limp's own retarget; --set to vary it
     print(
         f"{'clearance m':>11s} {'stance L/R':>10s} {'knee L/R':>9s} {'slide m/s':>10s} {'skim':>6s} {'kp all m':>9s} {'clear/human':>11s}"
     )

@@ -42,7 +42,7 @@ def limp_retarget_config() -> RetargetConfig:
     swings its foot just above the floor with the knee straight; a higher floor can only be cleared by bending
     that knee, and a ceiling at the human foot's lowest point takes knee flexion from the healthy leg, so either
     takes out the knee asymmetry the clips are made to carry (``python bench/swing_floor.py``; docs/results.md)."""
-    base = preset_for("lafan1")
+    base = preset_for("lafan1", GaitConfig().fps)
     return replace(base, contact=replace(base.contact, swing_clearance=0.025, swing_ceiling=0.0))
 
 

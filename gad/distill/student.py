@@ -89,6 +89,8 @@ class StudentMethod(Method):
         self.hold_joints = joint_indices(held) if not SPECS[cfg.method].imitation else np.zeros(0, np.int64)
         bc[self.hold_joints] = 1.0  # held joints keep their (zero) target through the fade
         self.bc_mask_after = torch.as_tensor(bc, device=cfg.run.device)
+        if cfg.posture_anchor > 0 and (len(self.posture_joints) == 0 or styles is None or len(styles.names) > NUM_JOINTS):
+            raise GadError(f"posture_anchor needs a style posture and at most {NUM_JOINTS} styles from a dataset")
         self.gen = torch.Generator().manual_seed(cfg.run.seed)
         self.it = 0
         dev = torch.device(cfg.run.device)
@@ -163,7 +165,7 @@ class StudentMethod(Method):
         if self._bc_weight() == 0.0:
             if not self._anchoring():
                 return None
-            hot = self.styles.one_hot(obs.command.numpy())
+            hot = self.styles.one_hot(obs.command.cpu().numpy())
             aux = torch.zeros(len(hot), NUM_JOINTS)
             aux[:, : hot.shape[1]] = hot
             return aux.to(obs.command.device)

@@ -50,8 +50,7 @@ class StudentConfig:
     """``style_posture`` joints that the warm start and its fade teach to hold the style's mean pose (imitation
     target 0) instead of copying the teacher, whose shoulder yaw chatters; RL methods only (not DAgger's)."""
     posture_anchor: float = 0.0
-    """Weight of a loss on each style's batch-mean action of the ``style_posture`` joints once imitation is over
-    (:func:`~gad.distill.student.posture_anchor_loss`): their mean pose stays at the clips' (0 = off)."""
+    """Weight of the loss holding each style's mean ``style_posture`` action at 0 after imitation (0 = off)."""
     handover_std_posture: float = 0.3
     """Action std of the ``style_posture`` joints at the handover (the others take ``handover_std``)."""
     rl_lr: float = 1e-4

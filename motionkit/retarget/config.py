@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -109,7 +110,7 @@ class ContactConfig:
     swing_ramp_frames: int = 3
     """Frames after (and before) a stance over which that clearance rises from 0 (:func:`~motionkit.retarget.contacts.swing_floor`)."""
     swing_ceiling: float = 2.0
-    """Most a swing foot's lowest point rises, in multiples of the scaled human foot's lowest point (0 = no ceiling; :func:`~motionkit.retarget.contacts.swing_ceiling`)."""
+    """Most a swing foot's lowest point rises, in multiples of the scaled human foot's lowest point (0 = no ceiling; with ``lock``)."""
     swing_ceiling_min: float = 0.045
     """Lowest ceiling (m), above ``swing_clearance`` so the IK's tracking error does not bring a low swing foot into skimming."""
 
@@ -203,13 +204,14 @@ NATIVE_FPS: dict[str, float] = {"cmu": 120.0}
 
 def at_fps(cfg: RetargetConfig, fps: float) -> RetargetConfig:
     """``cfg`` (tuned at :data:`PRESET_FPS`) with every width in frames scaled to ``fps``: the smoothing sigmas
-    and the stance, blend, hold and swing-ramp frame counts span the same time (counts rounded, at least 1)."""
+    and the stance, gap, blend, hold and swing-ramp frame counts span the same time (counts rounded; a count
+    of 0, a feature off, stays 0, any other is at least 1)."""
     k = fps / PRESET_FPS
     if abs(k - 1.0) < 1e-6:
         return cfg
 
-    def n(frames: int) -> int:
-        return max(1, int(round(frames * k)))
+    def n(frames: int) -> int:  # 0 (a feature off) stays 0; others at least 1, halves rounded up
+        return 0 if frames == 0 else max(1, math.floor(frames * k + 0.5))
 
     c = cfg.contact
     contact = dataclasses.replace(
@@ -217,7 +219,7 @@ def at_fps(cfg: RetargetConfig, fps: float) -> RetargetConfig:
         min_stance_frames=n(c.min_stance_frames),
         max_gap_frames=n(c.max_gap_frames),
         blend_frames=n(c.blend_frames),
-        hold_frames=n(c.hold_frames) if c.hold_frames > 0 else 0,
+        hold_frames=n(c.hold_frames),
         swing_ramp_frames=n(c.swing_ramp_frames),
     )
     return dataclasses.replace(
@@ -227,7 +229,8 @@ def at_fps(cfg: RetargetConfig, fps: float) -> RetargetConfig:
 
 def preset_for(source_name: str | None, fps: float | None = None) -> RetargetConfig:
     """The shipped config for a source skeleton name (LaFAN1's for an unknown one, an inferred mapping), scaled to
-    ``fps`` (:func:`at_fps`; without ``fps``, to the skeleton's :data:`NATIVE_FPS` or left at 30 fps)."""
+    ``fps`` (:func:`at_fps`; without ``fps``, to the skeleton's :data:`NATIVE_FPS` or left at 30 fps). A config
+    file or override applied on top gives its frame counts at the take's own rate, unscaled."""
     name = source_name if source_name in PRESETS else "lafan1"
     fps = fps if fps is not None else NATIVE_FPS.get(name, PRESET_FPS)
     return at_fps(PRESETS[name], fps)

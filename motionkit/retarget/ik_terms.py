@@ -269,4 +269,5 @@ class StackedLimits:
         upper[self._dofs] = np.minimum(upper[self._dofs], gain * (self._q_upper - q))
         lower[self._dofs] = np.maximum(lower[self._dofs], gain * (self._q_lower - q))
         # a joint further outside its range than one speed-limited step: that step back towards the range
-        return lower, np.maximum(upper, lower)
+        step = dt * self._speed_nv
+        return np.minimum(lower, step), np.maximum(upper, -step)

@@ -5,9 +5,10 @@ limits and joint speed limits as hard constraints (mink's tasks and limits, each
 assembled once per QP: :mod:`motionkit.retarget.ik_terms`). Frames are solved in order,
 each warm-started from the previous solution.
 
-The QP is mink's ``solve_ik`` problem (same H, c, G, h). Its limits are boxes on the step, so when the
-unconstrained minimiser -H^-1 c lies inside them it is the QP's unique solution and one linear solve
-replaces the QP; otherwise DAQP solves the full problem, as mink would (:func:`ik_velocity`).
+The QP is mink's ``solve_ik`` problem (same H, c, G, h). Its limits are boxes on the step, so DAQP takes
+them as simple bounds (:func:`ik_velocity`), not as general rows through qpsolvers. Where the limit rows
+contradict each other (a joint more than one speed-limited step outside its range), mink would find no
+solution; the bounds then step the joint back at its speed limit.
 """
 
 from __future__ import annotations

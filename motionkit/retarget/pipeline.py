@@ -26,6 +26,9 @@ from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]
 
+FK_CHUNK = 512
+"""Frames per forward-kinematics pass of the checks after the IK: their memory stays flat in the take's length."""
+
 
 def trim_tpose(motion: Motion, cfg: RetargetConfig) -> tuple[Motion, int]:
     """Drop a leading T-pose frame and ``tpose_transition_s`` after it. Returns (motion, first frame kept)."""
@@ -35,10 +38,6 @@ def trim_tpose(motion: Motion, cfg: RetargetConfig) -> tuple[Motion, int]:
     if start >= motion.num_frames - 1:
         start = 1
     return motion.slice(start), start
-
-
-FK_CHUNK = 512
-"""Frames per forward-kinematics pass of the checks after the IK: their memory stays flat in the take's length."""
 
 
 def sole_heights(h1: H1Model, qpos: Array) -> Array:

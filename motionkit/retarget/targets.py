@@ -173,8 +173,10 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
     leg_scale = cfg.leg_scale if cfg.leg_scale is not None else H1_LEG_LENGTH / human_leg_length(motion)
     if not (0.2 < scale < 5.0 and 0.2 < leg_scale < 5.0):
         raise RetargetError(f"{motion.source}: implausible scales body={scale:.3f} leg={leg_scale:.3f} (check unit_scale)")
-    hip_c = 0.5 * (c("left_hip") + c("right_hip"))
-    body_speed = np.linalg.norm(np.gradient(hip_c[:, :2], 1.0 / motion.fps, axis=0), axis=-1)
+    body_speed = None
+    if cfg.contact.speed_threshold_body > 0:
+        hip_c = 0.5 * (c("left_hip") + c("right_hip"))
+        body_speed = np.linalg.norm(np.gradient(hip_c[:, :2], 1.0 / motion.fps, axis=0), axis=-1)
     stance = np.stack(
         [detect_stance(c(f"{s}_ankle"), c(f"{s}_toe"), motion.fps, cfg.contact, body_speed) for s in ("left", "right")], -1
     )
@@ -204,7 +206,8 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
                 side = 0 if tgt.source.startswith("left") else 1
                 p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cc.blend_frames, cc.hold_frames)
                 low = feet.lowest_offsets(side, matrix_from_quat(q))
-                human_low = leg_scale * lowest_foot_height(c(f"{tgt.source[:-6]}_ankle")[:, 2], c(f"{tgt.source[:-6]}_toe")[:, 2])
+                name = ("left", "right")[side]
+                human_low = leg_scale * lowest_foot_height(c(f"{name}_ankle")[:, 2], c(f"{name}_toe")[:, 2])
                 p[:, 2] = swing_ceiling(p[:, 2], low, human_low, cc.swing_ceiling, cc.swing_ceiling_min)
                 p[:, 2] = swing_floor(p[:, 2], low, stance[:, side], cc.swing_clearance, cc.swing_ramp_frames)
         pos[:, k] = p

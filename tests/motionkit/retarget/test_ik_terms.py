@@ -143,7 +143,8 @@ def test_ik_velocity_is_minks_solve_ik(near, dt, limited):
     assert np.allclose(v, ref, atol=1e-7 * max(1.0, np.abs(ref).max()))
 
 
-def test_a_joint_far_outside_its_range_steps_back_at_its_speed_limit():
+@pytest.mark.parametrize("side", [1, 0])
+def test_a_joint_far_outside_its_range_steps_back_at_its_speed_limit(side):
     from motionkit.retarget.ik_terms import StackedLimits
 
     conf, _, _ = _case(7, near=0.0)
@@ -153,9 +154,13 @@ def test_a_joint_far_outside_its_range_steps_back_at_its_speed_limit():
     stacked = StackedLimits(position, velocity)
     q = conf.q.copy()
     j = model.joint("left_knee")
-    q[model.jnt_qposadr[j.id]] = model.jnt_range[j.id][1] + 0.5  # 0.5 rad past its upper limit
+    past = 0.5 if side == 1 else -0.5
+    q[model.jnt_qposadr[j.id]] = model.jnt_range[j.id][side] + past  # 0.5 rad past its upper (lower) limit
     conf.update(q)
     lower, upper = stacked.bounds(conf, 0.01)
     d = model.jnt_dofadr[j.id]
     assert np.all(lower <= upper)
-    assert lower[d] == pytest.approx(-0.01) and upper[d] == pytest.approx(-0.01)  # back at 1 rad/s
+    back = -0.01 if side == 1 else 0.01  # back at 1 rad/s
+    assert lower[d] == pytest.approx(back) and upper[d] == pytest.approx(back)
+    inside = np.setdiff1d(np.arange(6, model.nv), [d])  # the joints inside their range keep both limits' rows
+    assert np.all(lower[inside] <= 0.0) and np.all(upper[inside] >= 0.0)
