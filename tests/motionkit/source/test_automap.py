@@ -272,9 +272,10 @@ def test_every_shared_file_re_derives_its_shipped_mapping():
 @pytest.mark.skipif(not SHARED, reason="$MOTIONKIT_SHARED_DATA not set: real-data test skipped")
 @pytest.mark.parametrize("rel", ["lafan1/walk1_subject1_walk.bvh", "bandai/dataset-2_walk_normal_001.bvh", "cmu/02_01.bvh"])
 def test_inferred_mapping_retargets_like_the_shipped_one(rel):
-    """Same metrics within 1 % (here: identical), the CMU take at 120 fps included: an inferred mapping
-    gets the default preset with its smoothing scaled to the file's frame rate."""
-    from motionkit.retarget import retarget
+    """Same metrics within 1 % (here: identical), the CMU take at 120 fps included, both retargeted with the
+    preset an inferred mapping gets (the default, its widths scaled to the file's frame rate; a shipped
+    skeleton's own preset may differ, as Bandai's stance settings do)."""
+    from motionkit.retarget import preset_for, retarget
     from motionkit.retarget.quality import evaluate
 
     path = Path(SHARED) / rel
@@ -283,6 +284,7 @@ def test_inferred_mapping_retargets_like_the_shipped_one(rel):
     assert shipped.mapping.origin == "shipped" and inferred.mapping.origin == "inferred"
     n = min(shipped.num_frames, int(8 * shipped.fps))
     a, b = shipped.slice(0, n), inferred.slice(0, n)
-    qa, qb = evaluate(retarget(a), a), evaluate(retarget(b), b)
+    cfg = preset_for(None, shipped.fps)
+    qa, qb = evaluate(retarget(a, cfg), a, cfg=cfg), evaluate(retarget(b, cfg), b, cfg=cfg)
     for k, v in qa.items():
         assert qb[k] == pytest.approx(v, rel=0.01, abs=1e-6), k
