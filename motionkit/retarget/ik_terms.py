@@ -265,9 +265,9 @@ class StackedLimits:
         solution), the bound is the speed-limited step back towards the range."""
         q = configuration.q[self._qadr]
         gain = self.position.gain
-        upper, lower = dt * self._speed_nv, -dt * self._speed_nv
+        step = dt * self._speed_nv
+        upper, lower = step.copy(), -step
         upper[self._dofs] = np.minimum(upper[self._dofs], gain * (self._q_upper - q))
         lower[self._dofs] = np.maximum(lower[self._dofs], gain * (self._q_lower - q))
         # a joint further outside its range than one speed-limited step: that step back towards the range
-        step = dt * self._speed_nv
         return np.minimum(lower, step), np.maximum(upper, -step)

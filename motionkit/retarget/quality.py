@@ -34,8 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.retarget.config import RetargetConfig, preset_for
-from motionkit.retarget.contacts import clean_mask, lowest_foot_height
-from motionkit.retarget.targets import build_targets
+from motionkit.retarget.contacts import clean_mask
+from motionkit.retarget.targets import build_targets, human_foot_heights
 from motionkit.robot.h1 import FOOT_BODIES, FootGeometry, H1Model, h1_tree, load_h1
 from motionkit.robot.kinematics import forward_kinematics
 from motionkit.robot.motion import RobotMotion
@@ -178,12 +178,6 @@ def keypoint_errors(robot: dict[str, Array], human: dict[str, Array]) -> dict[st
 
 
 # ----------------------------------------------------------------------------- feet
-
-
-def human_foot_heights(source: Motion, leg_scale: float) -> Array:
-    """(T, 2) lowest human foot point above its stance level (:func:`lowest_foot_height`), scaled."""
-    c = source.canonical
-    return np.stack([lowest_foot_height(c(f"{s}_ankle")[:, 2], c(f"{s}_toe")[:, 2]) * leg_scale for s in ("left", "right")], -1)
 
 
 def foot_metrics(kin: RobotKinematics, stance: NDArray[np.bool_] | None) -> dict[str, float]:

@@ -156,6 +156,13 @@ def _keypoints(motion: Motion, scale: float, leg_scale: float) -> dict[str, Arra
     return kp
 
 
+def human_foot_heights(motion: Motion, leg_scale: float) -> Array:
+    """(T, 2) lowest human foot point above its stance level (:func:`~motionkit.retarget.contacts.lowest_foot_height`),
+    scaled by ``leg_scale``; left, right."""
+    c = motion.canonical
+    return np.stack([lowest_foot_height(c(f"{s}_ankle")[:, 2], c(f"{s}_toe")[:, 2]) * leg_scale for s in ("left", "right")], -1)
+
+
 def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dict[str, Array] | None = None) -> Targets:
     """Scaled robot targets for every frame of ``motion`` (see module doc).
 
@@ -191,6 +198,7 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
         raise RetargetError(f"arms must be 'shoulder' or 'hips', not {cfg.arms!r}")
     t = motion.num_frames
     feet = FootGeometry.from_model(h1.model)
+    human_low = human_foot_heights(motion, leg_scale)  # (T, 2), for the swing ceiling
     ident = np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
     pos = np.zeros((t, len(cfg.targets), 3))
     quat = np.zeros((t, len(cfg.targets), 4))
@@ -206,9 +214,7 @@ def build_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dic
                 side = 0 if tgt.source.startswith("left") else 1
                 p, q = lock_feet(p, q, stance[:, side], FOOT_SOLE_DEPTH, cc.blend_frames, cc.hold_frames)
                 low = feet.lowest_offsets(side, matrix_from_quat(q))
-                name = ("left", "right")[side]
-                human_low = leg_scale * lowest_foot_height(c(f"{name}_ankle")[:, 2], c(f"{name}_toe")[:, 2])
-                p[:, 2] = swing_ceiling(p[:, 2], low, human_low, cc.swing_ceiling, cc.swing_ceiling_min)
+                p[:, 2] = swing_ceiling(p[:, 2], low, human_low[:, side], cc.swing_ceiling, cc.swing_ceiling_min)
                 p[:, 2] = swing_floor(p[:, 2], low, stance[:, side], cc.swing_clearance, cc.swing_ramp_frames)
         pos[:, k] = p
         quat[:, k] = q
