@@ -1,9 +1,11 @@
 """Env throughput with a random policy vs the raw backend step of the same models, same run.
 
-python bench/env.py [--envs 256] [--steps 200] [--threads 2] [--backend cpu|mjx] [--fk]
+python bench/env.py [--envs 256] [--steps 400] [--threads 2] [--backend cpu|mjx] [--fk] [--teacher CKPT]
 
 ``--fk`` takes the foot kinematics from FK of the state (the path a backend without foot sensors uses)
-instead of the rollout's sensors.
+instead of the rollout's sensors. ``--teacher`` acts with a trained teacher's mean action instead of a
+random policy (the training case: episodes end rarely, so resets cost little); its inference is not timed,
+and the raw loop replays the same actions.
 """
 
 from __future__ import annotations
@@ -21,10 +23,12 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--backend", default="cpu", choices=("cpu", "mjx"))
     p.add_argument("--fk", action="store_true", help="foot kinematics by FK of the state, not the sensors")
+    p.add_argument("--teacher", default=None, help="act with this teacher checkpoint instead of a random policy")
     a = p.parse_args()
     import torch
 
     from gad.env import EnvConfig, H1Env
+    from gad.policy import load_teacher
 
     torch.set_num_threads(1)
     t0 = time.perf_counter()
@@ -33,8 +37,17 @@ def main() -> None:
         env.kinematics_from_sensors = False
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, (a.steps, a.envs, 19)).astype(np.float32)
+    teacher = load_teacher(a.teacher) if a.teacher else None
+    obs = env.reset_all()
+
+    def act(k: int) -> torch.Tensor:  # the next action; a teacher's is written into acts for the raw loop
+        if teacher is not None:
+            with torch.no_grad():
+                acts[k] = teacher.act_mean(obs.privileged).numpy()
+        return torch.as_tensor(acts[k])
+
     for k in range(10):  # warm up (MJX: compile)
-        env.step(torch.as_tensor(acts[k]))
+        obs = env.step(act(k)).obs
     t_setup = time.perf_counter() - t0
     # the env and the raw loop (the same backend object and controls; no observations, rewards or resets)
     # alternate in rounds of 20 steps, so that both see the same machine load
@@ -42,12 +55,17 @@ def main() -> None:
     state = start.copy()
     ctrl = np.zeros((a.envs, env.cfg.decimation, env.nu))
     t_env = t_raw = 0.0
+    n_resets = 0
     for r0 in range(0, a.steps, 20):
         ks = range(r0, min(r0 + 20, a.steps))
-        t0 = time.perf_counter()
+        resets = 0
         for k in ks:
-            env.step(torch.as_tensor(acts[k]))
-        t_env += time.perf_counter() - t0
+            a_k = act(k)  # outside the timing
+            t0 = time.perf_counter()
+            res = env.step(a_k)
+            t_env += time.perf_counter() - t0
+            obs, resets = res.obs, resets + int(res.done.sum())
+        n_resets += resets
         state = start.copy()  # a random policy falls within ~60 steps; keep the raw loop standing (and in contact)
         t0 = time.perf_counter()
         for k in ks:
@@ -57,12 +75,14 @@ def main() -> None:
     n = a.envs * a.steps
     print(
         f"{a.envs} envs x {a.steps} policy steps ({env.cfg.decimation} physics steps each), backend {a.backend}, "
-        f"{a.threads} threads, foot kinematics from {'FK' if not env.kinematics_from_sensors else 'the sensors'}"
+        f"{a.threads} threads, foot kinematics from {'FK' if not env.kinematics_from_sensors else 'the sensors'}, "
+        f"{'teacher ' + a.teacher if teacher is not None else 'random policy'}"
     )
     print(f"  setup and warm-up (MJX compiles here): {t_setup:.1f} s")
     print(f"  env (obs, rewards, resets, torch I/O): {n / t_env:9.0f} policy steps/s")
     print(f"  raw backend step                    : {n / t_raw:9.0f} policy steps/s")
     print(f"  env / raw: {t_raw / t_env:.2f}  (env overhead {(t_env - t_raw) / t_env * 100:.1f}% of env time)")
+    print(f"  episodes ended per policy step: {n_resets / a.steps:.2f}")
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ def solve_naive(solver: MinkSolver, pos: np.ndarray, quat: np.ndarray, *, tol: f
     q0[:3] = pos[0, solver.pelvis]
     solver.configuration.update(q0)
     stage1 = [k for k, tg in enumerate(solver.cfg.targets) if tg.robot_frame in FEET_AND_PELVIS]
-    limits = [solver.reset_limits]
+    limits: list = [solver.reset_limits]  # mink takes any object with compute_qp_inequalities
     for i in range(pos.shape[0]):
         for task, p_i, q_i in zip(frame_tasks, pos[i], quat[i], strict=True):
             task.set_target(mink.SE3(np.concatenate([q_i, p_i])))

@@ -127,6 +127,17 @@ def cross(a: Array, b: Array) -> Array:
     return out
 
 
+def world_z_in_body(q: Array) -> Array:
+    """The world z axis in the body frame of unit quaternions q (..., 4): the third row of the rotation
+    matrix, (..., 3); without building the matrix."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3,))
+    out[..., 0] = 2 * (x * z - w * y)
+    out[..., 1] = 2 * (y * z + w * x)
+    out[..., 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
 def quat_rotate_inv(q: Array, v: Array) -> Array:
     """Rotate vectors by the inverse of q: express world vectors in the q frame."""
     return quat_rotate(quat_conj(q), v)
@@ -151,6 +162,16 @@ def yaw_of(q: Array) -> Array:
     """Heading angle (rotation about world Z) of the body x axis. (...,4) -> (...,)."""
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def heading_cos_sin(q: Array) -> tuple[Array, Array]:
+    """cos and sin of :func:`yaw_of` (...,) without the angle: the heading frame's rotation."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    fx, fy = 1 - 2 * (y * y + z * z), 2 * (w * z + x * y)  # the body x axis projected on the ground
+    r = np.hypot(fx, fy)
+    up = r < 1e-12  # x axis vertical: yaw_of reads 0
+    r = np.where(up, 1.0, r)
+    return np.where(up, 1.0, fx / r), np.where(up, 0.0, fy / r)
 
 
 def roll_pitch_of(q: Array) -> Array:

@@ -88,7 +88,7 @@ class Discriminator(nn.Module):
         self.norm = RunningNorm(dim)
         self.trunk = mlp([2 * dim + cond_dim, *cfg.hidden], out_act=True)
         self.out = nn.Linear(cfg.hidden[-1], 1)
-        self.opt = torch.optim.Adam(self.parameters(), lr=cfg.lr)
+        self.opt = torch.optim.Adam(self.parameters(), lr=cfg.lr, fused=True)
 
     def _pick(self, s: torch.Tensor) -> torch.Tensor:
         return s if self._all else s[..., list(self.features)]

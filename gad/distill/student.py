@@ -325,6 +325,7 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
     if spec.mocap and dataset is None:
         raise GadError(f"method {cfg.method} needs a motionkit dataset (--dataset ID or folder)")
     torch.manual_seed(cfg.run.seed)
+    torch.set_num_threads(cfg.run.torch_threads)  # the teacher stream's prefill below steps like the collection
     teacher_policy = load_policy(teacher)
     if teacher_policy.kind != "teacher":
         raise GadError(f"{teacher}: a {teacher_policy.kind} checkpoint, not a teacher")

@@ -21,12 +21,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from motionkit.robot.h1 import joint_ids
+from motionkit.robot.h1 import joint_ids, joint_span
 
 Array = NDArray[np.float64]
 
-_LEFT = joint_ids("left_hip_pitch", "left_knee", "left_ankle")
-_RIGHT = joint_ids("right_hip_pitch", "right_knee", "right_ankle")
+_LEFT = joint_span("left_hip_pitch", "left_knee", "left_ankle")
+_RIGHT = joint_span("right_hip_pitch", "right_knee", "right_ankle")
 _HIP_PITCH = joint_ids("left_hip_pitch", "right_hip_pitch")
 
 DOUBLE_SUPPORT = 0.1
@@ -50,22 +50,25 @@ def stance_and_reference(
     """Stance mask (N, 2) (1 = stance, left first) and reference joint positions (N, 19).
 
     ``vx`` (N,) the commanded forward speeds (m/s) that set the stride (``stride_gain`` rad per m/s)."""
-    s = np.sin(2 * np.pi * phase)
-    stance = np.stack([s >= 0, s < 0], -1).astype(float)
+    ang = 2 * np.pi * phase
+    s = np.sin(ang)
     still = (np.abs(s) < DOUBLE_SUPPORT) | standing
-    stance[still] = 1.0
-    swing_l = np.where(still, 0.0, np.minimum(s, 0.0))[:, None]  # <= 0 while the left leg swings
-    swing_r = np.where(still, 0.0, np.maximum(s, 0.0))[:, None]  # >= 0 while the right leg swings
+    stance = np.empty((len(phase), 2))
+    stance[:, 0] = (s >= 0) | still
+    stance[:, 1] = (s < 0) | still
+    swing = np.where(still, 0.0, s)[:, None]  # < 0 while the left leg swings, > 0 while the right one does
     shape = amplitude * np.array([1.0, -2.0, 1.0])
-    ref = np.tile(q_default, (len(phase), 1))
-    ref[:, _LEFT] += swing_l * shape
-    ref[:, _RIGHT] -= swing_r * shape
+    left, right = np.minimum(swing, 0.0) * shape, np.maximum(swing, 0.0) * -shape
     if vx is not None and stride_gain > 0:
         theta = np.clip(stride_gain * np.asarray(vx, dtype=np.float64), -stride_max, stride_max)
-        sweep = np.where(standing, 0.0, theta * np.cos(2 * np.pi * phase))[:, None]  # left hip: front at phase 0
+        sweep = np.where(standing, 0.0, theta * np.cos(ang))[:, None]  # left hip: front at phase 0
         stride = sweep * np.array([-1.0, 0.0, 1.0])  # hip pitch (negative = forward), knee, ankle (keeps the foot level)
-        ref[:, _LEFT] += stride
-        ref[:, _RIGHT] -= stride
+        left += stride
+        right -= stride
+    ref = np.empty((len(phase), len(q_default)))
+    ref[:] = q_default
+    ref[:, _LEFT] += left
+    ref[:, _RIGHT] += right
     return stance, ref
 
 

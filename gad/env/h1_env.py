@@ -168,7 +168,7 @@ class H1Env:
         qpos[:, 2] = (
             self.cfg.init_height
             if self.cfg.init_height is not None
-            else standing_base_height(self.m0, joints, self.tree, self.feet)
+            else standing_base_height(self.m0, joints, self.feet, self.datas[0])
         )
         qpos[:, 3:7] = yaw_quat(self.rng.uniform(-np.pi, np.pi, k))
         qpos[:, 7:] = joints

@@ -15,7 +15,7 @@ from gad.env.model import SensorLayout
 from gad.env.records import Kinematics
 from motionkit.robot.h1 import FootGeometry
 from motionkit.robot.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
-from motionkit.rotations import matrix_from_quat, quat_rotate, quat_rotate_inv, roll_pitch_of, yaw_of, yaw_quat
+from motionkit.rotations import heading_cos_sin, matrix_from_quat, roll_pitch_of, world_z_in_body
 
 Array = NDArray[np.float64]
 
@@ -34,10 +34,10 @@ def state_kinematics(
     n = qpos.shape[0]
     quat = qpos[:, 3:7]
     lin_w, ang_b = qvel[:, 0:3], qvel[:, 3:6]
-    hq = yaw_quat(yaw_of(quat))
+    rot = matrix_from_quat(quat)  # (N, 3, 3) base to world, built once for the three rotations below
     if fk is None:
-        foot_rot = matrix_from_quat(sens[:, layout.foot_quat_w].reshape(n, 2, 4))
-        feet_z = feet.heights_of_feet(sens[:, layout.foot_pos_w].reshape(n, 2, 3), foot_rot)
+        foot_up_b = world_z_in_body(sens[:, layout.foot_quat_w].reshape(n, 2, 4))
+        feet_z = feet.heights_from_up(sens[:, layout.foot_pos_w].reshape(n, 2, 3)[..., 2], foot_up_b)
         sole, sole_vel = sens[:, layout.sole_pos_w].reshape(n, 2, 3), sens[:, layout.sole_vel_w].reshape(n, 2, 3)
     else:
         tree, soles = fk
@@ -45,19 +45,22 @@ def state_kinematics(
         feet_z = feet.sole_heights(poses.pos_w, poses.rot_w)
         sole = site_positions(tree, poses, soles)
         sole_vel = site_velocities(tree, poses, body_velocities(tree, poses, qvel), soles)
-    rel_h = quat_rotate_inv(np.repeat(hq[:, None], 2, 1), sole - qpos[:, None, :3])
+    cos_h, sin_h = heading_cos_sin(quat)
+    rel_w = sole - qpos[:, None, :3]
     return Kinematics(
         quat_w=quat,
         lin_vel_w=lin_w,
-        lin_vel_b=quat_rotate_inv(quat, lin_w),
-        lin_vel_h=quat_rotate_inv(hq, lin_w),
+        lin_vel_b=np.einsum("nji,nj->ni", rot, lin_w),  # R^T v
+        lin_vel_h=np.stack(
+            [cos_h * lin_w[:, 0] + sin_h * lin_w[:, 1], cos_h * lin_w[:, 1] - sin_h * lin_w[:, 0], lin_w[:, 2]], -1
+        ),
         ang_vel_b=ang_b,
-        ang_vel_w=quat_rotate(quat, ang_b),
-        gravity_b=quat_rotate_inv(quat, np.broadcast_to([0.0, 0.0, -1.0], (n, 3))),
+        ang_vel_w=np.einsum("nij,nj->ni", rot, ang_b),  # R w
+        gravity_b=-rot[:, 2, :],  # R^T (0, 0, -1)
         roll_pitch=roll_pitch_of(quat),
         feet_z=feet_z,
         sole_vel_w=sole_vel,
-        feet_y_h=rel_h[:, :, 1],
+        feet_y_h=cos_h[:, None] * rel_w[:, :, 1] - sin_h[:, None] * rel_w[:, :, 0],
         contact_force=sens[:, layout.touch],
         tau=sens[:, layout.torque],
     )

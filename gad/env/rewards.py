@@ -17,13 +17,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gad.env.config import RewardConfig
-from motionkit.robot.h1 import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids
+from motionkit.robot.h1 import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids, joint_span
 
 Array = NDArray[np.float64]
 
-LEG = list(joint_ids(*LEG_JOINTS))
-HIP_YAW_ROLL_L = list(joint_ids(*HIP_YAW_ROLL_JOINTS[:2]))
-HIP_YAW_ROLL_R = list(joint_ids(*HIP_YAW_ROLL_JOINTS[2:]))
+LEG = joint_span(*LEG_JOINTS)
+HIP_YAW_ROLL_L = joint_span(*HIP_YAW_ROLL_JOINTS[:2])
+HIP_YAW_ROLL_R = joint_span(*HIP_YAW_ROLL_JOINTS[2:])
 ANKLES = list(joint_ids(*ANKLE_JOINTS))
 UPPER_CONSTRAINED = list(
     joint_ids("left_shoulder_roll", "left_shoulder_yaw", "right_shoulder_roll", "right_shoulder_yaw", "torso")

@@ -125,8 +125,8 @@ class PPO:
         self._fixed_last = False  # the previous update ran at a fixed rate (a warm start)
         self.actor_params = [p for n, p in ac.named_parameters() if not n.startswith("critic.")]
         self.critic_params = [p for n, p in ac.named_parameters() if n.startswith("critic.")]
-        self.opt = torch.optim.Adam(self.actor_params, lr=cfg.lr)
-        self.critic_opt = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
+        self.opt = torch.optim.Adam(self.actor_params, lr=cfg.lr, fused=True)  # one kernel per step, not one per tensor
+        self.critic_opt = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr, fused=True)
 
     def state_dict(self) -> dict:
         return {

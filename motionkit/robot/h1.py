@@ -112,6 +112,15 @@ def joint_ids(*names: str) -> tuple[int, ...]:
     return tuple(out)
 
 
+def joint_span(*names: str) -> slice:
+    """The named joints as a slice of every (..., 19) joint array; they must be adjacent and in order.
+    A slice is a view, where the index tuple of :func:`joint_ids` copies."""
+    ids = joint_ids(*names)
+    if list(ids) != list(range(ids[0], ids[0] + len(ids))):
+        raise KeyError(f"joints {list(names)} are not adjacent in the H1 order {list(H1_JOINTS)}")
+    return slice(ids[0], ids[0] + len(ids))
+
+
 def joint_kind(name: str) -> str:
     """Joint name without its side: ``left_hip_pitch`` -> ``hip_pitch``."""
     return name.removeprefix("left_").removeprefix("right_")
@@ -349,26 +358,44 @@ class FootGeometry:
 
     def heights_of_feet(self, foot_pos_w: NDArray[np.float64], foot_rot_w: NDArray[np.float64]) -> NDArray[np.float64]:
         """(..., 2) lowest collision point of each foot from the two foot poses (..., 2, 3) / (..., 2, 3, 3)."""
-        z = foot_pos_w[..., 2:3] + np.einsum("...fj,fpj->...fp", foot_rot_w[..., 2, :], self.points_b)
-        return np.min(z - self.radius, axis=-1)
+        return self.heights_from_up(foot_pos_w[..., 2], foot_rot_w[..., 2, :])
+
+    def heights_from_up(self, foot_z_w: NDArray[np.float64], up_b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(..., 2) lowest collision point of each foot from its origin heights (..., 2) and the world z axis
+        in each foot's frame (..., 2, 3) (:func:`motionkit.rotations.world_z_in_body`)."""
+        low = [np.min(up_b[..., f, :] @ self.points_b[f].T - self.radius[f], axis=-1) for f in range(2)]
+        return foot_z_w + np.stack(low, -1)
 
 
 def standing_base_height(
-    model: mujoco.MjModel, joint_pos: NDArray[np.float64], tree: KinematicTree | None = None, feet: FootGeometry | None = None
+    model: mujoco.MjModel,
+    joint_pos: NDArray[np.float64],
+    feet: FootGeometry | None = None,
+    data: mujoco.MjData | None = None,
 ) -> NDArray[np.float64]:
     """Pelvis height at which the lowest foot point of ``joint_pos`` (..., 19) touches z = 0 (upright base).
 
     The simulator's reset height and the nominal pelvis-to-sole height of the base-height reward.
-    ``tree`` and ``feet`` (built from ``model`` when None) let a caller that resets often reuse them.
+    ``feet`` and ``data`` (built from ``model`` when None; ``data`` is overwritten) let a caller that resets
+    often reuse them. MuJoCo's kinematics per pose: a few microseconds each, where a batched FK costs
+    half a millisecond of fixed overhead for the few envs a step resets.
     """
+    import mujoco
 
     joint_pos = np.asarray(joint_pos, dtype=np.float64)
-    q = np.zeros((*joint_pos.shape[:-1], model.nq))
-    q[..., 3] = 1.0
-    q[..., 7 : 7 + NUM_JOINTS] = joint_pos
+    flat = joint_pos.reshape(-1, NUM_JOINTS)
     feet = feet or FootGeometry.from_model(model)
-    poses = forward_kinematics(tree or KinematicTree.from_model(model), q, list(feet.bodies))
-    return -np.min(feet.sole_heights(poses.pos_w, poses.rot_w), axis=-1)
+    d = data if data is not None else mujoco.MjData(model)
+    bodies = list(feet.bodies)
+    pos, rot = np.empty((len(flat), 2, 3)), np.empty((len(flat), 2, 9))
+    for i, q in enumerate(flat):
+        d.qpos[:] = 0.0
+        d.qpos[3] = 1.0
+        d.qpos[7 : 7 + NUM_JOINTS] = q
+        mujoco.mj_kinematics(model, d)
+        pos[i], rot[i] = d.xpos[bodies], d.xmat[bodies]
+    low = feet.heights_of_feet(pos, rot.reshape(-1, 2, 3, 3)).min(-1)
+    return -low.reshape(joint_pos.shape[:-1])
 
 
 # ----------------------------------------------------------------------------- URDF

@@ -7,7 +7,19 @@ import numpy as np
 import pytest
 
 from motionkit.errors import RobotModelError
-from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1_JOINTS, H1_SITES, FootGeometry, load_h1, resolve_h1_mjcf
+from motionkit.robot.h1 import (
+    FOOT_SOLE_DEPTH,
+    H1_JOINTS,
+    H1_SITES,
+    FootGeometry,
+    h1_tree,
+    joint_ids,
+    joint_span,
+    load_h1,
+    resolve_h1_mjcf,
+    standing_base_height,
+)
+from motionkit.robot.kinematics import forward_kinematics
 from motionkit.robot.urdf import cached_urdf_path
 from motionkit.rotations import matrix_from_quat, quat_from_axis_angle
 
@@ -70,3 +82,24 @@ def test_lowest_foot_point_below_its_body_for_any_orientation():
     assert z[0] == pytest.approx(0.2 + feet.lowest_offsets(0, flat)[0]) and z[1] == pytest.approx(
         0.3 + feet.lowest_offsets(1, pitched)[0]
     )
+
+
+def test_standing_base_height_puts_the_lowest_foot_point_on_the_ground():
+    """At the returned pelvis height, FK of the pose (motionkit's own, not MuJoCo's) has its lowest foot
+    point at z = 0, for a batch of bent-leg poses of any leading shape."""
+    h1 = load_h1()
+    feet, tree = FootGeometry.from_model(h1.model), h1_tree()
+    joints = np.random.default_rng(0).uniform(-0.3, 0.3, (2, 3, len(H1_JOINTS)))
+    height = standing_base_height(h1.model, joints)
+    assert height.shape == (2, 3) and (height > 0.5).all()
+    q = np.zeros((2, 3, h1.model.nq))
+    q[..., 2], q[..., 3], q[..., 7:] = height, 1.0, joints
+    poses = forward_kinematics(tree, q.reshape(6, -1), list(feet.bodies))
+    np.testing.assert_allclose(feet.sole_heights(poses.pos_w, poses.rot_w).min(-1), 0.0, atol=1e-9)
+
+
+def test_joint_span_is_the_slice_of_adjacent_joints_only():
+    span = joint_span("left_hip_pitch", "left_knee", "left_ankle")
+    assert list(range(len(H1_JOINTS)))[span] == list(joint_ids("left_hip_pitch", "left_knee", "left_ankle"))
+    with pytest.raises(KeyError, match="not adjacent"):
+        joint_span("left_ankle", "right_hip_yaw", "left_knee")
