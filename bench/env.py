@@ -1,19 +1,47 @@
 """Env throughput with a random policy vs the raw backend step of the same models, same run.
 
-python bench/env.py [--envs 256] [--steps 400] [--threads 2] [--backend cpu|mjx] [--fk] [--teacher CKPT]
+python bench/env.py [--envs 256] [--steps 400] [--threads 2] [--backend cpu|mjx] [--fk] [--teacher CKPT] [--parts]
 
 ``--fk`` takes the foot kinematics from FK of the state (the path a backend without foot sensors uses)
 instead of the rollout's sensors. ``--teacher`` acts with a trained teacher's mean action instead of a
 random policy (the training case: episodes end rarely, so resets cost little); its inference is not timed,
-and the raw loop replays the same actions.
+and the raw loop replays the same actions. ``--parts`` also prints the time per step of each part of the
+env's step (inclusive: a part's time contains the parts it calls, e.g. the resets their sensor pass).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import time
+from collections.abc import Callable
 
 import numpy as np
+
+PARTS = ("_simulate", "_kinematics", "_gait", "_step_data", "_observe", "_refresh", "amp_features", "_reset_ids", "_sensors_at")
+"""H1Env methods timed by ``--parts`` (with the backend's rollout and the reward terms)."""
+
+
+def _timed(totals: dict[str, float], name: str, f: Callable) -> Callable:
+    @functools.wraps(f)
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return f(*args, **kwargs)
+        finally:
+            totals[name] = totals.get(name, 0.0) + time.perf_counter() - t0
+
+    return wrapper
+
+
+def time_parts(env, totals: dict[str, float]) -> None:
+    """Wrap ``env``'s step parts so that each call adds its wall time to ``totals`` (seconds by name)."""
+    import gad.env.h1_env as h1_env
+
+    for name in PARTS:
+        setattr(env, name, _timed(totals, name, getattr(env, name)))
+    env.backend.rollout = _timed(totals, "rollout (physics)", env.backend.rollout)
+    h1_env.compute_rewards = _timed(totals, "compute_rewards", h1_env.compute_rewards)
 
 
 def main() -> None:
@@ -24,6 +52,7 @@ def main() -> None:
     p.add_argument("--backend", default="cpu", choices=("cpu", "mjx"))
     p.add_argument("--fk", action="store_true", help="foot kinematics by FK of the state, not the sensors")
     p.add_argument("--teacher", default=None, help="act with this teacher checkpoint instead of a random policy")
+    p.add_argument("--parts", action="store_true", help="also time each part of the env's step")
     a = p.parse_args()
     import torch
 
@@ -49,6 +78,10 @@ def main() -> None:
     for k in range(10):  # warm up (MJX: compile)
         obs = env.step(act(k)).obs
     t_setup = time.perf_counter() - t0
+    raw_rollout = env.backend.rollout  # unwrapped: the raw loop's rollouts are not a part of the env's step
+    parts: dict[str, float] = {}
+    if a.parts:
+        time_parts(env, parts)
     # the env and the raw loop (the same backend object and controls; no observations, rewards or resets)
     # alternate in rounds of 20 steps, so that both see the same machine load
     start = env.state.copy()
@@ -70,7 +103,7 @@ def main() -> None:
         t0 = time.perf_counter()
         for k in ks:
             ctrl[:, :, :19] = (env.q_default + 0.25 * acts[k])[:, None, :]
-            state, _ = env.backend.rollout(state, ctrl)
+            state, _ = raw_rollout(state, ctrl)
         t_raw += time.perf_counter() - t0
     n = a.envs * a.steps
     print(
@@ -83,6 +116,10 @@ def main() -> None:
     print(f"  raw backend step                    : {n / t_raw:9.0f} policy steps/s")
     print(f"  env / raw: {t_raw / t_env:.2f}  (env overhead {(t_env - t_raw) / t_env * 100:.1f}% of env time)")
     print(f"  episodes ended per policy step: {n_resets / a.steps:.2f}")
+    if a.parts:
+        print(f"  per step, ms (inclusive), env step {t_env / a.steps * 1e3:.3f}:")
+        for name, total in sorted(parts.items(), key=lambda kv: -kv[1]):
+            print(f"    {name:20s} {total / a.steps * 1e3:7.3f}")
 
 
 if __name__ == "__main__":

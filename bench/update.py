@@ -5,9 +5,9 @@ policy steps per second it allows, one thread.
 
 The update is 5 epochs of 4 minibatches over envs x steps samples (``PPOConfig``), forward and backward
 through the actor and the critic. Its floating-point work is fixed by the networks and the batch, so the
-printed GFLOP/s says how close to the core's arithmetic rate it runs, and samples / update time is the
-highest policy steps/s a training run can reach when the update does not overlap the collection. The
-same update with ReLU in place of ELU (not the recipe) shows what the activation's exponential costs.
+printed GFLOP/s is the rate of its matrix products, and samples / update time is the highest policy
+steps/s a training run can reach when the update does not overlap the collection. The same update with
+ReLU in place of ELU (not the recipe) shows what the activation's exponential costs.
 """
 
 from __future__ import annotations
@@ -22,8 +22,11 @@ from gad.policy import teacher_network
 from gad.rl.ppo import PPO, PPOConfig, Storage
 
 
-def _macs_per_sample(net: nn.Module) -> int:
-    return sum(m.in_features * m.out_features for m in net.modules() if isinstance(m, nn.Linear))
+def _flop_per_sample(net: nn.Module) -> int:
+    """Forward and backward of the linear layers: 2 FLOP per multiply-add forward, as many for the weight
+    gradient, and as many again for the input gradient except at the first layer (its input is data)."""
+    macs = [m.in_features * m.out_features for m in net.modules() if isinstance(m, nn.Linear)]
+    return 6 * sum(macs) - 2 * macs[0]
 
 
 def _time_update(ac, t: int, n: int, repeats: int) -> float:
@@ -60,11 +63,11 @@ def main() -> None:
     cfg = PPOConfig()
     samples = a.envs * a.steps
     ac = teacher_network(init_std=0.5)
-    macs = _macs_per_sample(ac.actor) + _macs_per_sample(ac.critic)
-    gflop = 3 * 2 * macs * samples * cfg.epochs / 1e9  # forward 2 FLOP per MAC, backward twice the forward
+    gflop = (_flop_per_sample(ac.actor) + _flop_per_sample(ac.critic)) * samples * cfg.epochs / 1e9
     print(f"teacher networks, {samples} samples x {cfg.epochs} epochs of {cfg.minibatches} minibatches, {a.threads} thread(s)")
     print(f"{'variant':>14s} {'s / update':>10s} {'GFLOP':>7s} {'GFLOP/s':>8s} {'samples/s':>10s}")
     for name, act in (("ELU (recipe)", nn.ELU), ("ReLU", nn.ReLU)):
+        torch.manual_seed(0)
         net = teacher_network(init_std=0.5)
         for seq in (net.actor, net.critic):
             for child, m in list(seq.named_children()):

@@ -62,7 +62,7 @@ def student_config(log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[s
     the teacher discriminator's weight is small (0.1) and the dataset's large (2.0), and 30 % of its episodes
     start from clip frames. The recipe's style posture covers the arms and the ``stiff`` joints; the warm start
     holds those at the clips' mean (with the shoulder yaws) instead of copying the teacher's, and the teacher
-    discriminator does not see them."""
+    discriminator does not see them. No posture anchor: the committed limp student was trained without it."""
     base = StudentConfig()
     return replace(
         base,
@@ -77,6 +77,7 @@ def student_config(log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[s
         w_teacher=0.1,
         w_dataset=2.0,
         reference_init=0.3,
+        posture_anchor=0.0,
     )
 
 

@@ -35,7 +35,7 @@ from gad.errors import GadError
 from gad.policy import actor_input, load_policy, student_network
 from gad.rl.method import Method
 from gad.rl.networks import ActorCritic
-from gad.rl.ppo import PPOConfig
+from gad.rl.ppo import PPOConfig, load_optimizer_state
 from gad.rl.runner import OnPolicyRunner
 from motionkit.data.dataset import load_dataset
 from motionkit.data.features import AMP_DIM, layout_slices
@@ -89,8 +89,8 @@ class StudentMethod(Method):
         self.hold_joints = joint_indices(held) if not SPECS[cfg.method].imitation else np.zeros(0, np.int64)
         bc[self.hold_joints] = 1.0  # held joints keep their (zero) target through the fade
         self.bc_mask_after = torch.as_tensor(bc, device=cfg.run.device)
-        if cfg.posture_anchor > 0 and (len(self.posture_joints) == 0 or styles is None or len(styles.names) > NUM_JOINTS):
-            raise GadError(f"posture_anchor needs a style posture and at most {NUM_JOINTS} styles from a dataset")
+        if cfg.posture_anchor > 0 and len(self.posture_joints) > 0 and styles is not None and len(styles.names) > NUM_JOINTS:
+            raise GadError(f"posture_anchor carries the style in the {NUM_JOINTS} aux columns: at most {NUM_JOINTS} styles")
         self.gen = torch.Generator().manual_seed(cfg.run.seed)
         self.it = 0
         dev = torch.device(cfg.run.device)
@@ -232,7 +232,7 @@ class StudentMethod(Method):
         for sl in self.slots:
             if sl.name in sd:
                 sl.disc.load_state_dict(sd[sl.name]["model"])
-                sl.disc.opt.load_state_dict(sd[sl.name]["opt"])
+                load_optimizer_state(sl.disc.opt, sd[sl.name]["opt"])
 
 
 def posture_anchor_loss(actions: torch.Tensor, style_one_hot: torch.Tensor) -> torch.Tensor:

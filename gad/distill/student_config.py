@@ -49,8 +49,9 @@ class StudentConfig:
     hold_joints: tuple[str, ...] = ("left_shoulder_yaw", "right_shoulder_yaw")
     """``style_posture`` joints that the warm start and its fade teach to hold the style's mean pose (imitation
     target 0) instead of copying the teacher, whose shoulder yaw chatters; RL methods only (not DAgger's)."""
-    posture_anchor: float = 0.0
-    """Weight of the loss holding each style's mean ``style_posture`` action at 0 after imitation (0 = off)."""
+    posture_anchor: float = 1.0
+    """Weight of the loss holding each style's mean ``style_posture`` action at 0 after imitation (0 = off;
+    inactive without a style posture and a dataset's styles)."""
     handover_std_posture: float = 0.3
     """Action std of the ``style_posture`` joints at the handover (the others take ``handover_std``)."""
     rl_lr: float = 1e-4
@@ -92,7 +93,7 @@ class StudentConfig:
 
     def paper(self) -> StudentConfig:
         """This config in the paper's exact form: no warm start, w_teacher 1, w_dataset 0.5, the H1 default pose,
-        least-squares discriminators that see every feature, no reference starts, PPO's adaptive rate."""
+        least-squares discriminators that see every feature, no reference starts, PPO's adaptive rate, no anchor."""
         return replace(
             self,
             warmstart_iters=0,
@@ -105,4 +106,5 @@ class StudentConfig:
             dataset_disc=DiscConfig(),
             reference_init=0.0,
             rl_lr=0.0,
+            posture_anchor=0.0,
         )

@@ -115,6 +115,13 @@ class Storage:
         self.t += 1
 
 
+def load_optimizer_state(opt: torch.optim.Optimizer, state: dict) -> None:
+    """Load a saved optimiser state into ``opt`` keeping ``opt``'s own ``fused`` setting: a state saved by an
+    unfused optimiser would otherwise switch it back to one kernel per parameter tensor."""
+    groups = [{**saved, "fused": own.get("fused")} for saved, own in zip(state["param_groups"], opt.param_groups, strict=True)]
+    opt.load_state_dict({**state, "param_groups": groups})
+
+
 class PPO:
     """The learner: owns two optimisers (actor with the log-std, critic) and updates an :class:`ActorCritic`."""
 
@@ -137,8 +144,8 @@ class PPO:
         }
 
     def load_state_dict(self, d: dict) -> None:
-        self.opt.load_state_dict(d["actor"])
-        self.critic_opt.load_state_dict(d["critic"])
+        load_optimizer_state(self.opt, d["actor"])
+        load_optimizer_state(self.critic_opt, d["critic"])
         self._fixed_last = bool(d.get("fixed_last", False))
         self._set_lr(float(d["lr"]))
 

@@ -275,3 +275,14 @@ def test_the_posture_anchor_runs_after_the_fade_on_the_posture_joints(tiny_asset
     assert float(loss(SimpleNamespace(mean=mean), aux)) == pytest.approx(0.25)
     m.it = 0  # inside the warm start the imitation loss is the extra loss, not the anchor
     assert not m._anchoring()
+
+
+def test_the_posture_anchor_is_inactive_without_a_style_posture(tiny_assets, tmp_path):
+    """The anchor is on by default; a student without a style posture (the paper's form) trains without it."""
+    from gad.distill.student import train_student
+
+    teacher, ds = tiny_assets
+    cfg = _tiny_gad(tmp_path, 3, warmstart_iters=1, warmstart_fade=1, style_posture=(), hold_joints=())
+    assert cfg.posture_anchor > 0
+    m = train_student(cfg, teacher=str(teacher), dataset=str(ds)).method
+    assert not m._anchoring() and m.aux_target(m.env.obs) is None

@@ -7,7 +7,7 @@ import math
 import torch
 
 from gad.rl.networks import RunningNorm, mlp_actor_critic
-from gad.rl.ppo import compute_gae, ppo_losses
+from gad.rl.ppo import PPO, compute_gae, ppo_losses
 
 
 def test_gae_by_hand():
@@ -59,3 +59,26 @@ def test_checkpoint_round_trip_restores_normalisation(tmp_path):
     x = torch.randn(4, 5)
     assert torch.allclose(ac.act_mean(x), ac2.act_mean(x))
     assert torch.equal(ac.actor_norm.mean, ac2.actor_norm.mean) and torch.equal(ac.critic_norm.var, ac2.critic_norm.var)
+
+
+def test_optimiser_state_of_an_unfused_optimiser_loads_fused():
+    """A state saved without fused Adam (older checkpoints) loads into the fused optimisers with its moments
+    and step counts, and they stay fused."""
+    old = PPO(mlp_actor_critic(4, 4, 2))
+    old.opt = torch.optim.Adam(old.actor_params, lr=1e-3)
+    old.critic_opt = torch.optim.Adam(old.critic_params, lr=1e-3)
+    for p in old.actor_params + old.critic_params:
+        p.grad = torch.ones_like(p)
+    old.opt.step()
+    old.critic_opt.step()
+    new = PPO(mlp_actor_critic(4, 4, 2))
+    new.load_state_dict(old.state_dict())
+    for opt in (new.opt, new.critic_opt):
+        assert opt.param_groups[0]["fused"] is True
+        first = opt.param_groups[0]["params"][0]
+        assert float(opt.state[first]["step"]) == 1.0
+        assert torch.allclose(opt.state[first]["exp_avg"], torch.full_like(first, 0.1))
+    for p in new.actor_params:
+        p.grad = torch.ones_like(p)
+    new.opt.step()  # the fused kernel on the loaded moments
+    assert float(new.opt.state[new.actor_params[0]]["step"]) == 2.0
