@@ -375,10 +375,9 @@ def standing_base_height(
 ) -> NDArray[np.float64]:
     """Pelvis height at which the lowest foot point of ``joint_pos`` (..., 19) touches z = 0 (upright base).
 
-    The simulator's reset height and the nominal pelvis-to-sole height of the base-height reward.
-    ``feet`` and ``data`` (built from ``model`` when None; ``data`` is overwritten) let a caller that resets
-    often reuse them. MuJoCo's kinematics per pose: a few microseconds each, where a batched FK costs
-    half a millisecond of fixed overhead for the few envs a step resets.
+    The simulator's reset height and the nominal pelvis-to-sole height of the base-height reward. ``feet`` and
+    ``data`` (built when None; ``data`` is overwritten) let a caller that resets often reuse them. MuJoCo's
+    kinematics per pose, a few microseconds each: a batched FK costs 0.5 ms for the few poses a step resets.
     """
     import mujoco
 
