@@ -72,9 +72,7 @@ def matrix_from_quat(q: Array) -> Array:
     out[..., 1, 0] = 2 * (x * y + w * z)
     out[..., 1, 1] = 1 - 2 * (x * x + z * z)
     out[..., 1, 2] = 2 * (y * z - w * x)
-    out[..., 2, 0] = 2 * (x * z - w * y)
-    out[..., 2, 1] = 2 * (y * z + w * x)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    out[..., 2, :] = world_z_in_body(q)
     return out
 
 
@@ -158,16 +156,21 @@ def quat_to_rotvec(q: Array) -> Array:
     return q[..., 1:] * scale[..., None]
 
 
+def _body_x_on_ground(q: Array) -> tuple[Array, Array]:
+    """World x and y of the body x axis (the first column of the rotation matrix)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return 1 - 2 * (y * y + z * z), 2 * (w * z + x * y)
+
+
 def yaw_of(q: Array) -> Array:
     """Heading angle (rotation about world Z) of the body x axis. (...,4) -> (...,)."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    fx, fy = _body_x_on_ground(q)
+    return np.arctan2(fy, fx)
 
 
 def heading_cos_sin(q: Array) -> tuple[Array, Array]:
     """cos and sin of :func:`yaw_of` (...,) without the angle: the heading frame's rotation."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    fx, fy = 1 - 2 * (y * y + z * z), 2 * (w * z + x * y)  # the body x axis projected on the ground
+    fx, fy = _body_x_on_ground(q)
     r = np.hypot(fx, fy)
     up = r < 1e-12  # x axis vertical: yaw_of reads 0
     r = np.where(up, 1.0, r)
