@@ -5,7 +5,8 @@
     python bench/fidelity.py --commit HEAD --set contact.hold_frames=4   # a config change against the default
     python bench/fidelity.py --takes bandai/dataset-2_walk_normal_001,cmu/02_01   # other sources (DIR/NAME)
 
-One process, one core. Per take: frames/s end to end (BVH -> H1 motion) and the evaluator's metrics
+One process, one core. Per take: frames/s end to end (BVH -> H1 motion), by wall time and by the process's CPU
+time (steadier than wall time when other work shares the machine), and the evaluator's metrics
 (``motionkit evaluate``): foot slide in geometry contact, skimming, swing clearance against the scaled
 human's, keypoint errors (all, arms), trunk pitch error, limit violations, penetration, jerk. With
 ``--commit`` the retarget of that commit (a temporary git worktree) runs in a subprocess on the same takes
@@ -67,34 +68,37 @@ except ImportError:  # the flat layout of earlier commits
 h1 = load_h1()
 head = load_bvh({src!r})
 retarget(head.slice(0, WARMUP_FRAMES), None, h1)  # imports, model, caches; that commit's preset for the take
-t = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 m = retarget(load_bvh({src!r}), None, h1)
-dt = time.perf_counter() - t
+dt, dc = time.perf_counter() - t, time.process_time() - c
 write_motion(m, {out!r})
-print(dt)
+print(dt, dc)
 """
 
 
-def _ours(src: Path, out: Path, overrides: list[str]) -> float:
+def _ours(src: Path, out: Path, overrides: list[str]) -> tuple[float, float]:
+    """Retarget ``src`` to ``out`` with this checkout; (wall, CPU) seconds."""
     h1 = load_h1()
     head = load_bvh(src)
     cfg = apply_overrides(preset_for(head.mapping.name if head.mapping else None, head.fps), overrides)
     retarget(head.slice(0, WARMUP_FRAMES), cfg, h1)  # imports, model, caches
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     m = retarget(load_bvh(src), cfg, h1)
-    dt = time.perf_counter() - t
+    dt, dc = time.perf_counter() - t, time.process_time() - c
     write_motion(m, out)
-    return dt
+    return dt, dc
 
 
-def _at_commit(tree: Path, src: Path, out: Path) -> float:
+def _at_commit(tree: Path, src: Path, out: Path) -> tuple[float, float]:
+    """Retarget ``src`` to ``out`` with the commit checked out at ``tree``, in a subprocess; (wall, CPU) seconds."""
     code = _RETARGET_AT.format(warmup=WARMUP_FRAMES, tree=str(tree), src=str(src), out=str(out))
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tree)
-    return float(r.stdout.strip().splitlines()[-1])
+    wall, cpu = r.stdout.strip().splitlines()[-1].split()
+    return float(wall), float(cpu)
 
 
-def _row(name: str, q: dict, fps: float | None) -> str:
-    speed = f"{fps:9.0f}" if fps else f"{'':9s}"
+def _row(name: str, q: dict, fps: tuple[float, float] | None) -> str:
+    speed = f"{fps[0]:9.0f} {fps[1]:9.0f}" if fps else f"{'':9s} {'':9s}"
     return f"  {name:10s} {speed} " + " ".join(f"{q.get(k, float('nan')):>11.4f}" for k, _ in METRICS)
 
 
@@ -115,21 +119,24 @@ def main() -> None:
                 ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), a.commit], check=True, capture_output=True
             )
         try:
-            print(f"  {'':10s} {'frames/s':>9s} " + " ".join(f"{label:>11s}" for _, label in METRICS))
+            print(f"  {'':10s} {'frames/s':>9s} {'CPU fr/s':>9s} " + " ".join(f"{label:>11s}" for _, label in METRICS))
             for take in a.takes.split(","):
                 src = data / (take if "/" in take else f"lafan1/{take}")
                 src = src.with_suffix(".bvh")
                 print(take)
-                rows: dict[str, tuple[dict[str, float], float | None]] = {}
+                rows: dict[str, tuple[dict[str, float], tuple[float, float] | None]] = {}
                 out = Path(d) / f"{take}.npz"
                 dt = _ours(src, out, a.set)
                 ours = read_motion(out)
-                rows["ours"] = (evaluate(ours, load_bvh(src)), ours.num_frames / dt)
+                rows["ours"] = (evaluate(ours, load_bvh(src)), (ours.num_frames / dt[0], ours.num_frames / dt[1]))
                 if tree is not None:
                     old = Path(d) / f"{take}_old.npz"
                     dt_old = _at_commit(tree, src, old)
                     m_old = read_motion(old)
-                    rows[a.commit[:10]] = (evaluate(m_old, load_bvh(src)), m_old.num_frames / dt_old)
+                    rows[a.commit[:10]] = (
+                        evaluate(m_old, load_bvh(src)),
+                        (m_old.num_frames / dt_old[0], m_old.num_frames / dt_old[1]),
+                    )
                 csv = data / "unitree_h1_csv" / f"{Path(take).name}.csv"
                 if csv.is_file():
                     start = ours.meta["source_start_frame"]
@@ -137,7 +144,10 @@ def main() -> None:
                     rows["unitree"] = (evaluate(theirs, load_bvh(src), source_start=start), None)
                 for name, (q, fps) in rows.items():
                     print(_row(name, q, fps))
-                results[take] = {name: {"metrics": q, "frames_per_s": fps} for name, (q, fps) in rows.items()}
+                results[take] = {
+                    name: {"metrics": q, "frames_per_s": fps[0] if fps else None, "cpu_frames_per_s": fps[1] if fps else None}
+                    for name, (q, fps) in rows.items()
+                }
         finally:
             if tree is not None:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], capture_output=True)

@@ -25,7 +25,8 @@ from gad.views.showcase import rollout_motion
 from motionkit.data.dataset import build_dataset, input_entry, load_dataset
 from motionkit.data.formats import write_motion
 from motionkit.data.segment import SegmentConfig
-from motionkit.retarget import RetargetConfig, preset_for, retarget
+from motionkit.retarget import RetargetConfig, retarget
+from motionkit.retarget.config import PRESETS, at_fps
 from motionkit.source.ingest import load_bvh
 from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 from motionkit.views.plots import labelled_filmstrips
@@ -41,9 +42,14 @@ def limp_retarget_config() -> RetargetConfig:
     """The limp clips' retarget: the LaFAN1 preset with a 2.5 cm swing floor and no swing ceiling. The stiff leg
     swings its foot just above the floor with the knee straight; a higher floor can only be cleared by bending
     that knee, and a ceiling at the human foot's lowest point takes knee flexion from the healthy leg, so either
-    takes out the knee asymmetry the clips are made to carry (``python bench/swing_floor.py``; docs/results.md)."""
-    base = preset_for("lafan1", GaitConfig().fps)
-    return replace(base, contact=replace(base.contact, swing_clearance=0.025, swing_ceiling=0.0))
+    takes out the knee asymmetry the clips are made to carry (``python bench/swing_floor.py``; docs/results.md).
+    The swing floor's 3-frame ramp and one IK iteration per frame are pinned: the committed limp student was
+    trained on clips retargeted so."""
+    lafan = PRESETS["lafan1"]
+    pinned = replace(
+        lafan, iteration_step=0.0, contact=replace(lafan.contact, swing_clearance=0.025, swing_ceiling=0.0, swing_ramp_frames=3)
+    )
+    return at_fps(pinned, GaitConfig().fps)
 
 
 def make_dataset(out: Path, seconds: float = 8.0) -> Path:

@@ -107,7 +107,7 @@ class ContactConfig:
     """Lock stance feet (flat, on the ground, fixed horizontally)."""
     swing_clearance: float = 0.035
     """Height (m) of the lowest foot point above the floor that a swing foot keeps (0 = the floor only; with ``lock``)."""
-    swing_ramp_frames: int = 3
+    swing_ramp_frames: int = 1
     """Frames after (and before) a stance over which that clearance rises from 0 (:func:`~motionkit.retarget.contacts.swing_floor`)."""
     swing_ceiling: float = 2.0
     """Most a swing foot's lowest point rises, in multiples of the scaled human foot's lowest point (0 = no ceiling; with ``lock``)."""
@@ -130,7 +130,12 @@ class RetargetConfig:
     backend: str = "mink"
     """IK backend: ``mink`` (default) or ``placo``."""
     iterations: int = 1
-    """IK iterations per frame (warm-started from the previous frame; one suffices at 30 fps)."""
+    """IK iterations per frame (warm-started from the previous frame; one suffices at walking speed, 30 fps)."""
+    iteration_step: float = 0.15
+    """Target travel per IK iteration (m): a frame whose farthest target moves more since the previous frame gets
+    one more iteration per this much travel, up to ``max_iterations`` (0: always ``iterations``)."""
+    max_iterations: int = 3
+    """Most IK iterations on one frame (the fast swings of a run)."""
     first_frame_iterations: int = 30
     """IK iterations on the first frame (from the default pose)."""
     posture_weight: float = 0.02

@@ -112,16 +112,20 @@ class MinkSolver:
         finally:
             self.limits = saved
 
-    def solve(self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None) -> Array:
-        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame."""
+    def solve(
+        self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None, iterations: NDArray[np.int64] | None = None
+    ) -> Array:
+        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame;
+        ``iterations`` (T,) per frame (default ``cfg.iterations`` on every frame)."""
         t = pos.shape[0]
+        n_it = iterations if iterations is not None else np.full(t, self.cfg.iterations)
         out = np.zeros((t, self.h1.nq))
         self.reset(pos[0], quat[0])
         out[0] = self.configuration.q
         dt = 1.0 / fps
         for i in range(1, t):
             self.frames.set_targets(quat[i], pos[i])
-            self.step(dt, self.cfg.iterations)
+            self.step(dt, int(n_it[i]))
             out[i] = self.configuration.q
             if on_frame is not None:
                 on_frame(i, t - 1)

@@ -134,12 +134,28 @@ def retarget(
     return RobotMotion.from_qpos(qpos, motion.fps, contacts=targets.stance, valid=valid, meta=meta)
 
 
+def frame_iterations(positions_w: Array, cfg: RetargetConfig) -> NDArray[np.int64]:
+    """(T,) IK iterations per frame from the targets' travel (T, K, 3): ``cfg.iterations``, plus one per
+    ``cfg.iteration_step`` metres the farthest-moving target travels since the previous frame, at most
+    ``cfg.max_iterations``. One linearised step falls short of a foot that swings 20-30 cm in a frame (a run
+    at 30 fps); the walk's frames keep one."""
+    t = positions_w.shape[0]
+    base = np.full(t, cfg.iterations, dtype=np.int64)
+    if cfg.iteration_step <= 0 or t < 2:
+        return base
+    travel = np.zeros(t)
+    travel[1:] = np.linalg.norm(np.diff(positions_w, axis=0), axis=-1).max(axis=-1)
+    extra = np.ceil(travel / cfg.iteration_step).astype(np.int64) - 1
+    return np.clip(base + np.maximum(extra, 0), cfg.iterations, max(cfg.max_iterations, cfg.iterations))
+
+
 def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model, on_frame: FrameHook | None = None) -> Array:
-    """Run the configured IK backend over the targets. -> (T, nq) qpos."""
+    """Run the configured IK backend over the targets (iterations per frame: :func:`frame_iterations`). -> (T, nq) qpos."""
+    iterations = frame_iterations(targets.positions_w, cfg)
     if cfg.backend == "mink":
-        return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame)
+        return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame, iterations)
     if cfg.backend == "placo":
-        return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame)
+        return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame, iterations)
     raise RetargetError(f"unknown IK backend {cfg.backend!r} (mink or placo)")
 
 

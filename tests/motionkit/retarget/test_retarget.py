@@ -217,6 +217,44 @@ def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
         np.testing.assert_allclose(a, b, atol=1e-12)
 
 
+def test_frame_iterations_follow_the_farthest_target_travel():
+    from motionkit.retarget.pipeline import frame_iterations
+
+    cfg = dataclasses.replace(preset_for("lafan1"), iterations=1, iteration_step=0.15, max_iterations=3)
+    x = np.cumsum([0.0, 0.1, 0.2, 0.31, 1.0])  # travel per frame of the farthest target
+    pos = np.zeros((5, 2, 3))
+    pos[:, 1, 0] = x  # the second target moves, the first stands
+    assert frame_iterations(pos, cfg).tolist() == [1, 1, 2, 3, 3]
+    assert frame_iterations(pos, dataclasses.replace(cfg, iteration_step=0.0)).tolist() == [1] * 5
+
+
+def test_frames_that_travel_far_get_the_iterations_that_reach_their_targets(tmp_path):
+    """Kills the per-frame iteration schedule: one linearised step per frame lags a fast-swinging foot."""
+    import motionkit.retarget.pipeline as pipeline
+    from motionkit.retarget.targets import build_targets
+    from motionkit.robot.h1 import h1_tree
+    from motionkit.robot.kinematics import forward_kinematics
+
+    h1, cfg, tree = load_h1(), preset_for("lafan1"), h1_tree()
+    m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=2.5, duration=2.0)))
+    targets = build_targets(m, cfg, h1)
+    fast = pipeline.frame_iterations(targets.positions_w, cfg) > 1
+    feet = [k for k, t in enumerate(cfg.targets) if t.robot_frame.endswith("ankle_link")]
+
+    def foot_error(c):
+        pos_w = forward_kinematics(tree, pipeline.solve(targets, m.fps, c, h1)).pos_w
+        return np.max(
+            [
+                np.linalg.norm(pos_w[:, tree.body_id(cfg.targets[k].robot_frame)] - targets.positions_w[:, k], axis=1)
+                for k in feet
+            ],
+            0,
+        )
+
+    assert len(feet) == 2 and fast.sum() >= 10
+    assert foot_error(cfg)[fast].mean() < 0.5 * foot_error(dataclasses.replace(cfg, iteration_step=0.0))[fast].mean()
+
+
 def test_presets_keep_their_widths_in_time_at_any_frame_rate():
     from motionkit.retarget.config import at_fps
 

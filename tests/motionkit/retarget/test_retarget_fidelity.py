@@ -31,13 +31,23 @@ def test_swing_height_is_kept_and_the_trunk_upright(walk):
     assert q["penetration_max_m"] < 0.01 and q["limit_violations"] == 0
 
 
-def test_holding_the_stance_foot_in_place_while_it_lifts_cuts_skimming(walk):
+def test_holding_the_stance_foot_in_place_while_it_lifts_cuts_slide(walk):
     """Kills the horizontal hold: without it the foot slides along the floor as it lifts and sets down."""
     m, r = walk
     base = preset_for("lafan1")
     no_hold = dataclasses.replace(base, contact=dataclasses.replace(base.contact, hold_frames=0))
     a, b = evaluate(r, m), evaluate(retarget(m, no_hold), m)
-    assert a["skim_frac"] < b["skim_frac"] and a["slide_geom_mps"] < b["slide_geom_mps"]
+    assert a["slide_geom_mps"] < 0.5 * b["slide_geom_mps"] and a["skim_frac"] <= b["skim_frac"]
+
+
+def test_a_one_frame_swing_ramp_cuts_slide(walk):
+    """Kills the short ramp of the swing floor: rising over 3 frames from each stance edge, the foot brushes the
+    floor at speed as it lifts and lands."""
+    m, r = walk
+    base = preset_for("lafan1")
+    assert base.contact.swing_ramp_frames == 1
+    long_ramp = dataclasses.replace(base, contact=dataclasses.replace(base.contact, swing_ramp_frames=3))
+    assert evaluate(r, m)["slide_geom_mps"] < 0.7 * evaluate(retarget(m, long_ramp), m)["slide_geom_mps"]
 
 
 def test_human_foot_heights_follow_the_lower_of_heel_and_toe(walk):
