@@ -130,12 +130,13 @@ class RetargetConfig:
     backend: str = "mink"
     """IK backend: ``mink`` (default) or ``placo``."""
     iterations: int = 1
-    """IK iterations per frame (warm-started from the previous frame; one suffices at walking speed, 30 fps)."""
-    iteration_step: float = 0.15
-    """Target travel per IK iteration (m): a frame whose farthest target moves more since the previous frame gets
-    one more iteration per this much travel, up to ``max_iterations`` (0: always ``iterations``)."""
-    max_iterations: int = 3
-    """Most IK iterations on one frame (the fast swings of a run)."""
+    """IK iterations per frame (warm-started from the previous frame, or from a prediction on fast frames)."""
+    fast_travel: float = 0.1
+    """Travel (m) of the farthest target since the previous frame, relative to the pelvis target, above which a
+    frame's IK starts from a prediction (``warm_start_velocity``) instead of the previous pose."""
+    warm_start_velocity: float = 0.5
+    """Share of the previous frame's joint and base motion added to the previous pose to start a fast frame's IK
+    (0: no prediction); the joint speed limits still bound the whole change from the previous frame."""
     first_frame_iterations: int = 30
     """IK iterations on the first frame (from the default pose)."""
     posture_weight: float = 0.02

@@ -258,16 +258,31 @@ class StackedLimits:
             h += [dt * self.speed, dt * self.speed]
         return self._constraint(G=self.G, h=np.concatenate(h))
 
-    def bounds(self, configuration, dt: float) -> tuple[Array, Array]:
+    def bounds(self, configuration, dt: float, spent: Array | None = None) -> tuple[Array, Array]:
         """(nv,) lower and upper bounds on the step dq that G dq <= h states: its rows are boxes (+-inf on dofs
         without a limit). A hinge's or slide's position difference is a subtraction of its qpos. Where the rows
         contradict each other (a joint more than one speed-limited step outside its range, where G dq <= h has no
-        solution), the bound is the speed-limited step back towards the range."""
+        solution), the bound is the speed-limited step back towards the range. ``spent`` (nv,): motion already
+        made since the speed-limited step's start (a predicted warm start), so the speed box is
+        [-dt v - spent, dt v - spent] and the whole change stays within the speed limits."""
         q = configuration.q[self._qadr]
         gain = self.position.gain
         step = dt * self._speed_nv
-        upper, lower = step.copy(), -step
+        hi, lo = (step, -step) if spent is None else (step - spent, -step - spent)
+        upper, lower = hi.copy(), lo.copy()
         upper[self._dofs] = np.minimum(upper[self._dofs], gain * (self._q_upper - q))
         lower[self._dofs] = np.maximum(lower[self._dofs], gain * (self._q_lower - q))
         # a joint further outside its range than one speed-limited step: that step back towards the range
-        return np.minimum(lower, step), np.maximum(upper, -step)
+        return np.minimum(lower, hi), np.maximum(upper, lo)
+
+
+def predicted_start(prev: Array, prev2: Array, share: float) -> tuple[Array, Array]:
+    """A frame's IK start from the two frames before it (nq qpos each, floating base first): ``prev`` advanced by
+    ``share`` of its motion from ``prev2`` in base position and joints (base orientation as in ``prev``).
+    -> (qpos (nq,), the tangent motion it adds (nv,), zero on the base's six dofs)."""
+    q = prev.copy()
+    q[:3] += share * (prev[:3] - prev2[:3])
+    q[7:] += share * (prev[7:] - prev2[7:])
+    spent = np.zeros(prev.shape[0] - 1)
+    spent[6:] = q[7:] - prev[7:]
+    return q, spent

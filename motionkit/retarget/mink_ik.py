@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from motionkit.errors import RetargetError
 from motionkit.retarget.config import FrameHook, RetargetConfig
-from motionkit.retarget.ik_terms import FrameTargets, PostureResidual, StackedLimits
+from motionkit.retarget.ik_terms import FrameTargets, PostureResidual, StackedLimits, predicted_start
 from motionkit.robot.h1 import H1Model, default_qpos
 
 Array = NDArray[np.float64]
@@ -31,17 +31,22 @@ DAQP_INF = 1e30
 
 
 def ik_velocity(
-    residuals: list[tuple[Array, Array]], limits: StackedLimits, configuration: Any, dt: float, damping: float
+    residuals: list[tuple[Array, Array]],
+    limits: StackedLimits,
+    configuration: Any,
+    dt: float,
+    damping: float,
+    spent: Array | None = None,
 ) -> Array:
     """(nv,) tangent velocity solving mink's ``solve_ik`` QP for weighted residuals (W (R, nv), e (R,)), the
     stacked limits and Levenberg-Marquardt ``damping``: min 1/2 dq^T H dq + c^T dq, H = W^T W + damping I,
-    c = -W^T e, subject to the limits; v = dq / dt."""
+    c = -W^T e, subject to the limits (their speed box less the motion ``spent`` since the step's start); v = dq / dt."""
     w = np.concatenate([r[0] for r in residuals])
     e = np.concatenate([r[1] for r in residuals])
     h = w.T @ w
     h.flat[:: h.shape[0] + 1] += damping
     c = -(e @ w)
-    lower, upper = limits.bounds(configuration, dt)
+    lower, upper = limits.bounds(configuration, dt, spent)
     n = len(c)
     dq, _, flag, _ = daqp.solve(
         h, c, np.zeros((0, n)), np.minimum(upper, DAQP_INF), np.maximum(lower, -DAQP_INF), np.zeros(n, dtype=np.intc)
@@ -89,13 +94,15 @@ class MinkSolver:
     def set_targets(self, pos: Array, quat: Array) -> None:
         self.frames.set_targets(quat, pos)
 
-    def step(self, dt: float, iterations: int) -> None:
-        """Run ``iterations`` IK steps towards the current targets, each of duration dt/iterations."""
+    def step(self, dt: float, iterations: int, spent: Array | None = None) -> None:
+        """Run ``iterations`` IK steps towards the current targets, each of duration dt/iterations; ``spent`` (nv,),
+        motion already made this frame (a predicted start), comes off the first step's speed budget."""
         h = dt / iterations
         conf = self.configuration
-        for _ in range(iterations):
+        for k in range(iterations):
             residuals = [self.frames.compute_qp_residual(conf)[:2], self.posture.compute_qp_residual(conf)[:2]]
-            conf.integrate_inplace(ik_velocity(residuals, self.limits, conf, h, self.cfg.damping), h)
+            v = ik_velocity(residuals, self.limits, conf, h, self.cfg.damping, spent if k == 0 else None)
+            conf.integrate_inplace(v, h)
 
     def reset(self, pos: Array, quat: Array) -> None:
         """Start a clip: put the base on the first pelvis target and converge without speed limits."""
@@ -113,19 +120,22 @@ class MinkSolver:
             self.limits = saved
 
     def solve(
-        self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None, iterations: NDArray[np.int64] | None = None
+        self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None, fast: NDArray[np.bool_] | None = None
     ) -> Array:
         """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame;
-        ``iterations`` (T,) per frame (default ``cfg.iterations`` on every frame)."""
+        ``fast`` (T,): frames whose IK starts from :func:`~motionkit.retarget.ik_terms.predicted_start`."""
         t = pos.shape[0]
-        n_it = iterations if iterations is not None else np.full(t, self.cfg.iterations)
         out = np.zeros((t, self.h1.nq))
         self.reset(pos[0], quat[0])
         out[0] = self.configuration.q
         dt = 1.0 / fps
         for i in range(1, t):
             self.frames.set_targets(quat[i], pos[i])
-            self.step(dt, int(n_it[i]))
+            spent = None
+            if fast is not None and fast[i] and i >= 2:
+                q, spent = predicted_start(out[i - 1], out[i - 2], self.cfg.warm_start_velocity)
+                self.configuration.update(q)
+            self.step(dt, self.cfg.iterations, spent)
             out[i] = self.configuration.q
             if on_frame is not None:
                 on_frame(i, t - 1)

@@ -134,28 +134,28 @@ def retarget(
     return RobotMotion.from_qpos(qpos, motion.fps, contacts=targets.stance, valid=valid, meta=meta)
 
 
-def frame_iterations(positions_w: Array, cfg: RetargetConfig) -> NDArray[np.int64]:
-    """(T,) IK iterations per frame from the targets' travel (T, K, 3): ``cfg.iterations``, plus one per
-    ``cfg.iteration_step`` metres the farthest-moving target travels since the previous frame, at most
-    ``cfg.max_iterations``. One linearised step falls short of a foot that swings 20-30 cm in a frame (a run
-    at 30 fps); the walk's frames keep one."""
+def fast_frames(positions_w: Array, cfg: RetargetConfig) -> NDArray[np.bool_]:
+    """(T,) frames whose farthest target travels more than ``cfg.fast_travel`` since the previous frame, relative to
+    the pelvis target (T, K, 3 targets). The floating base's translation is linear in the IK's variables, so
+    one linearised step solves it; a foot that swings 20-30 cm in a frame against the body (a run at 30 fps)
+    is what one step from the previous pose falls short of."""
     t = positions_w.shape[0]
-    base = np.full(t, cfg.iterations, dtype=np.int64)
-    if cfg.iteration_step <= 0 or t < 2:
-        return base
-    travel = np.zeros(t)
-    travel[1:] = np.linalg.norm(np.diff(positions_w, axis=0), axis=-1).max(axis=-1)
-    extra = np.ceil(travel / cfg.iteration_step).astype(np.int64) - 1
-    return np.clip(base + np.maximum(extra, 0), cfg.iterations, max(cfg.max_iterations, cfg.iterations))
+    if cfg.fast_travel <= 0 or cfg.warm_start_velocity <= 0 or t < 2:
+        return np.zeros(t, dtype=bool)
+    names = [tgt.robot_frame for tgt in cfg.targets]
+    rel = positions_w - positions_w[:, names.index("pelvis")][:, None] if "pelvis" in names else positions_w
+    fast = np.zeros(t, dtype=bool)
+    fast[1:] = np.linalg.norm(np.diff(rel, axis=0), axis=-1).max(axis=-1) > cfg.fast_travel
+    return fast
 
 
 def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model, on_frame: FrameHook | None = None) -> Array:
-    """Run the configured IK backend over the targets (iterations per frame: :func:`frame_iterations`). -> (T, nq) qpos."""
-    iterations = frame_iterations(targets.positions_w, cfg)
+    """Run the configured IK backend over the targets (predicted warm starts on :func:`fast_frames`). -> (T, nq) qpos."""
+    fast = fast_frames(targets.positions_w, cfg)
     if cfg.backend == "mink":
-        return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame, iterations)
+        return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame, fast)
     if cfg.backend == "placo":
-        return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame, iterations)
+        return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame)  # previous-pose starts
     raise RetargetError(f"unknown IK backend {cfg.backend!r} (mink or placo)")
 
 

@@ -84,13 +84,9 @@ class PlacoSolver:
             self.solver.solve(True)
             self.robot.update_kinematics()
 
-    def solve(
-        self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None, iterations: NDArray[np.int64] | None = None
-    ) -> Array:
-        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame;
-        ``iterations`` (T,) per frame (default ``cfg.iterations`` on every frame)."""
+    def solve(self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None) -> Array:
+        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame."""
         t = pos.shape[0]
-        n_it = iterations if iterations is not None else np.full(t, self.cfg.iterations)
         for n, v in zip(self.h1.joint_names, self.h1.velocity_limits * self.cfg.velocity_limit_scale, strict=True):
             self.robot.set_velocity_limit(n, float(v))
         q0 = default_qpos(self.h1)
@@ -101,9 +97,10 @@ class PlacoSolver:
         self.set_targets(pos[0], quat[0])
         self._iterate(self.cfg.first_frame_iterations, 1.0, False)
         out[0] = self._qpos()
+        h = 1.0 / fps / self.cfg.iterations
         for i in range(1, t):
             self.set_targets(pos[i], quat[i])
-            self._iterate(int(n_it[i]), 1.0 / fps / int(n_it[i]), True)
+            self._iterate(self.cfg.iterations, h, True)
             out[i] = self._qpos()
             if on_frame is not None:
                 on_frame(i, t - 1)

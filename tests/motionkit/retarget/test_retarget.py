@@ -217,28 +217,36 @@ def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
         np.testing.assert_allclose(a, b, atol=1e-12)
 
 
-def test_frame_iterations_follow_the_farthest_target_travel():
-    from motionkit.retarget.pipeline import frame_iterations
+def test_fast_frames_are_those_whose_targets_travel_far_against_the_pelvis():
+    from motionkit.retarget.pipeline import fast_frames
 
-    cfg = dataclasses.replace(preset_for("lafan1"), iterations=1, iteration_step=0.15, max_iterations=3)
-    x = np.cumsum([0.0, 0.1, 0.2, 0.31, 1.0])  # travel per frame of the farthest target
-    pos = np.zeros((5, 2, 3))
-    pos[:, 1, 0] = x  # the second target moves, the first stands
-    assert frame_iterations(pos, cfg).tolist() == [1, 1, 2, 3, 3]
-    assert frame_iterations(pos, dataclasses.replace(cfg, iteration_step=0.0)).tolist() == [1] * 5
+    cfg = dataclasses.replace(preset_for("lafan1"), fast_travel=0.1)
+    names = [t.robot_frame for t in cfg.targets]
+    pos = np.zeros((5, len(names), 3))
+    pos[:, :, 0] = np.arange(5)[:, None] * 1.0  # the whole body translates 1 m per frame: no target moves against the pelvis
+    pos[:, names.index("left_ankle_link"), 2] = [0.0, 0.05, 0.25, 0.3, 0.3]  # a foot: 5, 20, 5, 0 cm against it
+    assert fast_frames(pos, cfg).tolist() == [False, False, True, False, False]
+    assert not fast_frames(pos, dataclasses.replace(cfg, warm_start_velocity=0.0)).any()
 
 
-def test_frames_that_travel_far_get_the_iterations_that_reach_their_targets(tmp_path):
-    """Kills the per-frame iteration schedule: one linearised step per frame lags a fast-swinging foot."""
+def _fast_walk(tmp_path):
     import motionkit.retarget.pipeline as pipeline
     from motionkit.retarget.targets import build_targets
+
+    h1, cfg = load_h1(), preset_for("lafan1")
+    m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=2.5, duration=2.0)))
+    targets = build_targets(m, cfg, h1)
+    return h1, cfg, m, targets, pipeline.fast_frames(targets.positions_w, cfg)
+
+
+def test_fast_frames_start_from_a_prediction_that_reaches_their_targets(tmp_path):
+    """Kills the predicted start: one linearised step from the previous pose lags a fast-swinging foot."""
+    import motionkit.retarget.pipeline as pipeline
     from motionkit.robot.h1 import h1_tree
     from motionkit.robot.kinematics import forward_kinematics
 
-    h1, cfg, tree = load_h1(), preset_for("lafan1"), h1_tree()
-    m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=2.5, duration=2.0)))
-    targets = build_targets(m, cfg, h1)
-    fast = pipeline.frame_iterations(targets.positions_w, cfg) > 1
+    h1, cfg, m, targets, fast = _fast_walk(tmp_path)
+    tree = h1_tree()
     feet = [k for k, t in enumerate(cfg.targets) if t.robot_frame.endswith("ankle_link")]
 
     def foot_error(c):
@@ -252,7 +260,17 @@ def test_frames_that_travel_far_get_the_iterations_that_reach_their_targets(tmp_
         )
 
     assert len(feet) == 2 and fast.sum() >= 10
-    assert foot_error(cfg)[fast].mean() < 0.5 * foot_error(dataclasses.replace(cfg, iteration_step=0.0))[fast].mean()
+    assert foot_error(cfg)[fast].mean() < 0.85 * foot_error(dataclasses.replace(cfg, warm_start_velocity=0.0))[fast].mean()
+
+
+def test_a_predicted_start_keeps_the_joint_speed_limits(tmp_path):
+    import motionkit.retarget.pipeline as pipeline
+
+    h1, cfg, m, targets, fast = _fast_walk(tmp_path)
+    qpos = pipeline.solve(targets, m.fps, cfg, h1)
+    step = np.abs(np.diff(qpos[:, 7:], axis=0))
+    assert fast.sum() >= 10
+    assert (step <= h1.velocity_limits * cfg.velocity_limit_scale / m.fps + 1e-9).all()
 
 
 def test_presets_keep_their_widths_in_time_at_any_frame_rate():
