@@ -2,6 +2,7 @@
 
     python bench/fidelity.py [--takes walk1_subject1_walk,walk3_subject4_walk,walk4_subject1,run2_subject4_run]
     python bench/fidelity.py --commit 77f62cb     # the same takes with an earlier commit's retarget, same run
+    python bench/fidelity.py --commit 77f62cb --repeat 3   # each side timed 3 times, the fastest kept (a shared machine)
     python bench/fidelity.py --commit HEAD --set contact.hold_frames=4   # a config change against the default
     python bench/fidelity.py --takes bandai/dataset-2_walk_normal_001,cmu/02_01   # other sources (DIR/NAME)
 
@@ -68,30 +69,35 @@ except ImportError:  # the flat layout of earlier commits
 h1 = load_h1()
 head = load_bvh({src!r})
 retarget(head.slice(0, WARMUP_FRAMES), None, h1)  # imports, model, caches; that commit's preset for the take
-t, c = time.perf_counter(), time.process_time()
-m = retarget(load_bvh({src!r}), None, h1)
-dt, dc = time.perf_counter() - t, time.process_time() - c
+best = (float("inf"), float("inf"))
+for _ in range({repeat}):
+    t, c = time.perf_counter(), time.process_time()
+    m = retarget(load_bvh({src!r}), None, h1)
+    best = min(best[0], time.perf_counter() - t), min(best[1], time.process_time() - c)
 write_motion(m, {out!r})
-print(dt, dc)
+print(*best)
 """
 
 
-def _ours(src: Path, out: Path, overrides: list[str]) -> tuple[float, float]:
-    """Retarget ``src`` to ``out`` with this checkout; (wall, CPU) seconds."""
+def _ours(src: Path, out: Path, overrides: list[str], repeat: int) -> tuple[float, float]:
+    """Retarget ``src`` to ``out`` with this checkout; the fastest of ``repeat`` runs, (wall, CPU) seconds."""
     h1 = load_h1()
     head = load_bvh(src)
     cfg = apply_overrides(preset_for(head.mapping.name if head.mapping else None, head.fps), overrides)
     retarget(head.slice(0, WARMUP_FRAMES), cfg, h1)  # imports, model, caches
-    t, c = time.perf_counter(), time.process_time()
-    m = retarget(load_bvh(src), cfg, h1)
-    dt, dc = time.perf_counter() - t, time.process_time() - c
+    best = (float("inf"), float("inf"))
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.process_time()
+        m = retarget(load_bvh(src), cfg, h1)
+        best = min(best[0], time.perf_counter() - t), min(best[1], time.process_time() - c)
     write_motion(m, out)
-    return dt, dc
+    return best
 
 
-def _at_commit(tree: Path, src: Path, out: Path) -> tuple[float, float]:
-    """Retarget ``src`` to ``out`` with the commit checked out at ``tree``, in a subprocess; (wall, CPU) seconds."""
-    code = _RETARGET_AT.format(warmup=WARMUP_FRAMES, tree=str(tree), src=str(src), out=str(out))
+def _at_commit(tree: Path, src: Path, out: Path, repeat: int) -> tuple[float, float]:
+    """Retarget ``src`` to ``out`` with the commit checked out at ``tree``, in a subprocess; the fastest of
+    ``repeat`` runs, (wall, CPU) seconds."""
+    code = _RETARGET_AT.format(warmup=WARMUP_FRAMES, tree=str(tree), src=str(src), out=str(out), repeat=repeat)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tree)
     wall, cpu = r.stdout.strip().splitlines()[-1].split()
     return float(wall), float(cpu)
@@ -108,6 +114,7 @@ def main() -> None:
     p.add_argument("--commit", default=None, help="also retarget with this commit (git worktree), same takes, same run")
     p.add_argument("--json", default=None, help="write every take's metrics here")
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE override of this checkout's config (repeatable)")
+    p.add_argument("--repeat", type=int, default=1, help="time each retarget this many times and keep the fastest")
     a = p.parse_args()
     data = shared_data()
     results: dict = {}
@@ -126,12 +133,12 @@ def main() -> None:
                 print(take)
                 rows: dict[str, tuple[dict[str, float], tuple[float, float] | None]] = {}
                 out = Path(d) / f"{take}.npz"
-                dt = _ours(src, out, a.set)
+                dt = _ours(src, out, a.set, a.repeat)
                 ours = read_motion(out)
                 rows["ours"] = (evaluate(ours, load_bvh(src)), (ours.num_frames / dt[0], ours.num_frames / dt[1]))
                 if tree is not None:
                     old = Path(d) / f"{take}_old.npz"
-                    dt_old = _at_commit(tree, src, old)
+                    dt_old = _at_commit(tree, src, old, a.repeat)
                     m_old = read_motion(old)
                     rows[a.commit[:10]] = (
                         evaluate(m_old, load_bvh(src)),
