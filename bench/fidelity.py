@@ -6,8 +6,9 @@
     python bench/fidelity.py --commit HEAD --set contact.hold_frames=4   # a config change against the default
     python bench/fidelity.py --takes bandai/dataset-2_walk_normal_001,cmu/02_01   # other sources (DIR/NAME)
 
-One process, one core. Per take: frames/s end to end (BVH -> H1 motion), by wall time and by the process's CPU
-time (steadier than wall time when other work shares the machine), and the evaluator's metrics
+One process, one core (set ``OMP_NUM_THREADS=1`` so numpy's BLAS stays on it too). Per take: frames/s end to
+end (BVH -> H1 motion), by wall time and by the process's CPU time (with ``--repeat``, the fastest of each,
+possibly from different runs), and the evaluator's metrics
 (``motionkit evaluate``): foot slide in geometry contact, skimming, swing clearance against the scaled
 human's, keypoint errors (all, arms), trunk pitch error, limit violations, penetration, jerk. With
 ``--commit`` the retarget of that commit (a temporary git worktree) runs in a subprocess on the same takes
@@ -114,8 +115,10 @@ def main() -> None:
     p.add_argument("--commit", default=None, help="also retarget with this commit (git worktree), same takes, same run")
     p.add_argument("--json", default=None, help="write every take's metrics here")
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE override of this checkout's config (repeatable)")
-    p.add_argument("--repeat", type=int, default=1, help="time each retarget this many times and keep the fastest")
+    p.add_argument("--repeat", type=int, default=1, help="time each retarget this many times and keep the fastest (>= 1)")
     a = p.parse_args()
+    if a.repeat < 1:
+        p.error("--repeat must be at least 1")
     data = shared_data()
     results: dict = {}
     with tempfile.TemporaryDirectory() as d:

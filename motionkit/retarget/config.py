@@ -132,11 +132,11 @@ class RetargetConfig:
     iterations: int = 1
     """IK iterations per frame (warm-started from the previous frame, or from a prediction on fast frames)."""
     fast_travel: float = 0.1
-    """Travel (m) of the farthest target since the previous frame, relative to the pelvis target, above which a
-    frame's IK starts from a prediction (``warm_start_velocity``) instead of the previous pose."""
+    """Travel (m per frame, unscaled by :func:`at_fps`: what one IK step must cover) of the farthest target against
+    the pelvis target, above which a frame's IK starts from a prediction (mink backend only)."""
     warm_start_velocity: float = 0.5
     """Share of the previous frame's joint and base motion added to the previous pose to start a fast frame's IK
-    (0: no prediction); the joint speed limits still bound the whole change from the previous frame."""
+    (0: no prediction; mink backend only); the joint speed limits still bound the whole change from the previous frame."""
     first_frame_iterations: int = 30
     """IK iterations on the first frame (from the default pose)."""
     posture_weight: float = 0.02
@@ -211,7 +211,8 @@ NATIVE_FPS: dict[str, float] = {"cmu": 120.0}
 def at_fps(cfg: RetargetConfig, fps: float) -> RetargetConfig:
     """``cfg`` (tuned at :data:`PRESET_FPS`) with every width in frames scaled to ``fps``: the smoothing sigmas
     and the stance, gap, blend, hold and swing-ramp frame counts span the same time (counts rounded; a count
-    of 0, a feature off, stays 0, any other is at least 1)."""
+    of 0, a feature off, stays 0, any other is at least 1). ``fast_travel`` stays per frame: it is the distance
+    one IK step has to cover."""
     k = fps / PRESET_FPS
     if abs(k - 1.0) < 1e-6:
         return cfg

@@ -276,13 +276,14 @@ class StackedLimits:
         return np.minimum(lower, hi), np.maximum(upper, lo)
 
 
-def predicted_start(prev: Array, prev2: Array, share: float) -> tuple[Array, Array]:
+def predicted_start(prev: Array, prev2: Array, share: float, joint_limits: Array) -> tuple[Array, Array]:
     """A frame's IK start from the two frames before it (nq qpos each, floating base first): ``prev`` advanced by
-    ``share`` of its motion from ``prev2`` in base position and joints (base orientation as in ``prev``).
-    -> (qpos (nq,), the tangent motion it adds (nv,), zero on the base's six dofs)."""
+    ``share`` of its motion from ``prev2`` in base position and joints (base orientation as in ``prev``), the
+    joints kept within ``joint_limits`` (J, 2). -> (qpos (nq,), the tangent motion it adds (nv,), zero on the
+    base's six dofs)."""
     q = prev.copy()
     q[:3] += share * (prev[:3] - prev2[:3])
-    q[7:] += share * (prev[7:] - prev2[7:])
+    q[7:] = np.clip(prev[7:] + share * (prev[7:] - prev2[7:]), joint_limits[:, 0], joint_limits[:, 1])
     spent = np.zeros(prev.shape[0] - 1)
     spent[6:] = q[7:] - prev[7:]
     return q, spent

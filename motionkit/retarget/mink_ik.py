@@ -3,7 +3,8 @@
 One QP per iteration: the weighted frame targets, a posture task, joint position
 limits and joint speed limits as hard constraints (mink's tasks and limits, each
 assembled once per QP: :mod:`motionkit.retarget.ik_terms`). Frames are solved in order,
-each warm-started from the previous solution.
+each warm-started from the previous solution, or on fast frames from a prediction
+(:func:`~motionkit.retarget.ik_terms.predicted_start`) whose motion comes off the speed limits.
 
 The QP is mink's ``solve_ik`` problem (same H, c, G, h). Its limits are boxes on the step, so DAQP takes
 them as simple bounds (:func:`ik_velocity`), not as general rows through qpsolvers. Where the limit rows
@@ -96,13 +97,13 @@ class MinkSolver:
 
     def step(self, dt: float, iterations: int, spent: Array | None = None) -> None:
         """Run ``iterations`` IK steps towards the current targets, each of duration dt/iterations; ``spent`` (nv,),
-        motion already made this frame (a predicted start), comes off the first step's speed budget."""
+        motion already made this frame (a predicted start), comes off the steps' speed budgets in equal parts."""
         h = dt / iterations
         conf = self.configuration
-        for k in range(iterations):
+        share = None if spent is None else spent / iterations
+        for _ in range(iterations):
             residuals = [self.frames.compute_qp_residual(conf)[:2], self.posture.compute_qp_residual(conf)[:2]]
-            v = ik_velocity(residuals, self.limits, conf, h, self.cfg.damping, spent if k == 0 else None)
-            conf.integrate_inplace(v, h)
+            conf.integrate_inplace(ik_velocity(residuals, self.limits, conf, h, self.cfg.damping, share), h)
 
     def reset(self, pos: Array, quat: Array) -> None:
         """Start a clip: put the base on the first pelvis target and converge without speed limits."""
@@ -123,7 +124,8 @@ class MinkSolver:
         self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None, fast: NDArray[np.bool_] | None = None
     ) -> Array:
         """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame;
-        ``fast`` (T,): frames whose IK starts from :func:`~motionkit.retarget.ik_terms.predicted_start`."""
+        ``fast`` (T,): frames whose IK starts from :func:`~motionkit.retarget.ik_terms.predicted_start` (from the
+        third frame on; the first two start from the previous pose)."""
         t = pos.shape[0]
         out = np.zeros((t, self.h1.nq))
         self.reset(pos[0], quat[0])
@@ -133,7 +135,7 @@ class MinkSolver:
             self.frames.set_targets(quat[i], pos[i])
             spent = None
             if fast is not None and fast[i] and i >= 2:
-                q, spent = predicted_start(out[i - 1], out[i - 2], self.cfg.warm_start_velocity)
+                q, spent = predicted_start(out[i - 1], out[i - 2], self.cfg.warm_start_velocity, self.h1.joint_limits)
                 self.configuration.update(q)
             self.step(dt, self.cfg.iterations, spent)
             out[i] = self.configuration.q

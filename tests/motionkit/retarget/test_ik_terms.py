@@ -9,7 +9,7 @@ from mink.solve_ik import _compute_qp_objective
 
 from motionkit.errors import RetargetError
 from motionkit.retarget.config import RetargetConfig
-from motionkit.retarget.ik_terms import FrameTargets, se3_ljacinv, se3_log
+from motionkit.retarget.ik_terms import FrameTargets, StackedLimits, predicted_start, se3_ljacinv, se3_log
 from motionkit.robot.h1 import default_qpos, load_h1
 from motionkit.rotations import quat_from_axis_angle
 
@@ -164,3 +164,37 @@ def test_a_joint_far_outside_its_range_steps_back_at_its_speed_limit(side):
     assert lower[d] == pytest.approx(back) and upper[d] == pytest.approx(back)
     inside = np.setdiff1d(np.arange(6, model.nv), [d])  # the joints inside their range keep both limits' rows
     assert np.all(lower[inside] <= 0.0) and np.all(upper[inside] >= 0.0)
+
+
+def test_a_predicted_start_advances_joints_and_base_position_within_the_joint_limits():
+    h1 = load_h1()
+    prev2, prev = default_qpos(h1), default_qpos(h1)
+    prev[:3] += [0.1, 0.0, 0.02]
+    prev[3:7] = quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), 0.3)
+    prev[7:] += 0.2
+    prev[7] = h1.joint_limits[0, 1] - 0.01  # near its upper limit, moving up
+    prev2[7] = prev[7] - 0.2
+    q, spent = predicted_start(prev, prev2, 0.5, h1.joint_limits)
+    np.testing.assert_allclose(q[:3], prev[:3] + 0.5 * (prev[:3] - prev2[:3]))
+    np.testing.assert_array_equal(q[3:7], prev[3:7])  # the base orientation is the previous frame's
+    assert q[7] == h1.joint_limits[0, 1]  # clipped to the range
+    np.testing.assert_allclose(q[8:], prev[8:] + 0.1)
+    assert spent.shape == (h1.nq - 1,) and not spent[:6].any()
+    np.testing.assert_allclose(spent[6:], q[7:] - prev[7:])
+
+
+def test_motion_spent_before_a_step_shifts_its_speed_box():
+    conf, _, _ = _case(7, near=0.0)
+    h1 = load_h1()
+    limits = StackedLimits(
+        mink.ConfigurationLimit(conf.model), mink.VelocityLimit(conf.model, dict.fromkeys(h1.joint_names, 2.0))
+    )
+    spent = np.zeros(conf.model.nv)
+    spent[6:] = 0.01
+    lo0, hi0 = limits.bounds(conf, 0.02)
+    lo, hi = limits.bounds(conf, 0.02, spent)
+    speed_bound = np.isclose(hi0, 0.04)  # joints whose upper bound is the speed box, not their range
+    assert speed_bound[6:].any()
+    np.testing.assert_allclose(hi[speed_bound], 0.03)
+    np.testing.assert_allclose(lo[6:][np.isclose(lo0[6:], -0.04)], -0.05)
+    np.testing.assert_array_equal(hi[:6], hi0[:6])

@@ -11,7 +11,7 @@ import pytest
 
 from motionkit.data.formats import read_motion, read_unitree_csv, write_motion
 from motionkit.errors import MotionFormatError, RetargetError
-from motionkit.retarget import preset_for, retarget
+from motionkit.retarget import pipeline, preset_for, retarget
 from motionkit.retarget.config import ContactConfig
 from motionkit.retarget.contacts import (
     blend_locked,
@@ -28,7 +28,9 @@ from motionkit.retarget.contacts import (
     swing_floor,
 )
 from motionkit.retarget.quality import evaluate
-from motionkit.robot.h1 import load_h1
+from motionkit.retarget.targets import build_targets
+from motionkit.robot.h1 import h1_tree, load_h1
+from motionkit.robot.kinematics import forward_kinematics
 from motionkit.source.ingest import load_bvh
 from motionkit.source.mapping import CANONICAL_JOINTS, SkeletonMapping
 from motionkit.source.motion import Motion
@@ -202,9 +204,6 @@ def test_foot_locks_cost_memory_in_proportion_to_the_take_not_to_take_x_steps():
 
 def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
     """Sole heights and tracking errors computed in 7-frame passes (chunk edges everywhere) equal one pass."""
-    import motionkit.retarget.pipeline as pipeline
-    from motionkit.retarget.targets import build_targets
-
     h1, cfg = load_h1(), preset_for("lafan1")
     m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=1.0, duration=1.0)))
     qpos = pipeline.solve(build_targets(m, cfg, h1), m.fps, cfg, h1)
@@ -218,39 +217,34 @@ def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
 
 
 def test_fast_frames_are_those_whose_targets_travel_far_against_the_pelvis():
-    from motionkit.retarget.pipeline import fast_frames
-
     cfg = dataclasses.replace(preset_for("lafan1"), fast_travel=0.1)
     names = [t.robot_frame for t in cfg.targets]
     pos = np.zeros((5, len(names), 3))
     pos[:, :, 0] = np.arange(5)[:, None] * 1.0  # the whole body translates 1 m per frame: no target moves against the pelvis
     pos[:, names.index("left_ankle_link"), 2] = [0.0, 0.05, 0.25, 0.3, 0.3]  # a foot: 5, 20, 5, 0 cm against it
-    assert fast_frames(pos, cfg).tolist() == [False, False, True, False, False]
-    assert not fast_frames(pos, dataclasses.replace(cfg, warm_start_velocity=0.0)).any()
+    assert pipeline.fast_frames(pos, cfg).tolist() == [False, False, True, False, False]
+    assert not pipeline.fast_frames(pos, dataclasses.replace(cfg, warm_start_velocity=0.0)).any()
 
 
-def _fast_walk(tmp_path):
-    import motionkit.retarget.pipeline as pipeline
-    from motionkit.retarget.targets import build_targets
-
+@pytest.fixture(scope="module")
+def fast_walk(tmp_path_factory):
+    """A 2.5 m/s synthetic walk's targets, with its fast frames, and the IK solved with and without the prediction."""
     h1, cfg = load_h1(), preset_for("lafan1")
-    m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=2.5, duration=2.0)))
+    m = load_bvh(write_gait_bvh(tmp_path_factory.mktemp("fast") / "w.bvh", GaitConfig(speed=2.5, duration=2.0)))
     targets = build_targets(m, cfg, h1)
-    return h1, cfg, m, targets, pipeline.fast_frames(targets.positions_w, cfg)
+    plain = dataclasses.replace(cfg, warm_start_velocity=0.0)
+    solved = {c: pipeline.solve(targets, m.fps, c, h1) for c in (cfg, plain)}
+    return h1, cfg, plain, m, targets, pipeline.fast_frames(targets.positions_w, cfg), solved
 
 
-def test_fast_frames_start_from_a_prediction_that_reaches_their_targets(tmp_path):
+def test_fast_frames_start_from_a_prediction_that_reaches_their_targets(fast_walk):
     """Kills the predicted start: one linearised step from the previous pose lags a fast-swinging foot."""
-    import motionkit.retarget.pipeline as pipeline
-    from motionkit.robot.h1 import h1_tree
-    from motionkit.robot.kinematics import forward_kinematics
-
-    h1, cfg, m, targets, fast = _fast_walk(tmp_path)
+    h1, cfg, plain, m, targets, fast, solved = fast_walk
     tree = h1_tree()
     feet = [k for k, t in enumerate(cfg.targets) if t.robot_frame.endswith("ankle_link")]
 
-    def foot_error(c):
-        pos_w = forward_kinematics(tree, pipeline.solve(targets, m.fps, c, h1)).pos_w
+    def foot_error(qpos):
+        pos_w = forward_kinematics(tree, qpos).pos_w
         return np.max(
             [
                 np.linalg.norm(pos_w[:, tree.body_id(cfg.targets[k].robot_frame)] - targets.positions_w[:, k], axis=1)
@@ -260,17 +254,17 @@ def test_fast_frames_start_from_a_prediction_that_reaches_their_targets(tmp_path
         )
 
     assert len(feet) == 2 and fast.sum() >= 10
-    assert foot_error(cfg)[fast].mean() < 0.85 * foot_error(dataclasses.replace(cfg, warm_start_velocity=0.0))[fast].mean()
+    assert foot_error(solved[cfg])[fast].mean() < 0.85 * foot_error(solved[plain])[fast].mean()
 
 
-def test_a_predicted_start_keeps_the_joint_speed_limits(tmp_path):
-    import motionkit.retarget.pipeline as pipeline
-
-    h1, cfg, m, targets, fast = _fast_walk(tmp_path)
-    qpos = pipeline.solve(targets, m.fps, cfg, h1)
+def test_a_predicted_start_keeps_the_joint_speed_and_position_limits(fast_walk):
+    h1, cfg, plain, m, _, fast, solved = fast_walk
+    qpos = solved[cfg]
+    assert np.abs(qpos[fast, 7:] - solved[plain][fast, 7:]).max() > 1e-3  # the prediction ran
     step = np.abs(np.diff(qpos[:, 7:], axis=0))
-    assert fast.sum() >= 10
     assert (step <= h1.velocity_limits * cfg.velocity_limit_scale / m.fps + 1e-9).all()
+    lo, hi = h1.joint_limits[:, 0], h1.joint_limits[:, 1]
+    assert (qpos[:, 7:] >= lo - 1e-5).all() and (qpos[:, 7:] <= hi + 1e-5).all()  # the IK itself, before any clip
 
 
 def test_presets_keep_their_widths_in_time_at_any_frame_rate():
