@@ -64,7 +64,7 @@ class StudentConfig:
     """Weight of r_task."""
     w_teacher: float = 0.25
     """Weight of the teacher-discriminator reward (and of SD-Full's single one)."""
-    w_dataset: float = 2.0
+    w_dataset: float = 1.5
     """Weight of the dataset-discriminator reward."""
     bc_coef: float = 1.0
     """Weight of the action-imitation loss (DAgger variants, and the warm start of the others)."""

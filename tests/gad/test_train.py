@@ -13,7 +13,7 @@ CASES = [
     (["--envs", "64"], "env.num_envs=64"),
     (["--time-limit", "90"], "run.time_limit_s=90.0"),
     (["--update-threads", "2"], "run.update_threads=2"),
-    (["--w-dataset", "1.5"], "w_dataset=1.5"),
+    (["--w-dataset", "0.75"], "w_dataset=0.75"),
     (["--warmstart", "10"], "warmstart_iters=10"),
     (["--clips", "slow,fast"], 'clips=["slow", "fast"]'),
 ]
