@@ -5,7 +5,9 @@
 Each variant trains a GAD student from the committed teacher for ``--iterations`` iterations with a
 5-iteration warm start (so the timed iterations run the RL objective, as most of a 30-minute run does) and
 reads its log: the teacher stream (``before_s``), collection and the updates (PPO and discriminators), and
-policy steps per second of wall time, over the iterations after the first 10.
+policy steps per second of wall time, over the iterations after the first 10. With ``--overlap`` (collection
+beside the update, :mod:`gad.rl.overlap`) the first column is the wait for the collection in flight, and the
+teacher stream counts in the update's time.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ VARIANTS: dict[str, list[str]] = {
     "base": [],
     "stream24": ["--set", "teacher_data.steps_per_iter=24", "--set", "teacher_data.prefill_steps=100"],
     "threads2": ["--update-threads", "2"],
+    "overlap": ["--overlap"],
+    "overlap1": ["--overlap", "--threads", "1"],
 }
 """Variant name -> extra ``gad.train`` arguments (``base`` is the default recipe)."""
 

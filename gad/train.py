@@ -31,6 +31,7 @@ FLAG_FIELDS: dict[str, str] = {
     "keep_every": "run.keep_every",
     "torch_threads": "run.torch_threads",
     "update_threads": "run.update_threads",
+    "overlap": "run.overlap",
     "log_dir": "run.log_dir",
     "stage2": "run.stage2",
     "stage2_iter": "run.stage2_iter",
@@ -73,6 +74,9 @@ def build_parser(kind: str = "student") -> argparse.ArgumentParser:
     field_flag("--time-limit", "stop after this many seconds of wall time", type=float, default=None)
     field_flag("--keep-every", "also keep model_<iteration>.pt every this many iterations", type=non_negative_int, default=None)
     field_flag("--torch-threads", "torch threads while collecting", type=positive, default=None)
+    field_flag(
+        "--overlap", "collect the next iteration beside the update (teacher)", action="store_const", const=True, default=None
+    )
     field_flag("--update-threads", "torch threads of the updates (0 = --torch-threads)", type=non_negative_int, default=None)
     p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device (sets run.device)")
     p.add_argument("--seed", type=int, default=0, help="training seed (sets run.seed and env.seed; default %(default)s)")

@@ -28,7 +28,7 @@ from gad.distill.styles import StyleSampler, StyleTable, check_dataset, mocap_se
 from gad.distill.teacher_data import TeacherStream
 from gad.env import H1Env
 from gad.env.commands import CurriculumSampler
-from gad.env.h1_env import StepResult
+from gad.env.h1_env import StepResult, Transition
 from gad.env.reference_init import ReferenceStates
 from gad.env.rewards import track_exp, velocity_errors
 from gad.errors import GadError
@@ -64,6 +64,10 @@ class DiscSlot:
 
 class StudentMethod(Method):
     """Reward shaping, discriminators and imitation losses of every student method."""
+
+    concurrent_collection = True
+    """With ``RunConfig.overlap`` the discriminators' rewards are the learner's (``learner_reward``), the task
+    reward the collector's."""
 
     def __init__(
         self,
@@ -119,28 +123,47 @@ class StudentMethod(Method):
         return obs.privileged
 
     def reward(self, res):
+        r, logs = self.collection_reward(res)
+        return self._add_style(r, Transition(res.amp_s, res.amp_s_next, res.info.command), logs)
+
+    def collection_reward(self, res):
+        """The task part of the reward (what the collector computes beside the update)."""
         rt = r_task(res, self.env.cfg.rewards.tracking_sigma).to(res.amp_s.device)
-        r = self.cfg.w_task * rt
-        logs = {"r_task": float(rt.mean())}
+        return (self.cfg.w_task * rt if self.spec.rl else torch.zeros_like(rt)), {"r_task": float(rt.mean())}
+
+    def learner_reward(self, transitions):
+        """The discriminators' part of the reward (T, N) of a collection, step by step as :meth:`reward` adds it."""
+        if not transitions:
+            return None, {}
+        rows, sums = [], {}
+        for tr in transitions:
+            logs: dict[str, float] = {}
+            rows.append(self._add_style(torch.zeros(len(tr.amp_s), device=tr.amp_s.device), tr, logs)[0])
+            for k, v in logs.items():
+                sums[k] = sums.get(k, 0.0) + v / len(transitions)
+        return torch.stack(rows), sums
+
+    def _add_style(self, r: torch.Tensor, tr: Transition, logs: dict[str, float]) -> tuple[torch.Tensor, dict[str, float]]:
+        """``r`` plus each discriminator's weighted reward of transition ``tr`` (whose states join its fake replay)."""
         for sl in self.slots:
-            cond = self.styles.one_hot(res.info.command).to(res.amp_s.device) if sl.conditioned and self.styles else None
-            rd = sl.disc.reward(res.amp_s, res.amp_s_next, cond)
-            sl.fake.add(res.amp_s, res.amp_s_next, cond)
-            r = r + sl.weight * rd
+            cond = self.styles.one_hot(tr.command).to(tr.amp_s.device) if sl.conditioned and self.styles else None
+            rd = sl.disc.reward(tr.amp_s, tr.amp_s_next, cond)
+            sl.fake.add(tr.amp_s, tr.amp_s_next, cond)
+            if self.spec.rl:  # no RL signal otherwise: pure imitation (the critic is unused)
+                r = r + sl.weight * rd
             logs[f"r_{sl.name}"] = float(rd.mean())
-        if not self.spec.rl:
-            r = torch.zeros_like(r)  # no RL signal: pure imitation (the critic is unused)
         return r, logs
 
     def imitating(self, it: int) -> bool:
         """Inside the DAgger warm start of a non-DAgger method."""
         return not self.spec.imitation and it < self.cfg.warmstart_iters
 
-    def _bc_weight(self) -> float:
-        c = self.cfg
-        if self.spec.imitation or self.imitating(self.it):
+    def _bc_weight(self, it: int | None = None) -> float:
+        """The imitation loss's weight at iteration ``it`` (None: the collection's, ``self.it``)."""
+        c, it = self.cfg, self.it if it is None else it
+        if self.spec.imitation or self.imitating(it):
             return c.bc_coef
-        since = self.it - c.warmstart_iters
+        since = it - c.warmstart_iters
         if c.warmstart_iters > 0 and since < c.warmstart_fade:
             return c.bc_coef * (1.0 - since / c.warmstart_fade)
         return 0.0
@@ -152,11 +175,10 @@ class StudentMethod(Method):
             return replace(base, adaptive_lr=False, lr=self.cfg.rl_lr)
         return base
 
-    def _anchoring(self) -> bool:
+    def _anchoring(self, it: int | None = None) -> bool:
         """The posture anchor runs: imitation over, a posture and its styles known, a weight given."""
-        return (
-            self.cfg.posture_anchor > 0 and self._bc_weight() == 0.0 and len(self.posture_joints) > 0 and self.styles is not None
-        )
+        c = self.cfg
+        return c.posture_anchor > 0 and self._bc_weight(it) == 0.0 and len(self.posture_joints) > 0 and self.styles is not None
 
     def aux_target(self, obs):
         """The imitation target: the teacher's action in the student's convention (around the default pose, or
@@ -176,15 +198,15 @@ class StudentMethod(Method):
         a[:, torch.as_tensor(self.hold_joints)] = 0.0
         return a
 
-    def extra_loss(self):
-        coef = self._bc_weight()
+    def extra_loss(self, it=None):
+        coef = self._bc_weight(it)
         if coef == 0.0:
-            if not self._anchoring():
+            if not self._anchoring(it):
                 return None
             joints, n_styles, w = torch.as_tensor(self.posture_joints), len(self.styles.names), self.cfg.posture_anchor
             return lambda dist, aux: w * posture_anchor_loss(dist.mean[:, joints], aux[:, :n_styles])
         c = self.cfg
-        if self.spec.imitation or self.imitating(self.it) or c.warmstart_iters == 0:
+        if self.spec.imitation or self.imitating(self.it if it is None else it) or c.warmstart_iters == 0:
             return lambda dist, aux: coef * ((dist.mean - aux) ** 2).mean()
         w = self.bc_mask_after * (NUM_JOINTS / max(float(self.bc_mask_after.sum()), 1.0))  # the fade: masked joints
         return lambda dist, aux: coef * (w * (dist.mean - aux) ** 2).mean()
@@ -216,7 +238,7 @@ class StudentMethod(Method):
                     (real[0], real[1], real[2] if sl.conditioned else None), (fs, fs2, fc if sl.conditioned else None)
                 )
             logs.update({f"d_{sl.name}_{k}": v for k, v in out.items()})
-        logs["bc_coef"] = self._bc_weight()
+        logs["bc_coef"] = self._bc_weight(it)
         return logs
 
     def log_columns(self):

@@ -27,7 +27,7 @@ from gad.env.config import EnvConfig
 from gad.env.gait import SWEEP_RMS_INIT, gait_phase, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
 from gad.env.kinematics import state_kinematics
 from gad.env.model import model_variants
-from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, StepResult
+from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, StepResult, Transition
 from gad.env.reference_init import ReferenceStates, state_from_amp
 from gad.env.rewards import StepData, compute_rewards
 from motionkit.data.features import amp_features_from_state
@@ -41,7 +41,7 @@ Array = NDArray[np.float64]
 CONTACT_FORCE_N = 5.0
 """A foot whose touch sensor reads more than this (N) is in contact."""
 
-__all__ = ["CONTACT_FORCE_N", "EpisodeStats", "H1Env", "Kinematics", "PostureSource", "StepInfo", "StepResult"]
+__all__ = ["CONTACT_FORCE_N", "EpisodeStats", "H1Env", "Kinematics", "PostureSource", "StepInfo", "StepResult", "Transition"]
 
 
 class H1Env:

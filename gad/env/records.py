@@ -71,6 +71,15 @@ class StepResult:
     info: StepInfo
 
 
+@dataclass(frozen=True)
+class Transition:
+    """A step's AMP transition and the commands it was taken under (what a reward computed after the collection reads)."""
+
+    amp_s: torch.Tensor  # (N, 47)
+    amp_s_next: torch.Tensor  # (N, 47)
+    command: Array  # (N, 3) vx, vy, wz
+
+
 class PostureSource(Protocol):
     """Per-env offsets of the pose actions are taken around (:class:`gad.distill.posture.StylePosture`)."""
 

@@ -5,13 +5,17 @@ from __future__ import annotations
 
 import torch
 
-from gad.env.h1_env import StepResult
+from gad.env.h1_env import StepResult, Transition
 from gad.env.observations import Observation
 from gad.rl.ppo import PPOConfig
 
 
 class Method:
     """Hooks a training method plugs into the runner; the default is plain PPO on env rewards."""
+
+    concurrent_collection = True
+    """``collection_reward`` and ``aux_target`` read nothing the updates change, so the next collection may run
+    beside the update (``RunConfig.overlap``); what does read them goes to ``learner_reward``."""
 
     def actor_obs(self, obs: Observation) -> torch.Tensor:
         return obs.privileged
@@ -23,10 +27,20 @@ class Method:
         """Training reward of a step (N,) and shaping means to log."""
         return res.reward, {}
 
+    def collection_reward(self, res: StepResult) -> tuple[torch.Tensor, dict[str, float]]:
+        """With ``RunConfig.overlap``: the part of ``reward`` the collector computes beside the update."""
+        return self.reward(res)
+
+    def learner_reward(self, transitions: list[Transition]) -> tuple[torch.Tensor | None, dict[str, float]]:
+        """With ``RunConfig.overlap``: the rest of ``reward`` (T, N) for a collection's AMP transitions, computed
+        by the learner before its update (e.g. from the discriminators it trains), and its shaping means."""
+        return None, {}
+
     def aux_target(self, obs: Observation) -> torch.Tensor | None:
         return None
 
-    def extra_loss(self):
+    def extra_loss(self, it: int | None = None):
+        """The auxiliary actor loss of the update on iteration ``it``'s collection (None: the current one)."""
         return None
 
     def before_collect(self, it: int) -> None:

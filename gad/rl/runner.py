@@ -22,13 +22,14 @@ import torch
 
 from gad.checkpoint import load_checkpoint
 from gad.env.commands import CurriculumSampler
-from gad.env.h1_env import H1Env
+from gad.env.h1_env import H1Env, Transition
 from gad.errors import TrainingError
 from gad.rl import distributed
 from gad.rl.curricula import Curricula
 from gad.rl.logger import RUN_COLUMNS, RunLogger, print_row
 from gad.rl.method import Method
 from gad.rl.networks import ActorCritic
+from gad.rl.overlap import learn_overlapped
 from gad.rl.ppo import PPO, PPOConfig, Storage
 from motionkit.robot.h1 import NUM_JOINTS
 
@@ -83,6 +84,9 @@ class RunConfig:
     """Torch threads while collecting; more fight the simulator's threads for the cores."""
     update_threads: int = 0
     """Torch threads of the PPO and discriminator updates, when the simulator is idle (0 = ``torch_threads``)."""
+    overlap: bool = False
+    """Collect the next iteration on a worker thread while PPO updates on the last one (one iteration of policy
+    lag, :mod:`gad.rl.overlap`); methods whose rewards read what the update trains refuse it."""
 
 
 @dataclass
@@ -126,6 +130,13 @@ class OnPolicyRunner:
         self.ac.to(self.device)
         distributed.broadcast_module(self.ac)  # data-parallel replicas start from process 0's weights
         self._stop_signal: int | None = None
+        if run.overlap and (not method.concurrent_collection or distributed.world_size() > 1):
+            why = (
+                "one process"
+                if method.concurrent_collection
+                else f"a method whose rewards read only the env ({type(method).__name__} trains what its rewards read)"
+            )
+            raise TrainingError(f"run.overlap needs {why}")
 
     # -------------------------------------------------------------- checkpoints
     def save(self, name: str = "last.pt") -> Path:
@@ -167,11 +178,18 @@ class OnPolicyRunner:
         self.env.rng.bit_generator.state = json.loads(ck["env_rng"])
 
     # -------------------------------------------------------------- loop
-    def collect(self) -> tuple[Storage, torch.Tensor, IterationStats]:
-        env, ac, m = self.env, self.ac, self.method
+    def collect(
+        self, ac: ActorCritic | None = None, deferred: list[Transition] | None = None
+    ) -> tuple[Storage, torch.Tensor, IterationStats]:
+        """One iteration of ``steps_per_env`` steps of every env, acting with ``ac`` (default: the trained network).
+        With ``deferred`` (a list to fill) the rewards are the method's ``collection_reward`` and each step's AMP
+        transition is appended for its ``learner_reward``."""
+        env, m = self.env, self.method
+        ac = ac if ac is not None else self.ac
         t_len, n = self.run.steps_per_env, env.n
         obs = env.obs.to(self.device)
         st = Storage(t_len, n, m.actor_obs(obs).shape[1], m.critic_obs(obs).shape[1], NUM_JOINTS, device=self.device)
+        st.std = ac.log_std.exp().detach().clone()  # the collecting policy's std, for the update's KL
         stats = IterationStats()
         for _ in range(t_len):
             a_obs, c_obs = m.actor_obs(obs), m.critic_obs(obs)
@@ -188,7 +206,11 @@ class OnPolicyRunner:
             stats.falls += int((res.done & ~res.timeout).sum())
             stats.negative_fraction += inf.reward.negative_fraction / t_len
             stats.saturated_fraction += inf.reward.saturated_fraction / t_len
-            r, sh = m.reward(res)
+            if deferred is None:
+                r, sh = m.reward(res)
+            else:
+                r, sh = m.collection_reward(res)
+                deferred.append(Transition(res.amp_s, res.amp_s_next, inf.command))
             for k, mean in sh.items():
                 stats.shaping[k] = stats.shaping.get(k, 0.0) + mean / t_len
             r = r.to(self.device) + self.ppo_cfg.gamma * v * res.timeout.to(self.device).float()
@@ -241,37 +263,7 @@ class OnPolicyRunner:
         self.curricula.start(self.env, self.it)
         ok, it0 = False, self.it
         try:
-            while self.it < self.run.iterations and self._stop_signal is None:
-                t_begin = time.perf_counter()
-                self.method.before_collect(self.it)  # the teacher stream of the students steps here
-                t0 = time.perf_counter()
-                st, last_v, stats = self.collect()
-                t1 = time.perf_counter()
-                self.ppo.cfg = self.method.ppo_config(self.it, self.ppo_cfg)
-                torch.set_num_threads(self.run.update_threads or self.run.torch_threads)
-                logs = self.ppo.update(st, last_v, self.method.extra_loss())
-                with torch.no_grad():  # after the update, so stored and recomputed means share one normaliser
-                    flat = lambda x: distributed.gather_rows(x.reshape(-1, x.shape[-1]))
-                    self.ac.actor_norm.update(flat(st.actor_obs))
-                    self.ac.critic_norm.update(flat(st.critic_obs))
-                logs.update(self.method.after_update(self.it))
-                torch.set_num_threads(self.run.torch_threads)
-                self._check_finite(logs)
-                t2 = time.perf_counter()
-                self.it += 1
-                row = self._row(st, stats, logs, t1 - t0, t2 - t1, t0 - t_begin)
-                row.update(self.curricula.update(self.env, self.it, stats, lambda: self.save("stage1_last.pt")))
-                if logger is not None:
-                    logger.write(row, step=int(row["steps"]) * distributed.world_size())
-                if (self.it % 10 == 0 or self.it == 1) and distributed.rank() == 0:
-                    print_row({**row, "eta_s": self._eta(time.perf_counter() - t_start, it0)})
-                if self.it % self.run.save_every == 0:
-                    self.save()
-                if self.run.keep_every and self.it % self.run.keep_every == 0:
-                    self.save(f"model_{self.it}.pt")
-                if self.run.time_limit_s and time.perf_counter() - t_start > self.run.time_limit_s:
-                    print(f"time limit reached at iteration {self.it}", flush=True)
-                    break
+            (learn_overlapped if self.run.overlap else OnPolicyRunner.learn_serial)(self, logger, t_start, it0)
             ok = True
         finally:
             if logger is not None:
@@ -284,6 +276,60 @@ class OnPolicyRunner:
             print(
                 f"stopped by signal {self._stop_signal} at iteration {self.it}; resumable from {self.dir / 'last.pt'}", flush=True
             )
+
+    def learn_serial(self, logger: RunLogger | None, t_start: float, it0: int) -> None:
+        """Collect, then update, one iteration after the other."""
+        while self.it < self.run.iterations and self._stop_signal is None:
+            t_begin = time.perf_counter()
+            self.method.before_collect(self.it)  # the teacher stream of the students steps here
+            t0 = time.perf_counter()
+            st, last_v, stats = self.collect()
+            t1 = time.perf_counter()
+            torch.set_num_threads(self.run.update_threads or self.run.torch_threads)
+            logs = self.update(st, last_v)
+            torch.set_num_threads(self.run.torch_threads)
+            t2 = time.perf_counter()
+            self.it += 1
+            row = self._row(st, stats, logs, t1 - t0, t2 - t1, t0 - t_begin)
+            row.update(self.curricula.update(self.env, self.it, stats, lambda: self.save("stage1_last.pt")))
+            self.log_row(logger, row, t_start, it0)
+            self.periodic_saves()
+            if self.time_up(t_start):
+                break
+
+    def update(self, st: Storage, last_v: torch.Tensor) -> dict[str, float]:
+        """PPO (and the method's updates) on iteration ``self.it``'s collection, then the observation normalisers;
+        the update's logs."""
+        self.ppo.cfg = self.method.ppo_config(self.it, self.ppo_cfg)
+        logs = self.ppo.update(st, last_v, self.method.extra_loss(self.it))
+        with torch.no_grad():  # after the update, so stored and recomputed means share one normaliser
+            flat = lambda x: distributed.gather_rows(x.reshape(-1, x.shape[-1]))
+            self.ac.actor_norm.update(flat(st.actor_obs))
+            self.ac.critic_norm.update(flat(st.critic_obs))
+        logs.update(self.method.after_update(self.it))
+        self._check_finite(logs)
+        return logs
+
+    def log_row(self, logger: RunLogger | None, row: dict, t_start: float, it0: int) -> None:
+        """Write an iteration's row (process 0), and print every tenth."""
+        if logger is not None:
+            logger.write(row, step=int(row["steps"]) * distributed.world_size())
+        if (self.it % 10 == 0 or self.it == 1) and distributed.rank() == 0:
+            print_row({**row, "eta_s": self._eta(time.perf_counter() - t_start, it0)})
+
+    def periodic_saves(self) -> None:
+        """``last.pt`` every ``save_every`` iterations and ``model_<it>.pt`` every ``keep_every``."""
+        if self.it % self.run.save_every == 0:
+            self.save()
+        if self.run.keep_every and self.it % self.run.keep_every == 0:
+            self.save(f"model_{self.it}.pt")
+
+    def time_up(self, t_start: float) -> bool:
+        """The run's wall-time limit has passed (and says so once)."""
+        if self.run.time_limit_s and time.perf_counter() - t_start > self.run.time_limit_s:
+            print(f"time limit reached at iteration {self.it}", flush=True)
+            return True
+        return False
 
     def summary(self) -> str:
         """One line of what this run is: kind, method, teacher, dataset, styles, envs, length, log folder."""

@@ -1,0 +1,85 @@
+"""Collection beside the update: the next iteration's steps are simulated while PPO updates on the last ones.
+
+With ``RunConfig.overlap`` the runner keeps a second copy of the actor-critic, the behaviour network, and a
+worker thread that collects with it. Each iteration waits for the collection in flight, moves the curricula and
+writes the due checkpoints (the env is idle then), copies the trained weights into the behaviour network,
+starts the next collection, and updates on the batch it waited for. The batch an update uses was therefore
+collected by the weights of one update before: one iteration of policy lag, which PPO's ratio to the stored
+log-probabilities (and its clip) accounts for. MuJoCo's rollout and torch's kernels release the GIL, so on two
+cores the update's time hides behind the simulation's; the env's own numpy work still takes the GIL.
+
+In the log, ``collect_s`` is a collection's own time, ``before_s`` the wait for it, and ``steps_per_s`` counts
+an iteration's steps over its whole wall time. A checkpoint holds the weights after ``iteration`` updates and the env's state at the start of the next
+collection; a resumed run collects that batch again.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
+
+import torch
+
+from gad.rl.logger import RunLogger
+
+if TYPE_CHECKING:
+    from gad.env.records import Transition
+    from gad.rl.networks import ActorCritic
+    from gad.rl.runner import IterationStats, OnPolicyRunner, Storage
+
+Collected = tuple["Storage", torch.Tensor, "IterationStats", "list[Transition]", float]
+"""A collection's storage, last values, statistics, AMP transitions and its own wall time (s)."""
+
+
+def _collect(runner: OnPolicyRunner, behaviour: ActorCritic) -> Collected:
+    t0 = time.perf_counter()
+    deferred: list[Transition] = []
+    st, last_v, stats = runner.collect(behaviour, deferred)
+    return st, last_v, stats, deferred, time.perf_counter() - t0
+
+
+def behaviour_copy(ac: ActorCritic) -> ActorCritic:
+    """A gradient-free copy of ``ac`` to act with while ``ac`` trains."""
+    return copy.deepcopy(ac).requires_grad_(False)
+
+
+def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: float, it0: int) -> None:
+    """The runner's loop with each collection beside the previous update (see the module doc)."""
+    r = runner
+    if r.it >= r.run.iterations or r._stop_signal is not None:
+        return
+    behaviour = behaviour_copy(r.ac)
+    torch.set_num_threads(r.run.torch_threads)  # one setting for both threads: the pool is process-wide
+    with ThreadPoolExecutor(1, thread_name_prefix="collect") as pool:
+        r.method.before_collect(r.it)
+        pending = pool.submit(_collect, r, behaviour)
+        while True:
+            t_begin = time.perf_counter()
+            st, last_v, stats, deferred, t_collect = pending.result()
+            t_wait = time.perf_counter() - t_begin
+            # the env is idle: checkpoints of the updates so far, the curricula of what was collected, the next start
+            if r.it > it0:
+                r.periodic_saves()
+            curricula_row = r.curricula.update(r.env, r.it + 1, stats, lambda: r.save("stage1_last.pt"))
+            stop = r.it + 1 >= r.run.iterations or r._stop_signal is not None or r.time_up(t_start)
+            t0 = time.perf_counter()
+            if not stop:
+                r.method.before_collect(r.it + 1)  # e.g. the students' teacher stream and their std handover
+                behaviour.load_state_dict(r.ac.state_dict())
+                pending = pool.submit(_collect, r, behaviour)
+            extra, shaping = r.method.learner_reward(deferred)
+            if extra is not None:
+                st.rewards += extra.to(st.rewards.device)
+                stats.shaping.update(shaping)
+            logs = r.update(st, last_v)
+            t_update = time.perf_counter() - t0
+            r.it += 1
+            row = r._row(st, stats, logs, t_collect, t_update, 0.0)
+            row["steps_per_s"] = round(st.rewards.numel() / (time.perf_counter() - t_begin), 1)
+            row["before_s"] = round(t_wait, 3)  # the wait for the collection in flight
+            row.update(curricula_row)
+            r.log_row(logger, row, t_start, it0)
+            if stop:
+                break

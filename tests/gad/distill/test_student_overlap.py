@@ -1,0 +1,80 @@
+"""Students with collection beside the update: the reward splits exactly, the warm-start schedule is kept."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from gad.distill.student import StudentConfig, train_student
+from gad.distill.teacher_data import TeacherDataConfig
+from gad.env import EnvConfig
+from gad.env.records import Transition
+from gad.rl.ppo import PPO
+from gad.rl.runner import RunConfig
+
+
+@pytest.fixture(scope="module")
+def teacher(tmp_path_factory):
+    from gad.rl.teacher import smoke_config, train_teacher
+
+    root = tmp_path_factory.mktemp("teacher")
+    train_teacher(smoke_config(str(root), envs=4, iterations=1))
+    return str(root / "last.pt")
+
+
+def _cfg(log_dir, method: str = "gad", iterations: int = 1, overlap: bool = False, **kw) -> StudentConfig:
+    cfg = StudentConfig(
+        method=method,
+        env=EnvConfig(num_envs=4),
+        run=RunConfig(iterations=iterations, steps_per_env=8, log_dir=str(log_dir), stage2="never", overlap=overlap),
+        teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
+        clips=("slow", "fast"),
+        **kw,
+    )
+    small = {"batch_size": 16, "hidden": (32,)}
+    return dataclasses.replace(
+        cfg, disc=dataclasses.replace(cfg.disc, **small), dataset_disc=dataclasses.replace(cfg.dataset_disc, **small)
+    )
+
+
+@pytest.mark.parametrize("method", ["gad", "sd-full", "dagger-style"])
+def test_the_reward_is_the_collectors_part_plus_the_learners(method, teacher, two_style_dataset, tmp_path):
+    runner = train_student(_cfg(tmp_path, method), teacher=teacher, dataset=str(two_style_dataset))
+    m, env = runner.method, runner.env
+    res = env.step(np.random.default_rng(0).uniform(-1, 1, (env.n, 19)))
+    whole, logs = m.reward(res)
+    task, task_logs = m.collection_reward(res)
+    style, style_logs = m.learner_reward([Transition(res.amp_s, res.amp_s_next, res.info.command)])
+    assert style is not None and style.shape == (1, env.n)
+    torch.testing.assert_close(task + style[0], whole)
+    assert logs == {**task_logs, **style_logs}
+    if m.spec.rl:
+        assert float(style.abs().sum()) > 0  # the discriminators pay (something) in the learner's part
+    else:
+        assert float(whole.abs().sum()) == 0  # imitation only: no RL signal in either part
+
+
+def test_overlapped_students_keep_the_warm_start_schedule(teacher, two_style_dataset, tmp_path, monkeypatch):
+    seen: list[tuple[float, bool]] = []
+    update = PPO.update
+
+    def recording(self, st, last_v, extra_loss=None):
+        seen.append((self.cfg.policy_coef, extra_loss is not None))
+        return update(self, st, last_v, extra_loss)
+
+    monkeypatch.setattr(PPO, "update", recording)
+    kw = {"warmstart_iters": 2, "warmstart_fade": 2, "iterations": 6}
+    schedules, bc = [], []
+    for overlap in (False, True):
+        seen.clear()
+        train_student(_cfg(tmp_path / str(overlap), overlap=overlap, **kw), teacher=teacher, dataset=str(two_style_dataset))
+        schedules.append(list(seen))
+        log = (tmp_path / str(overlap) / "log.csv").read_text().splitlines()
+        col = log[0].split(",").index("bc_coef")
+        bc.append([float(row.split(",")[col]) for row in log[1:]])
+    assert schedules[0] == schedules[1]
+    assert [p for p, _ in schedules[1]] == [0.0, 0.0, 1.0, 1.0, 1.0, 1.0]  # imitation only during the warm start
+    assert bc[0] == bc[1] and bc[1][0] > 0 and bc[1][-1] == 0.0  # the fade, then the anchor

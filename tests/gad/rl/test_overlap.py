@@ -1,0 +1,74 @@
+"""Collection beside the update (``RunConfig.overlap``): one iteration of policy lag; methods that cannot refuse it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+import torch
+
+from gad.checkpoint import load_checkpoint
+from gad.env import EnvConfig, H1Env
+from gad.env.observations import PRIVILEGED_DIM
+from gad.errors import TrainingError
+from gad.rl.method import Method
+from gad.rl.networks import mlp_actor_critic
+from gad.rl.ppo import PPO
+from gad.rl.runner import OnPolicyRunner, RunConfig
+from gad.rl.teacher import smoke_config, train_teacher
+
+
+def _fingerprint(module: torch.nn.Module) -> float:
+    return float(sum(p.double().sum() for p in module.state_dict().values() if p.is_floating_point()))
+
+
+def test_overlapped_collections_act_with_the_weights_of_one_update_before(tmp_path, monkeypatch):
+    acted, trained = [], []
+    collect, update = OnPolicyRunner.collect, PPO.update
+
+    def recording_collect(self, ac=None, deferred=None):
+        acted.append(_fingerprint(ac if ac is not None else self.ac))
+        return collect(self, ac, deferred)
+
+    def recording_update(self, *a, **k):
+        trained.append(_fingerprint(self.ac))  # the learner's weights before update j
+        return update(self, *a, **k)
+
+    monkeypatch.setattr(OnPolicyRunner, "collect", recording_collect)
+    monkeypatch.setattr(PPO, "update", recording_update)
+    cfg = smoke_config(str(tmp_path / "t"), envs=4, iterations=4)
+    runner = train_teacher(replace(cfg, run=replace(cfg.run, overlap=True)))
+    assert runner.it == 4 and len(trained) == 4
+    assert len(acted) == 4  # no collection is started after the last update
+    assert len(set(trained)) == 4  # every update changed the weights
+    # batch 0 by the initial weights, batch k by the weights before update k - 1
+    assert acted == pytest.approx([trained[0], trained[0], trained[1], trained[2]], rel=0, abs=0)
+    ck = load_checkpoint(tmp_path / "t" / "last.pt")
+    assert int(ck["iteration"]) == 4
+    assert _fingerprint_state(ck["model"]) == pytest.approx(_fingerprint(runner.ac), rel=1e-12)
+
+
+def _fingerprint_state(state: dict[str, torch.Tensor]) -> float:
+    return float(sum(p.double().sum() for p in state.values() if p.is_floating_point()))
+
+
+def test_serial_collections_act_with_the_latest_weights(tmp_path, monkeypatch):
+    acted, trained = [], []
+    collect, update = OnPolicyRunner.collect, PPO.update
+    monkeypatch.setattr(
+        OnPolicyRunner, "collect", lambda self, ac=None: (acted.append(_fingerprint(self.ac)), collect(self, ac))[1]
+    )
+    monkeypatch.setattr(PPO, "update", lambda self, *a, **k: (trained.append(_fingerprint(self.ac)), update(self, *a, **k))[1])
+    train_teacher(smoke_config(str(tmp_path / "t"), envs=4, iterations=3))
+    assert acted == trained
+
+
+def test_a_method_whose_rewards_read_its_updates_refuses_overlap(tmp_path):
+    class Shaped(Method):
+        concurrent_collection = False
+
+    env = H1Env(EnvConfig(num_envs=2))
+    ac = mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, 19, (8,))
+    with pytest.raises(TrainingError, match="overlap"):
+        OnPolicyRunner(env, ac, Shaped(), RunConfig(log_dir=str(tmp_path), overlap=True))
+    OnPolicyRunner(env, ac, Method(), RunConfig(log_dir=str(tmp_path), overlap=True))  # the teacher's PPO may
