@@ -74,20 +74,12 @@ def build_parser(kind: str = "student") -> argparse.ArgumentParser:
     field_flag("--time-limit", "stop after this many seconds of wall time", type=float, default=None)
     field_flag("--keep-every", "also keep model_<iteration>.pt every this many iterations", type=non_negative_int, default=None)
     field_flag("--torch-threads", "torch threads while collecting", type=positive, default=None)
-    field_flag(
-        "--overlap", "collect the next iteration beside the update (teacher)", action="store_const", const=True, default=None
-    )
+    field_flag("--overlap", "collect the next iteration beside the update", action="store_const", const=True, default=None)
     field_flag("--update-threads", "torch threads of the updates (0 = --torch-threads)", type=non_negative_int, default=None)
     p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device (sets run.device)")
     p.add_argument("--seed", type=int, default=0, help="training seed (sets run.seed and env.seed; default %(default)s)")
     p.add_argument("--resume", default=None, help="checkpoint to resume from")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override any config field, e.g. env.rewards.penalty_budget=20 or ppo.entropy_coef=0.01",
-    )
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any config field, e.g. ppo.lr=3e-4")
     if kind == "student":
         field_flag("--method", "student method", default="gad", choices=METHODS)
         p.add_argument(
