@@ -26,6 +26,7 @@ VARIANTS: dict[str, list[str]] = {
     "threads2": ["--update-threads", "2"],
     "overlap": ["--overlap"],
     "overlap1": ["--overlap", "--threads", "1"],
+    "overlap1u2": ["--overlap", "--threads", "1", "--update-threads", "2"],
 }
 """Variant name -> extra ``gad.train`` arguments (``base`` is the default recipe)."""
 

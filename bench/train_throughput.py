@@ -23,6 +23,7 @@ VARIANTS: dict[str, list[str]] = {
     "serial-2-update-threads": ["--threads", "2", "--update-threads", "2"],
     "overlap": ["--threads", "2", "--overlap"],
     "overlap-1-sim-thread": ["--threads", "1", "--overlap"],
+    "overlap-1-sim-2-torch": ["--threads", "1", "--update-threads", "2", "--overlap"],
 }
 """Variant name -> its ``gad.train teacher`` flags (the first one given is the baseline of the ratios)."""
 

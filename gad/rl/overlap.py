@@ -51,7 +51,7 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
     if r.it >= r.run.iterations or r._stop_signal is not None:
         return
     behaviour = behaviour_copy(r.ac)
-    torch.set_num_threads(r.run.torch_threads)  # one setting for both threads: the pool is process-wide
+    torch.set_num_threads(r.run.update_threads or r.run.torch_threads)  # one pool for both threads: it is process-wide
     with ThreadPoolExecutor(1, thread_name_prefix="collect") as pool:
         r.method.before_collect(r.it)
         pending = pool.submit(_collect, r, behaviour)

@@ -83,7 +83,8 @@ class RunConfig:
     torch_threads: int = 1
     """Torch threads while collecting; more fight the simulator's threads for the cores."""
     update_threads: int = 0
-    """Torch threads of the PPO and discriminator updates, when the simulator is idle (0 = ``torch_threads``)."""
+    """Torch threads of the PPO and discriminator updates, when the simulator is idle (0 = ``torch_threads``); with
+    ``overlap``, of the whole process (torch's pool is process-wide)."""
     overlap: bool = False
     """Collect the next iteration on a worker thread while PPO updates on the last one (one iteration of policy
     lag, :mod:`gad.rl.overlap`); methods whose rewards read what the update trains refuse it."""
