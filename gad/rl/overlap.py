@@ -5,12 +5,15 @@ worker thread that collects with it. Each iteration waits for the collection in 
 writes the due checkpoints (the env is idle then), copies the trained weights into the behaviour network,
 starts the next collection, and updates on the batch it waited for. The batch an update uses was therefore
 collected by the weights of one update before: one iteration of policy lag, which PPO's ratio to the stored
-log-probabilities (and its clip) accounts for. MuJoCo's rollout and torch's kernels release the GIL, so on two
+log-probabilities (and its clip) accounts for. The KL that sets the adaptive learning rate is measured from the
+weights the update starts from, as in a serial run (:func:`start_from_learner`), so the lag does not lower the rate.
+The collector draws its actions from its own generator (seeded from the run's seed), so a run is reproducible. MuJoCo's rollout and torch's kernels release the GIL, so on two
 cores the update's time hides behind the simulation's; the env's own numpy work still takes the GIL.
 
 In the log, ``collect_s`` is a collection's own time, ``before_s`` the wait for it, and ``steps_per_s`` counts
 an iteration's steps over its whole wall time. A checkpoint holds the weights after ``iteration`` updates and the env's state at the start of the next
-collection; a resumed run collects that batch again.
+collection; a resumed run collects that batch again (and ``stage1_last.pt`` is written before the update of the
+iteration that switched the stage).
 """
 
 from __future__ import annotations
@@ -33,10 +36,10 @@ Collected = tuple["Storage", torch.Tensor, "IterationStats", "list[Transition]",
 """A collection's storage, last values, statistics, AMP transitions and its own wall time (s)."""
 
 
-def _collect(runner: OnPolicyRunner, behaviour: ActorCritic) -> Collected:
+def _collect(runner: OnPolicyRunner, behaviour: ActorCritic, gen: torch.Generator) -> Collected:
     t0 = time.perf_counter()
     deferred: list[Transition] = []
-    st, last_v, stats = runner.collect(behaviour, deferred)
+    st, last_v, stats = runner.collect(behaviour, deferred, gen)
     return st, last_v, stats, deferred, time.perf_counter() - t0
 
 
@@ -45,16 +48,27 @@ def behaviour_copy(ac: ActorCritic) -> ActorCritic:
     return copy.deepcopy(ac).requires_grad_(False)
 
 
+def start_from_learner(st: Storage, ac: ActorCritic) -> None:
+    """Set the batch's reference distribution (``mu``, ``std``: what the update's KL and so its adaptive rate are
+    measured from) to the learner's own on the batch's observations, as in a serial run, where the two are the
+    same. The collecting policy's log-probabilities stay: PPO's ratio is to them."""
+    t, n = st.rewards.shape
+    with torch.no_grad():
+        st.mu = ac.distribution(st.actor_obs.reshape(t * n, -1)).mean.reshape(t, n, -1)
+        st.std = ac.log_std.exp().detach().clone()
+
+
 def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: float, it0: int) -> None:
     """The runner's loop with each collection beside the previous update (see the module doc)."""
     r = runner
     if r.it >= r.run.iterations or r._stop_signal is not None:
         return
+    gen = torch.Generator().manual_seed(r.run.seed + 1 + r.it)  # the collector's own: draws in a fixed order
+    r.method.before_collect(r.it)  # e.g. the students' warm-start std, before the behaviour copy takes it
     behaviour = behaviour_copy(r.ac)
     torch.set_num_threads(r.run.update_threads or r.run.torch_threads)  # one pool for both threads: it is process-wide
     with ThreadPoolExecutor(1, thread_name_prefix="collect") as pool:
-        r.method.before_collect(r.it)
-        pending = pool.submit(_collect, r, behaviour)
+        pending = pool.submit(_collect, r, behaviour, gen)
         while True:
             t_begin = time.perf_counter()
             st, last_v, stats, deferred, t_collect = pending.result()
@@ -63,16 +77,18 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
             if r.it > it0:
                 r.periodic_saves()
             curricula_row = r.curricula.update(r.env, r.it + 1, stats, lambda: r.save("stage1_last.pt"))
-            stop = r.it + 1 >= r.run.iterations or r._stop_signal is not None or r.time_up(t_start)
+            timed_out = r.time_up(t_start, say=False)
+            stop = r.it + 1 >= r.run.iterations or r._stop_signal is not None or timed_out
             t0 = time.perf_counter()
             if not stop:
                 r.method.before_collect(r.it + 1)  # e.g. the students' teacher stream and their std handover
                 behaviour.load_state_dict(r.ac.state_dict())
-                pending = pool.submit(_collect, r, behaviour)
+                pending = pool.submit(_collect, r, behaviour, gen)
             extra, shaping = r.method.learner_reward(deferred)
             if extra is not None:
                 st.rewards += extra.to(st.rewards.device)
                 stats.shaping.update(shaping)
+            start_from_learner(st, r.ac)
             logs = r.update(st, last_v)
             t_update = time.perf_counter() - t0
             r.it += 1
@@ -82,4 +98,8 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
             row.update(curricula_row)
             r.log_row(logger, row, t_start, it0)
             if stop:
+                r.periodic_saves()  # the last iteration's, as a serial run writes them
+                if timed_out:
+                    print(f"time limit reached at iteration {r.it}", flush=True)
                 break
+    torch.set_num_threads(r.run.torch_threads)

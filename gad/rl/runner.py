@@ -180,11 +180,12 @@ class OnPolicyRunner:
 
     # -------------------------------------------------------------- loop
     def collect(
-        self, ac: ActorCritic | None = None, deferred: list[Transition] | None = None
+        self, ac: ActorCritic | None = None, deferred: list[Transition] | None = None, gen: torch.Generator | None = None
     ) -> tuple[Storage, torch.Tensor, IterationStats]:
         """One iteration of ``steps_per_env`` steps of every env, acting with ``ac`` (default: the trained network).
         With ``deferred`` (a list to fill) the rewards are the method's ``collection_reward`` and each step's AMP
-        transition is appended for its ``learner_reward``."""
+        transition is appended for its ``learner_reward``; actions are drawn from ``gen`` if given (else torch's
+        global generator)."""
         env, m = self.env, self.method
         ac = ac if ac is not None else self.ac
         t_len, n = self.run.steps_per_env, env.n
@@ -196,7 +197,7 @@ class OnPolicyRunner:
             a_obs, c_obs = m.actor_obs(obs), m.critic_obs(obs)
             with torch.no_grad():
                 dist = ac.distribution(a_obs)
-                act = dist.sample()
+                act = dist.sample() if gen is None else dist.mean + dist.stddev * torch.randn(dist.mean.shape, generator=gen)
                 logp = dist.log_prob(act).sum(-1)
                 v = ac.value(c_obs)
                 aux = m.aux_target(obs)
@@ -325,10 +326,11 @@ class OnPolicyRunner:
         if self.run.keep_every and self.it % self.run.keep_every == 0:
             self.save(f"model_{self.it}.pt")
 
-    def time_up(self, t_start: float) -> bool:
-        """The run's wall-time limit has passed (and says so once)."""
+    def time_up(self, t_start: float, say: bool = True) -> bool:
+        """The run's wall-time limit has passed (and, with ``say``, says so)."""
         if self.run.time_limit_s and time.perf_counter() - t_start > self.run.time_limit_s:
-            print(f"time limit reached at iteration {self.it}", flush=True)
+            if say:
+                print(f"time limit reached at iteration {self.it}", flush=True)
             return True
         return False
 

@@ -13,7 +13,7 @@ from gad.distill.teacher_data import TeacherDataConfig
 from gad.env import EnvConfig
 from gad.env.records import Transition
 from gad.rl.ppo import PPO
-from gad.rl.runner import RunConfig
+from gad.rl.runner import OnPolicyRunner, RunConfig
 
 
 @pytest.fixture(scope="module")
@@ -59,22 +59,31 @@ def test_the_reward_is_the_collectors_part_plus_the_learners(method, teacher, tw
 
 def test_overlapped_students_keep_the_warm_start_schedule(teacher, two_style_dataset, tmp_path, monkeypatch):
     seen: list[tuple[float, bool]] = []
-    update = PPO.update
+    acting_std: list[float] = []
+    update, collect = PPO.update, OnPolicyRunner.collect
+
+    def recording_collect(self, ac=None, *a):
+        acting_std.append(float((ac if ac is not None else self.ac).log_std.detach().exp().mean()))
+        return collect(self, ac, *a)
 
     def recording(self, st, last_v, extra_loss=None):
         seen.append((self.cfg.policy_coef, extra_loss is not None))
         return update(self, st, last_v, extra_loss)
 
     monkeypatch.setattr(PPO, "update", recording)
+    monkeypatch.setattr(OnPolicyRunner, "collect", recording_collect)
     kw = {"warmstart_iters": 2, "warmstart_fade": 2, "iterations": 6}
-    schedules, bc = [], []
+    schedules, bc, stds = [], [], []
     for overlap in (False, True):
         seen.clear()
+        acting_std.clear()
         train_student(_cfg(tmp_path / str(overlap), overlap=overlap, **kw), teacher=teacher, dataset=str(two_style_dataset))
         schedules.append(list(seen))
+        stds.append(list(acting_std))
         log = (tmp_path / str(overlap) / "log.csv").read_text().splitlines()
         col = log[0].split(",").index("bc_coef")
         bc.append([float(row.split(",")[col]) for row in log[1:]])
     assert schedules[0] == schedules[1]
     assert [p for p, _ in schedules[1]] == [0.0, 0.0, 1.0, 1.0, 1.0, 1.0]  # imitation only during the warm start
     assert bc[0] == bc[1] and bc[1][0] > 0 and bc[1][-1] == 0.0  # the fade, then the anchor
+    assert stds[1][:3] == pytest.approx(stds[0][:3])  # the warm start's collections act with its std from the first

@@ -23,16 +23,19 @@ def _fingerprint(module: torch.nn.Module) -> float:
 
 
 def test_overlapped_collections_act_with_the_weights_of_one_update_before(tmp_path, monkeypatch):
-    acted, trained = [], []
+    acted, trained, reference = [], [], []
     collect, update = OnPolicyRunner.collect, PPO.update
 
-    def recording_collect(self, ac=None, deferred=None):
+    def recording_collect(self, ac=None, deferred=None, gen=None):
         acted.append(_fingerprint(ac if ac is not None else self.ac))
-        return collect(self, ac, deferred)
+        return collect(self, ac, deferred, gen)
 
-    def recording_update(self, *a, **k):
+    def recording_update(self, st, *a, **k):
         trained.append(_fingerprint(self.ac))  # the learner's weights before update j
-        return update(self, *a, **k)
+        t, n = st.rewards.shape
+        with torch.no_grad():  # the KL reference is the learner's own distribution, not the lagged collector's
+            reference.append(torch.equal(st.mu, self.ac.distribution(st.actor_obs.reshape(t * n, -1)).mean.reshape(t, n, -1)))
+        return update(self, st, *a, **k)
 
     monkeypatch.setattr(OnPolicyRunner, "collect", recording_collect)
     monkeypatch.setattr(PPO, "update", recording_update)
@@ -43,6 +46,7 @@ def test_overlapped_collections_act_with_the_weights_of_one_update_before(tmp_pa
     assert len(set(trained)) == 4  # every update changed the weights
     # batch 0 by the initial weights, batch k by the weights before update k - 1
     assert acted == pytest.approx([trained[0], trained[0], trained[1], trained[2]], rel=0, abs=0)
+    assert all(reference)
     ck = load_checkpoint(tmp_path / "t" / "last.pt")
     assert int(ck["iteration"]) == 4
     assert _fingerprint_state(ck["model"]) == pytest.approx(_fingerprint(runner.ac), rel=1e-12)
@@ -72,3 +76,12 @@ def test_a_method_whose_rewards_read_its_updates_refuses_overlap(tmp_path):
     with pytest.raises(TrainingError, match="overlap"):
         OnPolicyRunner(env, ac, Shaped(), RunConfig(log_dir=str(tmp_path), overlap=True))
     OnPolicyRunner(env, ac, Method(), RunConfig(log_dir=str(tmp_path), overlap=True))  # the teacher's PPO may
+
+
+def test_overlapped_runs_of_one_seed_are_identical(tmp_path):
+    runs = []
+    for k in range(2):
+        cfg = smoke_config(str(tmp_path / str(k)), envs=4, iterations=4)
+        runs.append(train_teacher(replace(cfg, run=replace(cfg.run, overlap=True, keep_every=4))).ac.state_dict())
+        assert (tmp_path / str(k) / "model_4.pt").exists()  # the last iteration's kept checkpoint is written
+    assert all(torch.equal(runs[0][k], runs[1][k]) for k in runs[0])
