@@ -49,13 +49,12 @@ def behaviour_copy(ac: ActorCritic) -> ActorCritic:
 
 
 def start_from_learner(st: Storage, ac: ActorCritic) -> None:
-    """Set the batch's reference distribution (``mu``, ``std``: what the update's KL and so its adaptive rate are
-    measured from) to the learner's own on the batch's observations, as in a serial run, where the two are the
+    """Set the batch's reference means ``mu`` (what the update's KL, and so its adaptive rate, is measured from with
+    the learner's std) to the learner's own on the batch's observations, as in a serial run, where the two are the
     same. The collecting policy's log-probabilities stay: PPO's ratio is to them."""
     t, n = st.rewards.shape
     with torch.no_grad():
         st.mu = ac.distribution(st.actor_obs.reshape(t * n, -1)).mean.reshape(t, n, -1)
-        st.std = ac.log_std.exp().detach().clone()
 
 
 def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: float, it0: int) -> None:

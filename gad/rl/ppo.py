@@ -107,7 +107,6 @@ class Storage:
         self.rewards = z(t, n)
         self.dones = z(t, n, dtype=torch.bool)
         self.aux = z(t, n, act_dim)  # e.g. teacher actions for DAgger losses
-        self.std: torch.Tensor | None = None  # (act_dim,) the collecting policy's std (None: the learner's own)
         self.t = 0
 
     def add(self, **kw: torch.Tensor) -> None:
@@ -182,7 +181,7 @@ class PPO:
         mb = total // c.minibatches
         logs = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "extra": 0.0}
         count = 0
-        std0 = st.std if st.std is not None else self.ac.log_std.exp().detach().clone()  # the collecting policy's std
+        std0 = self.ac.log_std.exp().detach().clone()  # the std the update starts from (the KL's reference, with st.mu)
         for _ in range(c.epochs):
             perm = torch.randperm(total, device=st.rewards.device)
             epoch_kl = 0.0

@@ -191,7 +191,6 @@ class OnPolicyRunner:
         t_len, n = self.run.steps_per_env, env.n
         obs = env.obs.to(self.device)
         st = Storage(t_len, n, m.actor_obs(obs).shape[1], m.critic_obs(obs).shape[1], NUM_JOINTS, device=self.device)
-        st.std = ac.log_std.exp().detach().clone()  # the collecting policy's std, for the update's KL
         stats = IterationStats()
         for _ in range(t_len):
             a_obs, c_obs = m.actor_obs(obs), m.critic_obs(obs)
