@@ -42,8 +42,8 @@ def dimension_terms(path: str, dataset: str, top: int = 6) -> None:
     cmd = style_commands(ds, CLIPS)
     pol = load_policy(path)
     for style in ("slow", "fast"):
-        s, s2 = rollout_transitions(pol, cmd[style], (12345,), 8, 200, 50)
-        p = (descriptor(s, s2, float(ds.info.feature_fps)) - mu) / sd
+        r = rollout_transitions(pol, cmd[style], (12345,), 8, 200, 50)
+        p = (descriptor(r.s, r.s_next, float(ds.info.feature_fps)) - mu) / sd
         m = (frames[style] - mu) / sd
         terms = (p.mean(0) - m.mean(0)) ** 2 + (p.std(0) - m.std(0)) ** 2
         order = np.argsort(-terms)[:top]

@@ -126,6 +126,7 @@ def retarget_case(frames: int) -> dict:
         "us_per_frame": dt / n * 1e6,
         "alloc_peak_mib": alloc_peak,
         "out_mib": out_mib,
+        "in_mib": (src.positions_w.nbytes + src.quats_w.nbytes) / 2**20,
         "startup_s": startup,
     }
 
@@ -188,15 +189,24 @@ def main() -> None:
             r = _child("dataset", n, 0)
             print(f"{n:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['clips']:6d} {r['peak_mib']:9.0f}")
     if "retarget" in whats:
-        print(
-            f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>12s} {'start-up s':>11s} {'alloc peak MiB':>15s} {'output MiB':>11s}"
+        head = (
+            f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>9s} {'start-up s':>11s} {'alloc peak MiB':>15s} {'output MiB':>11s}"
         )
+        print(head + f" {'input MiB':>10s} {'peak growth B/frame':>20s} {'output B/frame':>15s}")
+        last = None
         for n in (int(x) for x in a.frames.split(",")):
             r = _child("retarget", n, 0)
-            print(
-                f"{r['frames']:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:12.1f} {r['startup_s']:11.2f} "
-                f"{r['alloc_peak_mib']:15.1f} {r['out_mib']:11.1f}"
+            growth = (
+                ""
+                if last is None
+                else f"{(r['alloc_peak_mib'] - last['alloc_peak_mib']) * 2**20 / (r['frames'] - last['frames']):.0f}"
             )
+            print(
+                f"{r['frames']:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:9.1f} {r['startup_s']:11.2f} "
+                f"{r['alloc_peak_mib']:15.1f} {r['out_mib']:11.1f} {r['in_mib']:10.1f} {growth:>20s} "
+                f"{r['out_mib'] * 2**20 / r['frames']:15.0f}"
+            )
+            last = r
     if "batch" in whats:
         print(f"{'workers':>8s} {'frames/s':>10s} {'files':>6s} {'parent MiB':>11s}")
         for w in (1, 2):

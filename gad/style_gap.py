@@ -3,8 +3,8 @@
     python -m gad.style_gap runs/gad/last.pt --dataset ID [--features] [--json rows.json]
 
 Rolls each policy at each style's command and prints the style metric of :mod:`gad.metrics.style_metric`
-(Frechet distance to the clips, gap closed against the teacher, nearest style, arm posture and gait
-amplitudes); ``--features`` adds the per-feature gaps of the AMP states and their linear separability.
+(Frechet distance to the clips, gap closed against the teacher, nearest style, arm posture, gait
+amplitudes and steps per second); ``--features`` adds the per-feature gaps of the AMP states and their linear separability.
 """
 
 from __future__ import annotations
@@ -27,14 +27,14 @@ from motionkit.io_utils import atomic_write_text
 Array = NDArray[np.float64]
 
 
-def print_rows(rows: list[dict], frames: dict[str, Array]) -> None:
-    """The style metric per policy and style, below each style's clip gait."""
-    gait_keys = [k for k in rows[0] if k.startswith(("mean ", "range "))]
+def print_rows(rows: list[dict], frames: dict[str, Array], clip_rates: dict[str, float]) -> None:
+    """The style metric per policy and style, below each style's clip gait (``clip_rates``: the clips' steps per s)."""
+    gait_keys = [k for k in rows[0] if k.startswith(("mean ", "range ", "steps "))]
     short = [k.replace("mean ", "").replace("range ", "rng ").replace("shoulder", "sh").replace("_", " ") for k in gait_keys]
     print(f"{'policy':14s} {'style':7s} {'vx':>6s} {'FD':>7s} {'mean':>7s} {'cov':>7s} {'G':>6s} {'G_cov':>6s} {'nearest':8s} "
           + " ".join(f"{k[:11]:>11s}" for k in short))  # fmt: skip
     for style, f in frames.items():
-        g = gait_summary(f)
+        g = {**gait_summary(f), "steps per s": clip_rates.get(style, float("nan"))}
         print(f"{'clips':14s} {style:7s} {'':>6s} {'':>7s} {'':>7s} {'':>7s} {'':>6s} {'':>6s} {'':8s} "
               + " ".join(f"{g[k]:+11.3f}" for k in gait_keys))  # fmt: skip
     nan = float("nan")
@@ -85,8 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     p = build_parser()
     a = p.parse_args(argv)
     from gad.checkpoint import resolve_teacher
-    from gad.metrics.style_report import policy_states, report_rows, style_reports
+    from gad.metrics.style_report import clip_step_rates, policy_states, report_rows, style_reports
     from gad.policy import load_policy
+    from motionkit.data.dataset import load_dataset
 
     if a.steps <= a.skip:
         p.error(f"--steps {a.steps} must exceed --skip {a.skip}")
@@ -105,8 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         reports, frames, _ = style_reports(named, a.dataset, clips, seeds, a.envs, a.steps, a.skip, a.clip_posture)
         if a.clip_posture and baseline is not None:  # G against the plain teacher
             reports += style_reports({baseline: pols[baseline]}, a.dataset, clips, seeds, a.envs, a.steps, a.skip)[0]
-        out: dict = {"rows": report_rows(reports, baseline)}
-        print_rows(out["rows"], frames)
+        rates = clip_step_rates(load_dataset(a.dataset), clips)
+        out: dict = {"rows": report_rows(reports, baseline), "clip_steps_per_s": rates}
+        print_rows(out["rows"], frames, rates)
         if a.features:
             for c in a.policies:
                 states = policy_states(c, a.dataset, clips, a.envs, a.steps, a.skip, seeds[0])

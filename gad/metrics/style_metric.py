@@ -12,8 +12,9 @@ Between Gaussian fits of policy frames (mu_p, S_p) and clip frames (mu_m, S_m), 
 is reported as the total, the mean term (posture) and the covariance term (movement: amplitudes and
 how joints move together). A student's gap closed is G = 1 - FD(student) / FD(teacher) (1: the clips'
 distribution, 0: no nearer than the teacher, < 0: further). A policy's nearest style at a style's command
-is the style whose clips are nearest by FD. Beside it: arm posture (shoulder roll and elbow means per side)
-and gait amplitudes (p95 - p5 of hip pitch, knee and shoulder pitch, mean of both sides).
+is the style whose clips are nearest by FD. Beside it: arm posture (shoulder roll and elbow means per side),
+gait amplitudes (p95 - p5 of hip pitch, knee and shoulder pitch, mean of both sides) and the step rate
+(:func:`step_rate`: steps per second from the legs' fore-aft sweep; with the command's speed, the stride).
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ POSTURE_JOINTS = ("left_shoulder_roll", "right_shoulder_roll", "left_elbow", "ri
 """Joints whose mean is reported as the arm posture."""
 AMPLITUDE_KINDS = ("hip_pitch", "knee", "shoulder_pitch")
 """Joint kinds whose p95 - p5 range (mean of both sides) is reported as a gait amplitude."""
+STEP_THRESHOLD = 0.3
+"""A step is a crossing of the legs' sweep to this share of its half-range on the other side of its median."""
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,34 @@ def gait_summary(frames: Array) -> dict[str, float]:
     return out
 
 
+def step_flips(sweep: Array, threshold: float = STEP_THRESHOLD) -> NDArray[np.int64]:
+    """Frame indices where a (T,) legs' sweep (:func:`gad.env.gait.leg_sweep`) reaches ``threshold`` of its
+    half-range ((p95 - p5) / 2) on the other side of its median from the last such frame: one per step. A
+    trigger with two levels, so jitter about the median counts no step."""
+    x = np.asarray(sweep, dtype=np.float64)
+    if len(x) < 2:
+        return np.zeros(0, dtype=np.int64)
+    x = x - np.median(x)
+    th = threshold * 0.5 * (np.percentile(x, 95) - np.percentile(x, 5))
+    side = np.where(x > th, 1, np.where(x < -th, -1, 0))
+    held = np.flatnonzero(side)
+    if len(held) < 2:
+        return np.zeros(0, dtype=np.int64)
+    changes = np.flatnonzero(np.diff(side[held]) != 0) + 1
+    return held[changes].astype(np.int64)
+
+
+def step_rate(sweeps: list[Array], fps: float) -> float:
+    """Steps per second over motions' (T_i,) legs' sweeps at ``fps``: the steps (:func:`step_flips`) between each
+    motion's first and last step, over the time between them, pooled over the motions; nan without two steps in one."""
+    steps, seconds = 0, 0.0
+    for x in sweeps:
+        f = step_flips(x)
+        if len(f) >= 2:
+            steps, seconds = steps + len(f) - 1, seconds + (f[-1] - f[0]) / fps
+    return steps / seconds if seconds > 0 else float("nan")
+
+
 @dataclass(frozen=True)
 class StyleScore:
     """One policy at one style's command."""
@@ -122,16 +153,23 @@ class StyleScore:
     """Total FD against every style's clips."""
     nearest: str
     gait: dict[str, float]
-    """:func:`gait_summary` of the policy's frames."""
+    """:func:`gait_summary` of the policy's frames, and ``steps per s`` (:func:`step_rate`) of its rollouts."""
 
 
-def score_style(style: str, command_vx: float, policy: Array, clips: dict[str, Array], std: tuple[Array, Array]) -> StyleScore:
-    """Score (N, 41) policy frames rolled at ``style``'s command against every style's (M_s, 41) clip frames."""
+def score_style(
+    style: str,
+    command_vx: float,
+    policy: Array,
+    clips: dict[str, Array],
+    std: tuple[Array, Array],
+    steps_per_s: float = float("nan"),
+) -> StyleScore:
+    """Score (N, 41) policy frames rolled at ``style``'s command against every style's (M_s, 41) clip frames;
+    ``steps_per_s``: the rollouts' :func:`step_rate`."""
     by = {s: frechet_frames(policy, c, *std) for s, c in clips.items()}
     totals = {s: f.total for s, f in by.items()}
-    return StyleScore(
-        style, command_vx, len(policy), by[style], totals, min(totals, key=totals.__getitem__), gait_summary(policy)
-    )
+    gait = {**gait_summary(policy), "steps per s": steps_per_s}
+    return StyleScore(style, command_vx, len(policy), by[style], totals, min(totals, key=totals.__getitem__), gait)
 
 
 @dataclass(frozen=True)

@@ -32,8 +32,9 @@ from gad.distill.student_config import StudentConfig
 from gad.distill.styles import StyleSampler, StyleTable, check_dataset
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import LOCO_COMMANDS, fixed_sampler
+from gad.env.gait import leg_sweep
 from gad.errors import GadError
-from gad.metrics.style_metric import StyleScore, descriptor, gap_closed, score_style, standardiser
+from gad.metrics.style_metric import StyleScore, descriptor, gap_closed, score_style, standardiser, step_rate
 from gad.policy import Policy, load_policy
 from motionkit.data.dataset import load_dataset
 from motionkit.data.features import AMP_DIM, AMP_LAYOUT, layout_slices
@@ -122,13 +123,23 @@ def style_commands(dataset, clips: tuple[str, ...]) -> dict[str, float]:
     return out
 
 
+@dataclass(frozen=True)
+class Rollouts:
+    """A policy's rollouts at one command: its AMP transitions, pooled, and each env's joint positions in time."""
+
+    s: Array  # (N, 47) AMP states
+    s_next: Array  # (N, 47) the states after them
+    joint_pos: list[Array]  # per env and seed, (T_i, 19) over the same steps, in order
+
+
 def rollout_transitions(
     policy: Policy, vx: float, seeds: tuple[int, ...], envs: int, steps: int, skip: int, posture: StylePosture | None = None
-) -> tuple[Array, Array]:
-    """(s, s') AMP transitions of ``policy`` at the fixed command (vx, 0, 0), no pushes, ``envs`` envs per seed;
-    the first ``skip`` steps and every step from an env's first fall on are left out. The policy's own style
+) -> Rollouts:
+    """:class:`Rollouts` of ``policy`` at the fixed command (vx, 0, 0), no pushes, ``envs`` envs per seed; the
+    first ``skip`` steps and every step from an env's first fall on are left out. The policy's own style
     posture applies, else ``posture``."""
-    s, s2 = [], []
+    s, s2, tracks = [], [], []
+    joints = layout_slices()["joint_pos"]
     progress = Progress(len(seeds) * steps, f"rolling {policy.name} at {vx:+.2f} m/s")
     for seed in seeds:
         base = EnvConfig()
@@ -137,7 +148,8 @@ def rollout_transitions(
             action_reference=policy.action_reference, randomization=replace(base.randomization, push_interval_s=0.0),
         )  # fmt: skip
         env = H1Env(cfg, fixed_sampler((vx, 0.0, 0.0)), posture=policy.posture or posture)
-        alive = np.ones(envs, bool)
+        alive, kept = np.ones(envs, bool), np.zeros(envs, int)
+        q = np.zeros((steps, envs, NUM_JOINTS))
         with torch.no_grad():
             for t in range(steps):
                 progress.advance()
@@ -146,10 +158,22 @@ def rollout_transitions(
                 if t >= skip and alive.any():
                     s.append(res.amp_s.numpy()[alive])
                     s2.append(res.amp_s_next.numpy()[alive])
+                    q[t - skip] = res.amp_s.numpy()[:, joints]
+                    kept += alive
+        tracks += [q[: kept[e], e] for e in range(envs)]
     progress.close()
     if not s:
-        return np.zeros((0, AMP_DIM)), np.zeros((0, AMP_DIM))
-    return np.concatenate(s), np.concatenate(s2)
+        return Rollouts(np.zeros((0, AMP_DIM)), np.zeros((0, AMP_DIM)), [])
+    return Rollouts(np.concatenate(s), np.concatenate(s2), tracks)
+
+
+def clip_step_rates(dataset, clips: tuple[str, ...]) -> dict[str, float]:
+    """Style -> :func:`~gad.metrics.style_metric.step_rate` of the dataset's clips of that style."""
+    out = {}
+    for style in clips:
+        motions = [dataset.clip(e) for e in dataset.manifest["clips"] if e["style"] == style]
+        out[style] = step_rate([leg_sweep(m.joint_pos) for m in motions], motions[0].fps) if motions else float("nan")
+    return out
 
 
 @dataclass(frozen=True)
@@ -186,10 +210,11 @@ def style_reports(
         pol = load_policy(path)
         scores = []
         for c in clips:
-            s, s2 = rollout_transitions(pol, commands[c], seeds, envs, steps, skip, posture)
-            if len(s) < 2:
+            r = rollout_transitions(pol, commands[c], seeds, envs, steps, skip, posture)
+            if len(r.s) < 2:
                 raise GadError(f"{path}: fell before {skip} steps at the {c} command ({commands[c]:+.2f} m/s)")
-            scores.append(score_style(c, commands[c], descriptor(s, s2, fps), frames, std))
+            rate = step_rate([leg_sweep(q) for q in r.joint_pos], 1.0 / EnvConfig().dt)
+            scores.append(score_style(c, commands[c], descriptor(r.s, r.s_next, fps), frames, std, rate))
         reports.append(StyleReport(name, tuple(scores)))
     return reports, frames, commands
 

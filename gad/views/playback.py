@@ -111,12 +111,14 @@ class Played:
     dt: float
 
 
-def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7) -> Played:
-    """Run ``policy`` in one push-free env following ``schedule`` (the command is re-read every step)."""
+def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7, env_cfg: EnvConfig | None = None) -> Played:
+    """Run ``policy`` in one push-free env following ``schedule`` (the command is re-read every step); ``env_cfg``:
+    the env config to start from (default :class:`EnvConfig`), the run's own settings on top."""
     from dataclasses import replace
 
-    base = EnvConfig()
-    cfg = EnvConfig(
+    base = env_cfg or EnvConfig()
+    cfg = replace(
+        base,
         num_envs=1,
         seed=seed,
         episode_steps=steps + 1,  # no timeout within the run: done means fallen

@@ -121,24 +121,36 @@ class MinkSolver:
             self.limits = saved
 
     def solve(
-        self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None, fast: NDArray[np.bool_] | None = None
+        self,
+        pos: Array,
+        quat: Array,
+        fps: float,
+        on_frame: FrameHook | None = None,
+        fast: NDArray[np.bool_] | None = None,
+        prev: Array | None = None,
     ) -> Array:
-        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame;
+        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T - 1)`` after each frame;
         ``fast`` (T,): frames whose IK starts from :func:`~motionkit.retarget.ik_terms.predicted_start` (from the
-        third frame on; the first two start from the previous pose)."""
-        t = pos.shape[0]
-        out = np.zeros((t, self.h1.nq))
-        self.reset(pos[0], quat[0])
-        out[0] = self.configuration.q
+        take's third frame on; the first two start from the previous pose). ``prev`` (P, nq), P <= 2: the frames
+        this solver solved last, just before ``pos[0]`` (a take solved a window at a time); without it ``pos[0]``
+        starts a take (:meth:`reset`)."""
+        t, p = pos.shape[0], 0 if prev is None else prev.shape[0]
+        out = np.zeros((p + t, self.h1.nq))
+        if prev is None:
+            self.reset(pos[0], quat[0])
+            out[0] = self.configuration.q
+        else:
+            out[:p] = prev
         dt = 1.0 / fps
-        for i in range(1, t):
-            self.frames.set_targets(quat[i], pos[i])
+        for i in range(max(p, 1), p + t):
+            j = i - p
+            self.frames.set_targets(quat[j], pos[j])
             spent = None
-            if fast is not None and fast[i] and i >= 2:
+            if fast is not None and fast[j] and i >= 2:
                 q, spent = predicted_start(out[i - 1], out[i - 2], self.cfg.warm_start_velocity, self.h1.joint_limits)
                 self.configuration.update(q)
             self.step(dt, self.cfg.iterations, spent)
             out[i] = self.configuration.q
             if on_frame is not None:
-                on_frame(i, t - 1)
-        return out
+                on_frame(j, t - 1)
+        return out[p:]

@@ -1,6 +1,9 @@
 """Retarget a source motion to the H1: targets -> IK -> smoothing -> limits -> ground.
 
-``retarget(motion, cfg)`` is pure: arrays and configs in, a RobotMotion out.
+``retarget(motion, cfg)`` is pure: arrays and configs in, a RobotMotion out. The take is measured once
+(:func:`~motionkit.retarget.take.take_stats`), then its targets are built and solved a window of
+:data:`WINDOW_FRAMES` at a time and each frame smoothed once the frames around it are solved: memory beyond
+the output stays flat in the take's length, and the result is the same for any window.
 """
 
 from __future__ import annotations
@@ -14,13 +17,14 @@ from scipy.ndimage import gaussian_filter1d
 from motionkit.errors import RetargetError
 from motionkit.io_utils import sha256_file
 from motionkit.retarget.config import FrameHook, RetargetConfig, preset_for
+from motionkit.retarget.keypoints import neutral_correction, smoothing_radius, source_frames
 from motionkit.retarget.mink_ik import MinkSolver
 from motionkit.retarget.placo_ik import PlacoSolver
-from motionkit.retarget.targets import Targets, build_targets, neutral_correction, source_frames
+from motionkit.retarget.take import TakeStats, take_stats
+from motionkit.retarget.targets import Targets, window_targets
 from motionkit.robot.h1 import FootGeometry, H1Model, h1_tree, load_h1
 from motionkit.robot.kinematics import KinematicTree, forward_kinematics, site_positions
 from motionkit.robot.motion import RobotMotion
-from motionkit.rotations import make_continuous
 from motionkit.source.measure import is_tpose
 from motionkit.source.motion import Motion
 
@@ -28,6 +32,10 @@ Array = NDArray[np.float64]
 
 FK_CHUNK = 512
 """Frames per forward-kinematics pass of the checks after the IK: their memory stays flat in the take's length."""
+
+WINDOW_FRAMES = 1024
+"""Frames per window of targets and IK (:func:`solve_take`): a retarget's memory beyond its output stays flat in
+the take's length. The result does not depend on it."""
 
 
 def trim_tpose(motion: Motion, cfg: RetargetConfig) -> tuple[Motion, int]:
@@ -52,8 +60,9 @@ def sole_heights(h1: H1Model, qpos: Array) -> Array:
     return out
 
 
-def tracking_errors(h1: H1Model, qpos: Array, targets: Targets, cfg: RetargetConfig) -> Array:
-    """(T,) largest distance of a position-weighted robot frame of ``cfg.valid_groups`` from its target (m)."""
+def tracking_errors(h1: H1Model, qpos: Array, positions_w: Array, cfg: RetargetConfig) -> Array:
+    """(T,) largest distance of a position-weighted robot frame of ``cfg.valid_groups`` from its target position
+    (``positions_w`` (T, K, 3), :attr:`Targets.positions_w`), m."""
 
     tree = KinematicTree.from_model(h1.model)
     checked = [(k, t) for k, t in enumerate(cfg.targets) if t.position_weight > 0 and t.group in cfg.valid_groups]
@@ -66,19 +75,8 @@ def tracking_errors(h1: H1Model, qpos: Array, targets: Targets, cfg: RetargetCon
                 p = site_positions(tree, poses, [tree.site_id(t.robot_frame)])[:, 0]
             else:
                 p = poses.pos_w[:, tree.body_id(t.robot_frame)]
-            np.maximum(e, np.linalg.norm(p - targets.positions_w[a : a + FK_CHUNK, k], axis=1), out=e)
+            np.maximum(e, np.linalg.norm(p - positions_w[a : a + FK_CHUNK, k], axis=1), out=e)
     return err
-
-
-def smooth_qpos(qpos: Array, sigma: float) -> Array:
-    """Gaussian smoothing in time (frames); quaternions smoothed and renormalised."""
-    if sigma <= 0 or qpos.shape[0] < 3:
-        return qpos
-    out = qpos.copy()
-    out[:, 3:7] = make_continuous(out[:, 3:7])
-    out = gaussian_filter1d(out, sigma, axis=0, mode="nearest")
-    out[:, 3:7] /= np.linalg.norm(out[:, 3:7], axis=1, keepdims=True)
-    return out
 
 
 def ground_offsets(soles: Array, stance: NDArray[np.bool_], sigma: float) -> Array:
@@ -100,10 +98,14 @@ def ground_offsets(soles: Array, stance: NDArray[np.bool_], sigma: float) -> Arr
 
 
 def retarget(
-    motion: Motion, cfg: RetargetConfig | None = None, h1: H1Model | None = None, on_frame: FrameHook | None = None
+    motion: Motion,
+    cfg: RetargetConfig | None = None,
+    h1: H1Model | None = None,
+    on_frame: FrameHook | None = None,
+    window_frames: int = WINDOW_FRAMES,
 ) -> RobotMotion:
     """Retarget ``motion`` (ingested BVH) to the H1. See the package doc for the steps. ``on_frame(i, T)`` is
-    called after each IK frame (a progress display)."""
+    called after each IK frame (a progress display); ``window_frames``: :data:`WINDOW_FRAMES`."""
     h1 = h1 or load_h1()
     cfg = cfg or preset_for(motion.mapping.name if motion.mapping else None, motion.fps)
     neutral = None
@@ -111,13 +113,9 @@ def retarget(
         frames = source_frames(motion.slice(0, 1), cfg.trunk_up, cfg.toe_down_gain)
         neutral = {k: v for k, v in neutral_correction(frames, 0).items() if k in ("pelvis", "torso")}
     motion, start = trim_tpose(motion, cfg)
-    targets = build_targets(motion, cfg, h1, neutral)
-    qpos = solve(targets, motion.fps, cfg, h1, on_frame)
-    qpos = smooth_qpos(qpos, cfg.smoothing_sigma)
-    lo, hi = h1.joint_limits[:, 0], h1.joint_limits[:, 1]
-    qpos[:, 7:] = np.clip(qpos[:, 7:], lo, hi)  # hard limits, after smoothing
-    valid = tracking_errors(h1, qpos, targets, cfg) <= cfg.valid_max_error  # before the ground shift: targets' frame
-    qpos[:, 2] += ground_offsets(sole_heights(h1, qpos), targets.stance, cfg.smoothing_sigma)
+    stats = take_stats(motion, cfg, h1, neutral)
+    qpos, valid = solve_take(motion, stats, cfg, h1, on_frame, window_frames)
+    qpos[:, 2] += ground_offsets(sole_heights(h1, qpos), stats.stance, cfg.smoothing_sigma)
     meta = {
         "source": motion.source,
         "source_sha256": _source_hash(motion.source),
@@ -125,13 +123,13 @@ def retarget(
         "source_fps": motion.fps,
         "config": cfg.to_json(),
         "config_sha256": hashlib.sha256(cfg.to_json().encode()).hexdigest(),
-        "scale": targets.scale,
-        "leg_scale": targets.leg_scale,
-        "human_height": targets.human_height,
+        "scale": stats.scale,
+        "leg_scale": stats.leg_scale,
+        "human_height": stats.human_height,
         "backend": cfg.backend,
     }
     meta["invalid_frames"] = int((~valid).sum())
-    return RobotMotion.from_qpos(qpos, motion.fps, contacts=targets.stance, valid=valid, meta=meta)
+    return RobotMotion.from_qpos(qpos, motion.fps, contacts=stats.stance, valid=valid, meta=meta)
 
 
 def fast_frames(positions_w: Array, cfg: RetargetConfig) -> NDArray[np.bool_]:
@@ -149,14 +147,99 @@ def fast_frames(positions_w: Array, cfg: RetargetConfig) -> NDArray[np.bool_]:
     return fast
 
 
-def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model, on_frame: FrameHook | None = None) -> Array:
-    """Run the configured IK backend over the targets (predicted warm starts on :func:`fast_frames`). -> (T, nq) qpos."""
-    fast = fast_frames(targets.positions_w, cfg)
+def make_solver(h1: H1Model, cfg: RetargetConfig) -> MinkSolver | PlacoSolver:
+    """The configured IK backend; :class:`RetargetError` names the known ones."""
     if cfg.backend == "mink":
-        return MinkSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame, fast)
+        return MinkSolver(h1, cfg)
     if cfg.backend == "placo":
-        return PlacoSolver(h1, cfg).solve(targets.positions_w, targets.quats_w, fps, on_frame)  # previous-pose starts
+        return PlacoSolver(h1, cfg)
     raise RetargetError(f"unknown IK backend {cfg.backend!r} (mink or placo)")
+
+
+def solve(targets: Targets, fps: float, cfg: RetargetConfig, h1: H1Model, on_frame: FrameHook | None = None) -> Array:
+    """Run the configured IK backend over the targets of a whole take. -> (T, nq) qpos (before smoothing)."""
+    return _solve(make_solver(h1, cfg), targets.positions_w, targets.quats_w, fps, cfg, on_frame)
+
+
+def _solve(
+    solver: MinkSolver | PlacoSolver,
+    pos: Array,
+    quat: Array,
+    fps: float,
+    cfg: RetargetConfig,
+    on_frame: FrameHook | None,
+    prev: Array | None = None,
+    skip: int = 0,
+) -> Array:
+    """IK of frames ``pos[skip:]`` (the ``skip`` before them: only for the fast-frame test) after the frames
+    ``prev`` the solver solved last: mink with predicted starts on :func:`fast_frames`, placo from the previous pose."""
+    if isinstance(solver, MinkSolver):
+        fast = fast_frames(pos, cfg)[skip:]
+        return solver.solve(pos[skip:], quat[skip:], fps, on_frame, fast, prev)
+    return solver.solve(pos[skip:], quat[skip:], fps, on_frame, prev)
+
+
+def solve_take(
+    motion: Motion,
+    stats: TakeStats,
+    cfg: RetargetConfig,
+    h1: H1Model,
+    on_frame: FrameHook | None = None,
+    window_frames: int = WINDOW_FRAMES,
+) -> tuple[Array, NDArray[np.bool_]]:
+    """IK, smoothing, limits and the tracking check over ``motion`` a window at a time -> (T, nq) qpos and (T,)
+    valid frames. Each window's targets are built, solved (with the frame before it, for the fast-frame test),
+    and dropped; a frame is smoothed once the frames its kernel reads are solved."""
+    t, r = motion.num_frames, smoothing_radius(cfg.smoothing_sigma)
+    step, keep = max(window_frames, r + 2), 2 * r + 2
+    solver = make_solver(h1, cfg)
+    out, flips, valid = np.empty((t, h1.nq)), np.ones(t), np.empty(t, dtype=bool)
+    recent, rs = np.empty((0, h1.nq)), 0  # the IK's latest frames [rs, a), before smoothing
+    done, held = 0, (0, np.zeros((0, len(cfg.targets), 3)))  # final frames; the last window's (start, positions)
+    for a in range(0, t, step):
+        b = min(t, a + step)
+        lo = max(0, a - 1)
+        tg = window_targets(motion, cfg, h1, stats, lo, b)
+        hook = None if on_frame is None else (lambda i, _n, a=a: on_frame(a + i, t - 1))
+        new = _solve(solver, tg.positions_w, tg.quats_w, motion.fps, cfg, hook, recent[-2:] if a else None, a - lo)
+        recent = np.concatenate([recent, new])  # frames [rs, b)
+        _continue_flips(recent, rs, flips, a, b)
+        end = b if b == t else b - r
+        positions = np.concatenate([held[1][done - held[0] : lo - held[0]], tg.positions_w[max(done, lo) - lo : end - lo]])
+        out[done:end] = _final(recent, rs, flips, done, end, cfg.smoothing_sigma, h1, t)
+        valid[done:end] = tracking_errors(h1, out[done:end], positions, cfg) <= cfg.valid_max_error
+        done, held = end, (lo, tg.positions_w)
+        rs, recent = b - min(keep, len(recent)), recent[-keep:]
+    return out, valid
+
+
+def _continue_flips(raw: Array, raw_start: int, flips: Array, a: int, b: int) -> None:
+    """Extend ``flips`` (T,) over frames [a, b): the sign that makes each root quaternion's dot product with the
+    one before positive (as :func:`~motionkit.rotations.make_continuous` over the whole take). ``raw``: the
+    IK's frames from ``raw_start`` on, through ``b``."""
+    lo = max(a, 1)
+    if lo >= b:
+        return
+    q = raw[lo - 1 - raw_start : b - raw_start, 3:7]
+    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    flips[lo:b] = np.cumprod(np.concatenate([flips[lo - 1 : lo], np.where(dots < 0, -1.0, 1.0)]))[1:]
+
+
+def _final(raw: Array, raw_start: int, flips: Array, start: int, end: int, sigma: float, h1: H1Model, t: int) -> Array:
+    """Final frames [start, end) of a take of ``t`` IK frames: root quaternion signs made continuous over the take
+    (``flips``), Gaussian smoothing in time (``sigma`` frames, none under 3 frames), quaternions renormalised,
+    joints clipped to their limits. Reads the IK frames ``raw`` (from ``raw_start`` on) within the kernel's reach."""
+    r = smoothing_radius(sigma)
+    if sigma <= 0 or t < 3:
+        q = raw[start - raw_start : end - raw_start].copy()
+    else:
+        lo, hi = max(0, start - r), min(t, end + r)
+        w = raw[lo - raw_start : hi - raw_start].copy()
+        w[:, 3:7] *= flips[lo:hi, None]
+        q = gaussian_filter1d(w, sigma, axis=0, mode="nearest")[start - lo : end - lo]
+        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    q[:, 7:] = np.clip(q[:, 7:], h1.joint_limits[:, 0], h1.joint_limits[:, 1])  # hard limits, after smoothing
+    return q
 
 
 def _source_hash(path: str) -> str:

@@ -84,21 +84,26 @@ class PlacoSolver:
             self.solver.solve(True)
             self.robot.update_kinematics()
 
-    def solve(self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None) -> Array:
-        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T)`` after each frame."""
+    def solve(self, pos: Array, quat: Array, fps: float, on_frame: FrameHook | None = None, prev: Array | None = None) -> Array:
+        """IK over a clip. pos (T, K, 3), quat (T, K, 4) -> qpos (T, nq); ``on_frame(i, T - 1)`` after each frame.
+        ``prev``: the frames this solver solved last, just before ``pos[0]`` (a take solved a window at a time);
+        without it ``pos[0]`` starts a take."""
         t = pos.shape[0]
         for n, v in zip(self.h1.joint_names, self.h1.velocity_limits * self.cfg.velocity_limit_scale, strict=True):
             self.robot.set_velocity_limit(n, float(v))
-        q0 = default_qpos(self.h1)
-        q0[:3] = pos[0, self.pelvis]
-        q0[3:7] = quat[0, self.pelvis]
-        self._set_qpos(q0)
         out = np.zeros((t, self.h1.nq))
-        self.set_targets(pos[0], quat[0])
-        self._iterate(self.cfg.first_frame_iterations, 1.0, False)
-        out[0] = self._qpos()
+        first = 0
+        if prev is None or prev.shape[0] == 0:
+            q0 = default_qpos(self.h1)
+            q0[:3] = pos[0, self.pelvis]
+            q0[3:7] = quat[0, self.pelvis]
+            self._set_qpos(q0)
+            self.set_targets(pos[0], quat[0])
+            self._iterate(self.cfg.first_frame_iterations, 1.0, False)
+            out[0] = self._qpos()
+            first = 1
         h = 1.0 / fps / self.cfg.iterations
-        for i in range(1, t):
+        for i in range(first, t):
             self.set_targets(pos[i], quat[i])
             self._iterate(self.cfg.iterations, h, True)
             out[i] = self._qpos()

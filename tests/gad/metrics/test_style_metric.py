@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gad.env.gait import leg_sweep
 from gad.metrics.style_metric import (
     DESCRIPTOR_DIM,
     descriptor,
@@ -14,9 +15,11 @@ from gad.metrics.style_metric import (
     gap_closed,
     score_style,
     standardiser,
+    step_flips,
+    step_rate,
 )
 from motionkit.data.features import AMP_DIM, layout_slices
-from motionkit.robot.h1 import H1_JOINTS
+from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
 
 def test_identical_gaussians_are_at_distance_zero():
@@ -96,3 +99,27 @@ def test_nearest_style_and_gait_summary():
     # left: 0.8 sin -> p95 - p5 = 1.6 sin(0.45 pi); right: N(0, 0.05) -> 2 * 1.645 * 0.05; mean of the two
     assert g["range hip_pitch"] == pytest.approx(0.5 * (1.6 * np.sin(0.45 * np.pi) + 2 * 1.645 * 0.05), rel=0.05)
     assert set(g) >= {"mean left_shoulder_roll", "mean right_elbow", "range knee", "range shoulder_pitch"}
+
+
+def _walking(freq_hz: float, seconds: float, fps: float, noise: float = 0.0, seed: int = 0) -> np.ndarray:
+    """(T, 19) joints whose hip pitches swing in antiphase at ``freq_hz`` (two steps per cycle)."""
+    t = np.arange(int(seconds * fps)) / fps
+    q = np.zeros((len(t), NUM_JOINTS))
+    swing = 0.4 * np.sin(2 * np.pi * freq_hz * t) + np.random.default_rng(seed).normal(scale=noise, size=len(t))
+    q[:, H1_JOINTS.index("left_hip_pitch")] = swing
+    q[:, H1_JOINTS.index("right_hip_pitch")] = -swing
+    return q
+
+
+def test_the_step_rate_is_two_steps_per_gait_cycle():
+    sweep = lambda *a, **k: leg_sweep(_walking(*a, **k))
+    assert step_rate([sweep(0.9, 10.0, 50.0)], 50.0) == pytest.approx(1.8, rel=0.02)
+    # jitter about the median that a one-level crossing would count as extra steps
+    jittery = sweep(1.0, 8.0, 100.0, noise=0.08)
+    assert step_rate([jittery], 100.0) == pytest.approx(2.0, rel=0.03)
+    assert len(step_flips(jittery, threshold=0.0)) > 1.5 * len(step_flips(jittery))
+    # pooled over motions of different rates: steps over seconds between each one's first and last step
+    pooled = step_rate([sweep(1.0, 6.0, 50.0), sweep(2.0, 6.0, 50.0)], 50.0)
+    assert 2.0 < pooled < 4.0
+    assert np.isnan(step_rate([np.zeros(100)], 50.0))
+    assert len(step_flips(leg_sweep(_walking(1.0, 3.0, 50.0)))) in (5, 6, 7)

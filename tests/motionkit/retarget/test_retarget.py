@@ -208,9 +208,9 @@ def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
     m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=1.0, duration=1.0)))
     qpos = pipeline.solve(build_targets(m, cfg, h1), m.fps, cfg, h1)
     targets = build_targets(m, cfg, h1)
-    whole = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets, cfg)
+    whole = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets.positions_w, cfg)
     monkeypatch.setattr(pipeline, "FK_CHUNK", 7)
-    parts = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets, cfg)
+    parts = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets.positions_w, cfg)
     assert qpos.shape[0] > 3 * 7 and whole[1].max() > 0
     for a, b in zip(whole, parts, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from motionkit.retarget import preset_for, retarget
+from motionkit.retarget.keypoints import human_foot_heights
 from motionkit.retarget.quality import evaluate
-from motionkit.retarget.targets import human_foot_heights
 from motionkit.source.ingest import load_bvh
 from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 

@@ -1,0 +1,53 @@
+"""Does a policy step at its gait clock's rate? Step rate and hip-pitch range at each clock period and speed.
+
+    python bench/gait_clock.py [CKPT] [--cycles 0.8,1.2,1.6] [--speeds 0.65,1.57,3.06] [--seeds 7,8]
+
+The teacher's privileged observations carry the phase of a gait clock (``rewards.cycle_time``, 0.8 s: 2.5
+steps per second) and its reward pays for stance on the clock's schedule. Here the policy walks one push-free
+episode per seed at each clock period and forward speed; each line gives the clock's rate beside the steps per
+second it takes (:func:`gad.metrics.style_metric.step_rate`, after the first second) and its hip-pitch range.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+import numpy as np
+
+from gad.checkpoint import PRETRAINED_TEACHER
+from gad.env import EnvConfig
+from gad.env.gait import leg_sweep
+from gad.metrics.style_metric import step_rate
+from gad.policy import load_policy
+from gad.views.playback import Schedule, play
+from motionkit.robot.h1 import H1_JOINTS
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("checkpoint", nargs="?", default=str(PRETRAINED_TEACHER))
+    p.add_argument("--cycles", default="0.8,1.2,1.6", help="gait clock periods, s")
+    p.add_argument("--speeds", default="0.65,1.57,3.06", help="forward commands, m/s")
+    p.add_argument("--seeds", default="7,8")
+    p.add_argument("--steps", type=int, default=500)
+    a = p.parse_args()
+    policy = load_policy(a.checkpoint)
+    hip = H1_JOINTS.index("left_hip_pitch")
+    base = EnvConfig()
+    print(
+        f"{'cycle s':>8s} {'clock steps/s':>14s} {'vx':>6s} {'steps/s':>8s} {'stride m':>9s} {'hip range':>10s} {'survived':>9s}"
+    )
+    for cycle in (float(x) for x in a.cycles.split(",")):
+        env_cfg = replace(base, rewards=replace(base.rewards, cycle_time=cycle))
+        for vx in (float(x) for x in a.speeds.split(",")):
+            runs = [play(policy, Schedule.constant((vx, 0.0, 0.0)), a.steps, int(s), env_cfg) for s in a.seeds.split(",")]
+            q = [r.motion.joint_pos[50:] for r in runs]
+            rate = step_rate([leg_sweep(x) for x in q], 1.0 / runs[0].dt)
+            rng = float(np.mean([np.percentile(x[:, hip], 95) - np.percentile(x[:, hip], 5) for x in q]))
+            survived = min(r.survived for r in runs)
+            print(f"{cycle:8.2f} {2.0 / cycle:14.2f} {vx:+6.2f} {rate:8.2f} {abs(vx) / rate:9.2f} {rng:10.2f} {survived:9d}")
+
+
+if __name__ == "__main__":
+    main()
