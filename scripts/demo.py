@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = _step(f"5. evaluation and views (Rerun + PNG): {out / 'showcase'}", t0)
         for line in limp_job.result():
             print("     " + line)
-        t0 = _step(f"6. the limp student ({LIMP_STUDENT.name}) beside its synthetic clip", t0)
+        print(f"  6. the limp student ({LIMP_STUDENT.name}) beside its synthetic clip  (made beside step 4's training)")
     print(f"done in {time.perf_counter() - t_start:.0f} s. Open a view with: motionkit view {out / 'showcase'}/<name>.rrd")
     return 0
 
