@@ -7,7 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from gad.metrics.style_report import feature_gaps, feature_names, separability
+from gad.checkpoint import PRETRAINED_TEACHER
+from gad.metrics.style_report import feature_gaps, feature_names, rollout_transitions, separability
+from gad.policy import load_policy
 from gad.style_gap import main
 from motionkit.data.features import AMP_DIM, layout_slices
 
@@ -68,6 +70,7 @@ def test_cli_rolls_a_policy_against_a_dataset(two_style_dataset, tmp_path):
     rows = rep["rows"]
     assert [r["style"] for r in rows] == ["slow", "fast"] and all(r["g"] == 0.0 for r in rows)  # the teacher is its own baseline
     assert all(r["fd"] == pytest.approx(r["fd_mean"] + r["fd_cov"]) and r["nearest"] in ("slow", "fast") for r in rows)
+    assert set(rep["clip_steps_per_s"]) == {"slow", "fast"} and all("steps per s" in r for r in rows)
     assert main([*args, "--clips", "slow,nosuch", "--steps", "12", "--skip", "2"]) == 2
 
 
@@ -87,3 +90,12 @@ def test_compare_adds_style_columns(two_style_dataset, tmp_path, capsys):
     assert "StyleFD" in capsys.readouterr().out
     row = json.loads(out.read_text())["teacher"]
     assert row["g"] == 0.0 and row["fd"] > 0  # the teacher is its own baseline
+
+
+def test_rollouts_keep_each_envs_joints_in_time_beside_the_pooled_transitions():
+    r = rollout_transitions(load_policy(str(PRETRAINED_TEACHER)), 1.0, (3, 4), envs=2, steps=40, skip=10)
+    assert len(r.joint_pos) == 4 and sum(len(q) for q in r.joint_pos) == len(r.s) == len(r.s_next)
+    joints = layout_slices()["joint_pos"]
+    # the pooled rows are step-major: (seed, step, env); each env's track is the same rows in time order
+    first_seed = np.stack([r.joint_pos[0], r.joint_pos[1]], axis=1).reshape(-1, 19)  # no falls in 40 steps at 1 m/s
+    np.testing.assert_array_equal(first_seed, r.s[: len(first_seed), joints])
