@@ -149,7 +149,7 @@ def rollout_transitions(
         )  # fmt: skip
         env = H1Env(cfg, fixed_sampler((vx, 0.0, 0.0)), posture=policy.posture or posture)
         alive, kept = np.ones(envs, bool), np.zeros(envs, int)
-        q = np.zeros((steps, envs, NUM_JOINTS))
+        q = np.zeros((max(steps - skip, 0), envs, NUM_JOINTS))  # the kept steps of each env
         with torch.no_grad():
             for t in range(steps):
                 progress.advance()

@@ -111,17 +111,6 @@ def foot_frame(ankle_w: Array, toe_w: Array, toe_down_gain: float = 0.0) -> Arra
     return quat_mul(qy, qp)
 
 
-def foot_frames(motion: Motion, toe_down_gain: float = 0.0) -> dict[str, Array]:
-    """Both feet's :func:`foot_frame` (T, 4) by frame name (``left_foot``, ``right_foot``)."""
-    c = motion.canonical
-    return {f"{s}_foot": foot_frame(c(f"{s}_ankle"), c(f"{s}_toe"), toe_down_gain) for s in ("left", "right")}
-
-
-def source_frames(motion: Motion, trunk_up: str = "neck", toe_down_gain: float = 0.0) -> dict[str, Array]:
-    """Every orientation frame (T, 4) of :data:`~motionkit.retarget.config.ORIENTATIONS` but ``none``."""
-    return {**trunk_frames(motion, trunk_up), **foot_frames(motion, toe_down_gain)}
-
-
 def neutral_correction(frames: dict[str, Array], frame: int) -> dict[str, Array]:
     """Per frame kind, the (4,) rotation that takes frame ``frame`` (a neutral stance) to upright
     in its own heading: right-multiplying a target by it makes that stance give an upright H1."""

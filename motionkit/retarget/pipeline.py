@@ -17,7 +17,7 @@ from scipy.ndimage import gaussian_filter1d
 from motionkit.errors import RetargetError
 from motionkit.io_utils import sha256_file
 from motionkit.retarget.config import FrameHook, RetargetConfig, preset_for
-from motionkit.retarget.keypoints import neutral_correction, smoothing_radius, source_frames
+from motionkit.retarget.keypoints import neutral_correction, smoothing_radius, trunk_frames
 from motionkit.retarget.mink_ik import MinkSolver
 from motionkit.retarget.placo_ik import PlacoSolver
 from motionkit.retarget.take import TakeStats, take_stats
@@ -110,8 +110,7 @@ def retarget(
     cfg = cfg or preset_for(motion.mapping.name if motion.mapping else None, motion.fps)
     neutral = None
     if motion.num_frames and is_tpose(motion, 0):  # the take's T-pose is the human's neutral stance
-        frames = source_frames(motion.slice(0, 1), cfg.trunk_up, cfg.toe_down_gain)
-        neutral = {k: v for k, v in neutral_correction(frames, 0).items() if k in ("pelvis", "torso")}
+        neutral = neutral_correction(trunk_frames(motion.slice(0, 1), cfg.trunk_up), 0)  # pelvis and torso
     motion, start = trim_tpose(motion, cfg)
     stats = take_stats(motion, cfg, h1, neutral)
     qpos, valid = solve_take(motion, stats, cfg, h1, on_frame, window_frames)
