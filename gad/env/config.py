@@ -106,12 +106,18 @@ class RewardConfig:
     max_contact_force: float = 550.0
     """F_max of the contact-force penalty (N)."""
     cycle_time: float = 0.8
-    """Gait cycle of the phase clock (s)."""
+    """Gait cycle of the phase clock (s), unless ``step_rate`` sets it from the command."""
+    step_rate: tuple[float, float] = (0.0, 0.0)
+    """(a, b): a clock at a + b |vx| steps per second (a cycle of 2 / (a + b |vx|) s, vx the commanded forward
+    speed in m/s), the cadence of human gait; (0, 0) = the fixed ``cycle_time``."""
+    air_time_min: float = 0.2
+    """Air time (s) above which ``ankle_air_time`` pays at a touch-down (below it, it costs)."""
     ref_joint_scale: float = 0.17
     """Amplitude of the phase-based reference hip-pitch swing (rad)."""
     ref_stride_gain: float = 0.25
-    """Hip-pitch sweep of the reference per m/s of commanded forward speed (rad s/m; 0 = step in place as
-    humanoid-gym's reference does). About half the step length over the leg length at a 0.8 s cycle."""
+    """Hip-pitch sweep of the reference per m/s of commanded forward speed at a cycle of ``cycle_time`` (rad s/m;
+    0 = step in place as humanoid-gym's reference does): about half the step length over the leg length. A longer
+    cycle (``step_rate``) sweeps in proportion: the same angle per metre of step."""
     ref_stride_max: float = 0.5
     """Cap of that sweep (rad)."""
     stand_still_threshold: float = 0.1

@@ -18,6 +18,8 @@ step with it at speed.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -34,8 +36,31 @@ DOUBLE_SUPPORT = 0.1
 
 
 def gait_phase(step_count: NDArray[np.int64], dt: float, cycle_time: float) -> Array:
-    """(N,) phase in [0, 1) of each env's clock (it restarts at every reset)."""
+    """(N,) phase in [0, 1) of a fixed clock ``step_count`` steps after its reset."""
     return np.asarray((step_count * dt / cycle_time) % 1.0, dtype=np.float64)
+
+
+@dataclass
+class GaitClock:
+    """Each env's gait-clock phase, advanced at a fixed cycle or at one set by its commanded forward speed."""
+
+    cycle_time: float
+    """Cycle (s) of a fixed clock."""
+    step_rate: tuple[float, float]
+    """(a, b): a + b |vx| steps per second (a cycle of 2 / (a + b |vx|) s); (0, 0) = the fixed ``cycle_time``."""
+    phase: Array
+    """(N,) phase in [0, 1), 0 at each env's reset."""
+
+    def cycles(self, vx: Array) -> Array:
+        """(N,) the cycle (s) at commanded forward speeds ``vx`` (N,) m/s."""
+        a, b = self.step_rate
+        if a <= 0.0 and b <= 0.0:
+            return np.full(len(vx), self.cycle_time)
+        return 2.0 / (a + b * np.abs(vx))
+
+    def advance(self, dt: float, vx: Array) -> None:
+        """Advance every clock by one step of ``dt`` seconds at the cycle of its command ``vx``."""
+        self.phase = (self.phase + dt / self.cycles(vx)) % 1.0
 
 
 def stance_and_reference(
@@ -46,10 +71,12 @@ def stance_and_reference(
     vx: Array | None = None,
     stride_gain: float = 0.0,
     stride_max: float = 0.5,
+    stride_scale: Array | float = 1.0,
 ) -> tuple[Array, Array]:
     """Stance mask (N, 2) (1 = stance, left first) and reference joint positions (N, 19).
 
-    ``vx`` (N,) the commanded forward speeds (m/s) that set the stride (``stride_gain`` rad per m/s)."""
+    ``vx`` (N,) the commanded forward speeds (m/s) that set the stride (``stride_gain`` rad per m/s, times
+    ``stride_scale``, each clock's cycle over the one ``stride_gain`` is stated at)."""
     ang = 2 * np.pi * phase
     s = np.sin(ang)
     still = (np.abs(s) < DOUBLE_SUPPORT) | standing
@@ -60,7 +87,7 @@ def stance_and_reference(
     shape = amplitude * np.array([1.0, -2.0, 1.0])
     left, right = np.minimum(swing, 0.0) * shape, np.maximum(swing, 0.0) * -shape
     if vx is not None and stride_gain > 0:
-        theta = np.clip(stride_gain * np.asarray(vx, dtype=np.float64), -stride_max, stride_max)
+        theta = np.clip(stride_gain * stride_scale * np.asarray(vx, dtype=np.float64), -stride_max, stride_max)
         sweep = np.where(standing, 0.0, theta * np.cos(ang))[:, None]  # left hip: front at phase 0
         stride = sweep * np.array([-1.0, 0.0, 1.0])  # hip pitch (negative = forward), knee, ankle (keeps the foot level)
         left += stride

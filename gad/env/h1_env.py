@@ -24,7 +24,7 @@ from gad.env.aids import assist_controls, push_kicks
 from gad.env.backend import make_backend
 from gad.env.commands import CommandSource, CurriculumSampler
 from gad.env.config import EnvConfig
-from gad.env.gait import SWEEP_RMS_INIT, gait_phase, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
+from gad.env.gait import SWEEP_RMS_INIT, GaitClock, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
 from gad.env.kinematics import state_kinematics
 from gad.env.model import model_variants
 from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, StepResult, Transition
@@ -105,6 +105,7 @@ class H1Env:
         self.tau_last, self.tau_last2, self.qd_last = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
         self.commands = z(3)
         self.step_count = np.zeros(self.n, dtype=np.int64)
+        self.clock = GaitClock(cfg.rewards.cycle_time, cfg.rewards.step_rate, z())
         self.air_time = z(2)
         self.contact_last = np.zeros((self.n, 2), bool)
         self.push = z(2)
@@ -181,6 +182,7 @@ class H1Env:
         for buf in (self.actions, self.actions_last, self.actions_last2, self.tau_last, self.tau_last2, self.qd_last):
             buf[ids] = 0.0
         self.step_count[ids] = 0
+        self.clock.phase[ids] = 0.0
         self.sweep_rms[ids] = SWEEP_RMS_INIT
         self.air_time[ids] = 0
         self.contact_last[ids] = True
@@ -224,6 +226,7 @@ class H1Env:
         self._reset_ids(np.arange(self.n))
         if self.cfg.random_start_step:
             self.step_count[:] = self.rng.integers(0, self.cfg.episode_steps, self.n)
+            self.clock.phase[:] = (self.step_count * self.dt / self.clock.cycles(self.commands[:, 0])) % 1.0
         self.episode_sums = {}
         self._obs_cache = self._observe(self._kinematics())
         self._amp = self.amp_features()
@@ -231,17 +234,12 @@ class H1Env:
 
     # ------------------------------------------------------------------ derived quantities
     def _gait(self) -> tuple[Array, Array]:
-        phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
         rc = self.cfg.rewards
+        vx = self.commands[:, 0]
+        scale = self.clock.cycles(vx) / rc.cycle_time  # a longer cycle strides further
         stance, ref = stance_and_reference(
-            phase,
-            self._standing(),
-            self.q_default,
-            rc.ref_joint_scale,
-            self.commands[:, 0],
-            rc.ref_stride_gain,
-            rc.ref_stride_max,
-        )
+            self.clock.phase, self._standing(), self.q_default, rc.ref_joint_scale, vx, rc.ref_stride_gain, rc.ref_stride_max, scale
+        )  # fmt: skip
         return stance, ref + self.posture_now
 
     def _kinematics(self, ids: NDArray[np.int64] | None = None) -> Kinematics:
@@ -273,9 +271,8 @@ class H1Env:
         clean = ob.student_obs(self.commands, q - self.q_base, self.qvel[:, 6:], self.actions, k.ang_vel_b, k.roll_pitch)
         noisy = clean + ob.student_noise(self.rng, clean.shape, self.cfg.randomization.obs_noise)
         self.history = np.concatenate([self.history[:, 1:], noisy[:, None]], axis=1)
-        phase = gait_phase(self.step_count, self.dt, self.cfg.rewards.cycle_time)
         priv = ob.privileged_obs(
-            phase, clean, q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force
+            self.clock.phase, clean, q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force
         )
         f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
         return ob.Observation(f32(noisy), f32(self.history.reshape(self.n, -1)), f32(priv), f32(self.commands))
@@ -302,6 +299,7 @@ class H1Env:
         self.state[:, 1 + self.nq : 1 + self.nq + 2] += kick
         self.state, self.sens = self.backend.rollout(self.state, ctrl)
         self.step_count += 1
+        self.clock.advance(self.dt, self.commands[:, 0])
         if self.swings:
             self.sweep_rms = update_sweep_rms(self.sweep_rms, leg_sweep(self.qpos[:, 7:]), self.dt)
 

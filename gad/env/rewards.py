@@ -214,8 +214,8 @@ def track_vel_hard(d: StepData, c: RewardConfig) -> Array:
 
 
 def ankle_air_time(d: StepData, c: RewardConfig) -> Array:
-    """sum (t_air - 0.2) at each first contact, not when standing still."""
-    return np.sum((d.air_time - 0.2) * d.first_contact, axis=1) * (1.0 - _standing(d, c))
+    """sum (t_air - air_time_min) at each first contact, not when standing still."""
+    return np.sum((d.air_time - c.air_time_min) * d.first_contact, axis=1) * (1.0 - _standing(d, c))
 
 
 def ankle_limits(d: StepData, c: RewardConfig) -> Array:
