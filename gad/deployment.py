@@ -42,7 +42,8 @@ MEANING = {
     "last_action": "the previous action sent (after clipping to +-action.clip); 0 after a reset",
     "base_ang_vel": "pelvis angular velocity in the pelvis frame (rad/s)",
     "roll_pitch": "pelvis roll and pitch (rad, ZYX Euler)",
-    "phase": "sin and cos of 2 pi phase, phase = (t / cycle_time) mod 1 since the episode start",
+    "phase": "sin and cos of 2 pi phase; phase advances dt / cycle per step from 0 at the episode start, cycle = "
+    "cycle_time, or 2 / (a + b |vx_command|) s for a clock with step_rate (a, b)",
     "ref_diff": "q - the gait reference pose (rad)",
     "base_lin_vel": "pelvis linear velocity in the pelvis frame (m/s)",
     "push": "horizontal velocity of the last push (m/s, decaying)",
@@ -87,7 +88,7 @@ def input_layout(policy: Policy) -> dict:
 
 def action_convention(policy: Policy) -> dict:
     """How an action becomes PD targets on the robot (defaults of :class:`gad.env.config.EnvConfig`)."""
-    cfg = EnvConfig()
+    cfg = policy.clocked(EnvConfig())
     posture = policy.posture
     base = "gait_reference(phase, command)" if policy.action_reference else "default_pose + posture_offset(command)"
     return {
@@ -107,6 +108,7 @@ def action_convention(policy: Policy) -> dict:
         "kp": list(cfg.kp),
         "kd": list(cfg.kd),
         "control_dt": cfg.dt,
+        "gait_clock": {"cycle_time": cfg.rewards.cycle_time, "step_rate": list(cfg.rewards.step_rate)},
     }
 
 

@@ -6,13 +6,14 @@ The teacher's and the student's networks are built and loaded here (one place fo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
 
 from gad.checkpoint import checkpoint_kind, load_checkpoint
 from gad.distill.posture import StylePosture
+from gad.env.config import EnvConfig
 from gad.env.observations import PRIVILEGED_DIM, STUDENT_DIM, Observation
 from gad.errors import CheckpointError
 from gad.rl.networks import ActorCritic, StudentActor, mlp_actor_critic
@@ -77,6 +78,24 @@ class Policy:
     def action_reference(self) -> bool:
         """True when its actions are offsets from the gait reference (a teacher trained that way)."""
         return self.kind == "teacher" and bool(self.meta.get("action_reference", False))
+
+    @property
+    def gait_clock(self) -> dict:
+        """The gait clock it (or its teacher) was trained on, ``{cycle_time, step_rate}``; {} = the default clock."""
+        return dict(self.meta.get("gait_clock") or {})
+
+    def clocked(self, cfg: EnvConfig) -> EnvConfig:
+        """``cfg`` with this policy's gait clock (what a teacher's phase observation and reference follow)."""
+        c = self.gait_clock
+        if not c:
+            return cfg
+        a, b = (float(x) for x in c["step_rate"])
+        rewards = replace(cfg.rewards, cycle_time=float(c["cycle_time"]), step_rate=(a, b))
+        return replace(cfg, rewards=rewards)
+
+    def env_config(self, cfg: EnvConfig) -> EnvConfig:
+        """``cfg`` set up to run this policy: its gait clock and its action convention."""
+        return replace(self.clocked(cfg), action_reference=self.action_reference)
 
     @property
     def posture(self) -> StylePosture | None:

@@ -56,10 +56,9 @@ def evaluate_policy(
 ) -> tuple[EvalResult, dict | None]:
     """Run the fixed evaluation (no training aids, full episodes from step 0); optionally record env
     ``record_env``'s trajectory for viewing."""
-    cfg = EnvConfig(
-        num_envs=episodes, seed=seed, commands=commands, episode_steps=max_steps, random_start_step=False,
-        action_reference=policy.action_reference,
-    )  # fmt: skip
+    cfg = policy.env_config(
+        EnvConfig(num_envs=episodes, seed=seed, commands=commands, episode_steps=max_steps, random_start_step=False)
+    )
     source = fixed_sampler(fixed_command) if fixed_command is not None else final_ranges_sampler(commands, cfg.standing_fraction)
     env = H1Env(cfg, source, posture=policy.posture)
     dt = env.dt

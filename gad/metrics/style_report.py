@@ -143,10 +143,10 @@ def rollout_transitions(
     progress = Progress(len(seeds) * steps, f"rolling {policy.name} at {vx:+.2f} m/s")
     for seed in seeds:
         base = EnvConfig()
-        cfg = replace(
+        cfg = policy.env_config(replace(
             base, num_envs=envs, seed=seed, episode_steps=steps + 1, random_start_step=False,
-            action_reference=policy.action_reference, randomization=replace(base.randomization, push_interval_s=0.0),
-        )  # fmt: skip
+            randomization=replace(base.randomization, push_interval_s=0.0),
+        ))  # fmt: skip
         env = H1Env(cfg, fixed_sampler((vx, 0.0, 0.0)), posture=policy.posture or posture)
         alive, kept = np.ones(envs, bool), np.zeros(envs, int)
         q = np.zeros((max(steps - skip, 0), envs, NUM_JOINTS))  # the kept steps of each env
@@ -245,8 +245,8 @@ def policy_states(
     ds = load_dataset(dataset)
     check_dataset(ds.info, EnvConfig().dt, clips)
     real = np.concatenate([ds.amp[f"{c}/s"] for c in clips])
-    env_cfg = replace(StudentConfig().env, num_envs=envs, seed=seed)
     policy = load_policy(policy_path)
+    env_cfg = policy.env_config(replace(StudentConfig().env, num_envs=envs, seed=seed))
     sampler = StyleSampler(StyleTable.from_info(ds.info, clips), env_cfg.commands, prob=1.0)
     env = H1Env(env_cfg, sampler, posture=policy.posture)
     fake = []

@@ -118,7 +118,7 @@ def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7, en
 
     base = env_cfg or EnvConfig()
     cfg = replace(
-        base,
+        policy.clocked(base),
         num_envs=1,
         seed=seed,
         episode_steps=steps + 1,  # no timeout within the run: done means fallen

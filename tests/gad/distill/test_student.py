@@ -62,11 +62,15 @@ def test_discriminator_separates_two_distributions():
 
 @pytest.fixture(scope="module")
 def tiny_assets(tmp_path_factory, two_style_dataset):
-    """A 2-iteration teacher and a tiny synthetic dataset."""
+    """A 2-iteration teacher (on a cadence gait clock) and a tiny synthetic dataset."""
+    import dataclasses
+
     from gad.rl.teacher import smoke_config, train_teacher
 
     root = tmp_path_factory.mktemp("assets")
-    train_teacher(smoke_config(str(root / "teacher"), envs=4, iterations=1))
+    cfg = smoke_config(str(root / "teacher"), envs=4, iterations=1)
+    clocked = dataclasses.replace(cfg.env, rewards=dataclasses.replace(cfg.env.rewards, step_rate=(1.0, 0.5)))
+    train_teacher(dataclasses.replace(cfg, env=clocked))
     return root / "teacher" / "last.pt", two_style_dataset
 
 
@@ -95,6 +99,8 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     runner = train_student(cfg, teacher=str(teacher), dataset=str(ds))
     ac, meta = load_student(str(tmp_path / "last.pt"))
     assert meta["method"] == method
+    assert meta["gait_clock"]["step_rate"] == [1.0, 0.5]  # the student ran, and records, its teacher's clock
+    assert runner.env.clock.step_rate == (1.0, 0.5)
     imitation_only = method in ("dagger", "dagger-style")  # they copy the teacher throughout: nothing held
     assert (len(runner.method.hold_joints) == 0) == imitation_only
     recorded = json.loads((tmp_path / "config.json").read_text())["config"]  # the whole resolved config
