@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-PARTS = ("_simulate", "_kinematics", "_gait", "_step_data", "_observe", "_refresh", "amp_features", "_reset_ids", "_sensors_at")
+PARTS = ("_simulate", "_kinematics", "_gait", "_step_data", "_observe", "amp_features", "_reset_ids", "_sensors_at")
 """H1Env methods timed by ``--parts`` (with the backend's rollout and the reward terms)."""
 
 

@@ -6,6 +6,8 @@ The teacher's privileged observations carry the phase of a gait clock (``rewards
 steps per second) and its reward pays for stance on the clock's schedule. Here the policy walks one push-free
 episode per seed at each clock period and forward speed; each line gives the clock's rate beside the steps per
 second it takes (:func:`gad.metrics.style_metric.step_rate`, after the first second) and its hip-pitch range.
+A policy trained on a cadence clock (``rewards.step_rate``, recorded in its checkpoint) walks on that clock alone,
+whose rate follows the speed (``--cycles`` is then not used).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 
 from gad.checkpoint import PRETRAINED_TEACHER
 from gad.env import EnvConfig
-from gad.env.gait import leg_sweep
+from gad.env.gait import GaitClock, leg_sweep
 from gad.metrics.style_metric import step_rate
 from gad.policy import load_policy
 from gad.views.playback import Schedule, play
@@ -38,15 +40,18 @@ def main() -> None:
     print(
         f"{'cycle s':>8s} {'clock steps/s':>14s} {'vx':>6s} {'steps/s':>8s} {'stride m':>9s} {'hip range':>10s} {'survived':>9s}"
     )
-    for cycle in (float(x) for x in a.cycles.split(",")):
+    own = policy.clocked(base).rewards
+    cycles = [own.cycle_time] if own.step_rate != base.rewards.step_rate else [float(x) for x in a.cycles.split(",")]
+    for cycle in cycles:
         env_cfg = replace(base, rewards=replace(base.rewards, cycle_time=cycle))
         for vx in (float(x) for x in a.speeds.split(",")):
+            clock = GaitClock(cycle, own.step_rate, np.zeros(1)).cycles(np.array([vx]))[0]
             runs = [play(policy, Schedule.constant((vx, 0.0, 0.0)), a.steps, int(s), env_cfg) for s in a.seeds.split(",")]
             q = [r.motion.joint_pos[50:] for r in runs]
             rate = step_rate([leg_sweep(x) for x in q], 1.0 / runs[0].dt)
             rng = float(np.mean([np.percentile(x[:, hip], 95) - np.percentile(x[:, hip], 5) for x in q]))
             survived = min(r.survived for r in runs)
-            print(f"{cycle:8.2f} {2.0 / cycle:14.2f} {vx:+6.2f} {rate:8.2f} {abs(vx) / rate:9.2f} {rng:10.2f} {survived:9d}")
+            print(f"{clock:8.2f} {2.0 / clock:14.2f} {vx:+6.2f} {rate:8.2f} {abs(vx) / rate:9.2f} {rng:10.2f} {survived:9d}")
 
 
 if __name__ == "__main__":

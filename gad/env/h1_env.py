@@ -11,7 +11,6 @@ last physics step. Torch tensors come out of :meth:`H1Env.step` as a :class:`Ste
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import replace
 
 import mujoco
@@ -25,15 +24,15 @@ from gad.env.backend import make_backend
 from gad.env.commands import CommandSource, CurriculumSampler
 from gad.env.config import EnvConfig
 from gad.env.gait import SWEEP_RMS_INIT, GaitClock, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
-from gad.env.kinematics import state_kinematics
+from gad.env.kinematics import merge_rows, state_kinematics
 from gad.env.model import model_variants
 from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, StepResult, Transition
 from gad.env.reference_init import ReferenceStates, state_from_amp
 from gad.env.rewards import StepData, compute_rewards
-from motionkit.data.features import amp_features_from_state
+from motionkit.data.features import amp_features_from_body
 from motionkit.robot.h1 import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
 from motionkit.robot.kinematics import KinematicTree
-from motionkit.rotations import quat_rotate, yaw_quat
+from motionkit.rotations import yaw_quat
 
 Array = NDArray[np.float64]
 
@@ -106,11 +105,14 @@ class H1Env:
         self.commands = z(3)
         self.step_count = np.zeros(self.n, dtype=np.int64)
         self.clock = GaitClock(cfg.rewards.cycle_time, cfg.rewards.step_rate, z())
+        self._gait_memo: tuple[Array, Array, tuple[Array, Array]] | None = None
         self.air_time = z(2)
         self.contact_last = np.zeros((self.n, 2), bool)
         self.push = z(2)
         self.history = z(cfg.history, ob.STUDENT_DIM)
-        self.episode_sums: dict[str, Array] = {}
+        self.term_names: tuple[str, ...] = ()
+        self.episode_sums = np.zeros((0, self.n))
+        """(T, N) each env's episode sum of each weighted reward term, in ``term_names`` order."""
         self.episode_return = z()
         self.reset_all()
 
@@ -227,20 +229,27 @@ class H1Env:
         if self.cfg.random_start_step:
             self.step_count[:] = self.rng.integers(0, self.cfg.episode_steps, self.n)
             self.clock.phase[:] = (self.step_count * self.dt / self.clock.cycles(self.commands[:, 0])) % 1.0
-        self.episode_sums = {}
-        self._obs_cache = self._observe(self._kinematics())
-        self._amp = self.amp_features()
+        self.term_names, self.episode_sums = (), np.zeros((0, self.n))
+        k = self._kinematics()
+        self._obs_cache = self._observe(k)
+        self._amp = self.amp_features(k=k)
         return self._obs_cache
 
     # ------------------------------------------------------------------ derived quantities
     def _gait(self) -> tuple[Array, Array]:
+        """Stance mask (N, 2) and reference pose (N, 19) now; kept while commands and clocks stay (not with arm swing)."""
+        memo = self._gait_memo
+        if memo is not None and np.array_equal(memo[0], self.commands) and np.array_equal(memo[1], self.clock.phase):
+            return memo[2]
         rc = self.cfg.rewards
         vx = self.commands[:, 0]
         scale = self.clock.cycles(vx) / rc.cycle_time  # a longer cycle strides further
         stance, ref = stance_and_reference(
             self.clock.phase, self._standing(), self.q_default, rc.ref_joint_scale, vx, rc.ref_stride_gain, rc.ref_stride_max, scale
         )  # fmt: skip
-        return stance, ref + self.posture_now
+        gait = stance, ref + self.posture_now
+        self._gait_memo = None if self.swings else (self.commands.copy(), self.clock.phase.copy(), gait)
+        return gait
 
     def _kinematics(self, ids: NDArray[np.int64] | None = None) -> Kinematics:
         """Kinematics of all envs, or of envs ``ids`` only (rows in that order); see :func:`state_kinematics`."""
@@ -249,21 +258,12 @@ class H1Env:
         fk = None if self.kinematics_from_sensors else (self.tree, self._soles)
         return state_kinematics(qpos, qvel, sens, self.layout, self.feet, fk)
 
-    def _refresh(self, k: Kinematics, ids: NDArray[np.int64]) -> Kinematics:
-        """``k`` with the rows of envs ``ids`` recomputed (after their reset)."""
-        fresh = self._kinematics(ids)
-        rows = {}
-        for f in dataclasses.fields(Kinematics):
-            a = getattr(k, f.name).copy()
-            a[ids] = getattr(fresh, f.name)
-            rows[f.name] = a
-        return Kinematics(**rows)
-
-    def amp_features(self, ids: NDArray[np.int64] | None = None) -> Array:
-        """(N, 47) AMP features of the current state (motionkit's definition); of envs ``ids`` only if given."""
+    def amp_features(self, ids: NDArray[np.int64] | None = None, k: Kinematics | None = None) -> Array:
+        """(N, 47) AMP features of the current state (motionkit's definition); of envs ``ids`` only if given
+        (``k``: the kinematics of those rows, when at hand)."""
         qpos, qvel = (self.qpos, self.qvel) if ids is None else (self.qpos[ids], self.qvel[ids])
-        ang_w = quat_rotate(qpos[:, 3:7], qvel[:, 3:6])
-        return amp_features_from_state(qpos[:, 7:], qvel[:, 6:], qvel[:, :3], ang_w, qpos[:, 3:7], qpos[:, 2])
+        k = k if k is not None else self._kinematics(ids)
+        return amp_features_from_body(qpos[:, 7:], qvel[:, 6:], k.lin_vel_b, k.ang_vel_b, k.roll_pitch, qpos[:, 2])
 
     def _observe(self, k: Kinematics, gait: tuple[Array, Array] | None = None) -> ob.Observation:
         stance, ref = gait if gait is not None else self._gait()
@@ -351,10 +351,9 @@ class H1Env:
         stats = EpisodeStats(
             self.step_count[ids].astype(float),
             self.episode_return[ids].copy(),
-            {n: v[ids] / horizon for n, v in self.episode_sums.items()},
+            {n: self.episode_sums[i, ids] / horizon for i, n in enumerate(self.term_names)},
         )
-        for v in self.episode_sums.values():
-            v[ids] = 0.0
+        self.episode_sums[:, ids] = 0.0
         return stats
 
     def step(self, actions: torch.Tensor | Array) -> StepResult:
@@ -369,15 +368,18 @@ class H1Env:
         d = self._step_data(k, gait, fell)
         reward, terms, diag = compute_rewards(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
         self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k.tau, d.qd.copy()
-        for name, v in terms.items():
-            self.episode_sums.setdefault(name, np.zeros(self.n))
-            self.episode_sums[name] += v
+        names = tuple(terms)
+        stacked = np.stack([terms[n] for n in names])  # (T, N)
+        if names != self.term_names:  # the first step, or a new reward stage: the sums carry over by name
+            old = dict(zip(self.term_names, self.episode_sums, strict=True))
+            self.term_names, self.episode_sums = names, np.stack([old.get(n, np.zeros(self.n)) for n in names])
+        self.episode_sums += stacked
         self.episode_return += reward
-        amp_next = self.amp_features()  # before resets: no pair straddles a reset
+        amp_next = self.amp_features(k=k)  # before resets: no pair straddles a reset
         done = fell | timeout
         ids = np.flatnonzero(done)
         info = StepInfo(
-            self.commands.copy(), k.lin_vel_h, k.ang_vel_w, k.tau, d.qd, {n: float(v.mean()) for n, v in terms.items()}, diag,
+            self.commands.copy(), k.lin_vel_h, k.ang_vel_w, k.tau, d.qd, dict(zip(names, stacked.mean(axis=1).tolist(), strict=True)), diag,
             self._close_episodes(ids),
         )  # fmt: skip
         self._reset_ids(ids)
@@ -388,9 +390,10 @@ class H1Env:
             self._obs_cache = self._observe(k, None if len(resampled) else gait)
             self._amp = amp_next
         else:  # only the reset envs changed
-            self._obs_cache = self._observe(self._refresh(k, ids))
+            fresh = self._kinematics(ids)
+            self._obs_cache = self._observe(merge_rows(k, ids, fresh))
             self._amp = amp_next.copy()
-            self._amp[ids] = self.amp_features(ids)
+            self._amp[ids] = self.amp_features(ids, fresh)
         f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
         return StepResult(
             self._obs_cache, f32(reward), torch.as_tensor(done), torch.as_tensor(timeout), f32(amp_s), f32(amp_next), info

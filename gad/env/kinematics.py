@@ -8,6 +8,8 @@ from FK of the state.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -64,3 +66,13 @@ def state_kinematics(
         contact_force=sens[:, layout.touch],
         tau=sens[:, layout.torque],
     )
+
+
+def merge_rows(k: Kinematics, ids: NDArray[np.int64], fresh: Kinematics) -> Kinematics:
+    """``k`` with the rows of envs ``ids`` replaced by ``fresh`` (their kinematics after their reset)."""
+    rows = {}
+    for f in dataclasses.fields(Kinematics):
+        a = getattr(k, f.name).copy()
+        a[ids] = getattr(fresh, f.name)
+        rows[f.name] = a
+    return Kinematics(**rows)

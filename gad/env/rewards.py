@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +37,11 @@ def track_exp(err_sq: Array, sigma: float) -> Array:
     return np.exp(-err_sq / sigma)
 
 
+def _norm(x: Array, axis: int) -> Array:
+    """Euclidean norm over ``axis``: np.linalg.norm's value, without its per-call overhead."""
+    return np.sqrt(np.add.reduce(x * x, axis=axis))
+
+
 def velocity_errors(command: Array, lin_vel_h: Array, ang_vel_w: Array) -> tuple[Array, Array]:
     """Squared tracking errors (N,) of the planar velocity (heading frame) and of the yaw rate."""
     ev = command[:, :2] - lin_vel_h[:, :2]
@@ -46,7 +52,7 @@ def velocity_errors(command: Array, lin_vel_h: Array, ang_vel_w: Array) -> tuple
 def leg_energy(tau: Array, qd: Array, command: Array) -> Array:
     """The paper's Energy Square: sum over the 10 leg joints of (tau qd)^2 / (1 + ||command_xy||)."""
     p = tau[:, LEG] * qd[:, LEG]
-    return np.sum(p * p, axis=1) / (1.0 + np.linalg.norm(command[:, :2], axis=1))
+    return np.sum(p * p, axis=1) / (1.0 + _norm(command[:, :2], 1))
 
 
 @dataclass
@@ -83,9 +89,19 @@ class StepData:
     action_last2: Array
     fell: NDArray[np.bool_]  # (N,)
 
+    @cached_property
+    def command_norm(self) -> Array:
+        """(N,) ||command|| over (vx, vy, wz), read by every term that asks whether the command is to stand."""
+        return _norm(self.command, 1)
+
+    @cached_property
+    def velocity_errors(self) -> tuple[Array, Array]:
+        """:func:`velocity_errors` of this step, computed once for the terms that read it."""
+        return velocity_errors(self.command, self.lin_vel_h, self.ang_vel_w)
+
 
 def _standing(d: StepData, c: RewardConfig) -> Array:
-    return (np.linalg.norm(d.command, axis=1) < c.stand_still_threshold).astype(float)
+    return (d.command_norm < c.stand_still_threshold).astype(float)
 
 
 def termination(d: StepData, c: RewardConfig) -> Array:
@@ -95,12 +111,12 @@ def termination(d: StepData, c: RewardConfig) -> Array:
 
 def tracking_lin_vel(d: StepData, c: RewardConfig) -> Array:
     """exp(-||v*_xy - v_xy||^2 / sigma), heading frame (the paper's r_task; norm read as squared)."""
-    return track_exp(velocity_errors(d.command, d.lin_vel_h, d.ang_vel_w)[0], c.tracking_sigma)
+    return track_exp(d.velocity_errors[0], c.tracking_sigma)
 
 
 def tracking_ang_vel(d: StepData, c: RewardConfig) -> Array:
     """exp(-(w*_z - w_z)^2 / sigma)."""
-    return track_exp(velocity_errors(d.command, d.lin_vel_h, d.ang_vel_w)[1], c.tracking_sigma)
+    return track_exp(d.velocity_errors[1], c.tracking_sigma)
 
 
 def lin_vel_z(d: StepData, c: RewardConfig) -> Array:
@@ -133,7 +149,10 @@ def energy_square(d: StepData, c: RewardConfig) -> Array:
 
 
 def stand_still(d: StepData, c: RewardConfig) -> Array:
-    return np.sum(np.abs(d.q - d.q_default), axis=1) * _standing(d, c)
+    standing = _standing(d, c)
+    if not standing.any():  # the usual batch: nothing to read
+        return standing
+    return np.sum(np.abs(d.q - d.q_default), axis=1) * standing
 
 
 def feet_clearance(d: StepData, c: RewardConfig) -> Array:
@@ -151,9 +170,9 @@ def default_joint_pos(d: StepData, c: RewardConfig) -> Array:
     """Hip yaw/roll near default, humanoid-gym's reading: per-leg norms summed, less a dead band,
     exp(-100 max(dev - band, 0)) - 0.01 ||q - q_default||."""
     dq = d.q - d.q_default
-    dev = np.linalg.norm(dq[:, HIP_YAW_ROLL_L], axis=1) + np.linalg.norm(dq[:, HIP_YAW_ROLL_R], axis=1)
+    dev = _norm(dq[:, HIP_YAW_ROLL_L], 1) + _norm(dq[:, HIP_YAW_ROLL_R], 1)
     dev = np.maximum(dev - c.default_joint_deadband, 0.0)
-    return np.exp(-100.0 * dev) - 0.01 * np.linalg.norm(dq, axis=1)
+    return np.exp(-100.0 * dev) - 0.01 * _norm(dq, 1)
 
 
 def action_smoothness(d: StepData, c: RewardConfig) -> Array:
@@ -162,12 +181,12 @@ def action_smoothness(d: StepData, c: RewardConfig) -> Array:
 
 def feet_slip(d: StepData, c: RewardConfig) -> Array:
     """sum over feet in contact of 1 - exp(-||v_foot_xy||)."""
-    v = np.linalg.norm(d.feet_vel_xy, axis=2)
+    v = _norm(d.feet_vel_xy, 2)
     return np.sum(d.contact * (1.0 - np.exp(-v)), axis=1)
 
 
 def ref_joint_pos(d: StepData, c: RewardConfig) -> Array:
-    diff = np.linalg.norm(d.q - d.q_ref, axis=1)
+    diff = _norm(d.q - d.q_ref, 1)
     return np.exp(-2.0 * diff) - 0.5 * np.minimum(diff, 0.5)
 
 
@@ -195,8 +214,11 @@ def feet_contact_forces(d: StepData, c: RewardConfig) -> Array:
 
 
 def torque_stand_still(d: StepData, c: RewardConfig) -> Array:
+    standing = _standing(d, c)
+    if not standing.any():
+        return standing
     r = (d.tau - d.tau_last) ** 2 + (d.tau + d.tau_last2 - 2 * d.tau_last) ** 2
-    return np.sum(r, axis=1) * _standing(d, c)
+    return np.sum(r, axis=1) * standing
 
 
 def body_pitch(d: StepData, c: RewardConfig) -> Array:
@@ -208,7 +230,7 @@ def body_roll(d: StepData, c: RewardConfig) -> Array:
 
 
 def track_vel_hard(d: StepData, c: RewardConfig) -> Array:
-    ev2, ew2 = velocity_errors(d.command, d.lin_vel_h, d.ang_vel_w)
+    ev2, ew2 = d.velocity_errors
     ev, ew = np.sqrt(ev2), np.sqrt(ew2)
     return 0.5 * (np.exp(-10 * ev) + np.exp(-10 * ew)) - 0.2 * (ev + ew)
 

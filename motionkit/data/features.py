@@ -57,17 +57,16 @@ def amp_features_from_state(
     World-frame velocities are rotated into the root frame here, so simulator and
     dataset share exactly this code.
     """
-    return np.concatenate(
-        [
-            joint_pos,
-            joint_vel,
-            quat_rotate_inv(root_quat_w, lin_vel_w),
-            quat_rotate_inv(root_quat_w, ang_vel_w),
-            roll_pitch_of(root_quat_w),
-            np.asarray(root_height)[..., None],
-        ],
-        axis=-1,
-    )
+    lin_vel_b, ang_vel_b = quat_rotate_inv(root_quat_w, lin_vel_w), quat_rotate_inv(root_quat_w, ang_vel_w)
+    return amp_features_from_body(joint_pos, joint_vel, lin_vel_b, ang_vel_b, roll_pitch_of(root_quat_w), root_height)
+
+
+def amp_features_from_body(
+    joint_pos: Array, joint_vel: Array, lin_vel_b: Array, ang_vel_b: Array, roll_pitch: Array, root_height: Array
+) -> Array:
+    """The 47-value feature from root-frame velocities (..., 3) and roll and pitch (..., 2) already at hand
+    (a simulator's kinematics); the other inputs as in :func:`amp_features_from_state`."""
+    return np.concatenate([joint_pos, joint_vel, lin_vel_b, ang_vel_b, roll_pitch, np.asarray(root_height)[..., None]], axis=-1)
 
 
 def resample(motion: RobotMotion, fps: float) -> RobotMotion:

@@ -287,3 +287,22 @@ def test_foot_sensors_agree_with_fk_of_the_last_physics_step():
     env.kinematics_from_sensors = False
     np.testing.assert_allclose(reset.feet_z, env._kinematics().feet_z, atol=1e-9)
     np.testing.assert_allclose(reset.sole_vel_w, env._kinematics().sole_vel_w, atol=1e-9)
+
+
+def test_episode_sums_carry_over_a_reward_stage_switch_by_name():
+    from gad.env.rewards import active_weights
+
+    env = H1Env(EnvConfig(num_envs=2, seed=1, random_start_step=False))
+    zero = np.zeros((2, 19))
+    for _ in range(3):
+        env.step(zero)
+    before = dict(zip(env.term_names, env.episode_sums.copy(), strict=True))
+    env.set_stage(2)
+    res = env.step(zero)
+    assert set(env.term_names) == set(active_weights(env.cfg.rewards, 2)) and set(res.info.terms) == set(env.term_names)
+    assert not res.done.any()
+    for name, row in zip(env.term_names, env.episode_sums, strict=True):  # stage 1's sums go on, stage 2's start at 0
+        assert np.isclose((row - before.get(name, 0.0)).mean(), res.info.terms[name], rtol=1e-9, atol=1e-12)
+    stats = env._close_episodes(np.array([0]))
+    assert stats is not None and set(stats.terms) == set(env.term_names)
+    assert np.all(env.episode_sums[:, 0] == 0.0) and np.any(env.episode_sums[:, 1] != 0.0)

@@ -54,3 +54,15 @@ def test_a_longer_cycle_strides_further():
     _, long = stance_and_reference(phase, still, q0, 0.17, vx, 0.25, 0.5, stride_scale=1.5)
     hip = joint_ids("left_hip_pitch")[0]
     np.testing.assert_allclose(long[:, hip] - q0[hip], 1.5 * (base[:, hip] - q0[hip]))
+
+
+def test_the_gait_is_computed_once_per_command_and_clock():
+    env = H1Env(EnvConfig(num_envs=3, random_start_step=False))
+    env.commands[:] = [0.2, 0.0, 0.0]
+    first = env._gait()
+    assert env._gait() is first  # nothing changed: the same arrays
+    env.commands[1, 0] = 1.0  # a new command: a longer stride
+    moved = env._gait()
+    assert moved is not first and not np.allclose(moved[1][1], first[1][1])
+    env.clock.advance(env.dt, env.commands[:, 0])  # the clock moved: a new phase
+    assert env._gait() is not moved
