@@ -5,7 +5,8 @@
 The teacher's privileged observations carry the phase of a gait clock (``rewards.cycle_time``, 0.8 s: 2.5
 steps per second) and its reward pays for stance on the clock's schedule. Here the policy walks one push-free
 episode per seed at each clock period and forward speed; each line gives the clock's rate beside the steps per
-second it takes (:func:`gad.metrics.style_metric.step_rate`, after the first second) and its hip-pitch range.
+second it takes (:func:`gad.metrics.style_metric.step_rate`, after the first second), the touch-downs per second
+of both feet together (each a step: the same rate read from the contacts) and its hip-pitch range.
 A policy trained on a cadence clock (``rewards.step_rate``, recorded in its checkpoint) walks on that clock alone,
 whose rate follows the speed (``--cycles`` is then not used).
 """
@@ -38,7 +39,8 @@ def main() -> None:
     hip = H1_JOINTS.index("left_hip_pitch")
     base = EnvConfig()
     print(
-        f"{'cycle s':>8s} {'clock steps/s':>14s} {'vx':>6s} {'steps/s':>8s} {'stride m':>9s} {'hip range':>10s} {'survived':>9s}"
+        f"{'cycle s':>8s} {'clock steps/s':>14s} {'vx':>6s} {'steps/s':>8s} {'touch-downs/s':>14s} {'stride m':>9s} {'hip range':>10s}"
+        f" {'survived':>9s}"
     )
     own = policy.clocked(base).rewards
     cycles = [own.cycle_time] if own.step_rate != base.rewards.step_rate else [float(x) for x in a.cycles.split(",")]
@@ -51,7 +53,11 @@ def main() -> None:
             rate = step_rate([leg_sweep(x) for x in q], 1.0 / runs[0].dt)
             rng = float(np.mean([np.percentile(x[:, hip], 95) - np.percentile(x[:, hip], 5) for x in q]))
             survived = min(r.survived for r in runs)
-            print(f"{clock:8.2f} {2.0 / clock:14.2f} {vx:+6.2f} {rate:8.2f} {abs(vx) / rate:9.2f} {rng:10.2f} {survived:9d}")
+            down = [r.motion.contacts[50:] for r in runs if r.motion.contacts is not None]
+            touch = float(np.mean([(c[1:] & ~c[:-1]).sum() / ((len(c) - 1) * runs[0].dt) for c in down]))
+            print(
+                f"{clock:8.2f} {2.0 / clock:14.2f} {vx:+6.2f} {rate:8.2f} {touch:14.2f} {abs(vx) / rate:9.2f} {rng:10.2f} {survived:9d}"
+            )
 
 
 if __name__ == "__main__":

@@ -35,11 +35,6 @@ DOUBLE_SUPPORT = 0.1
 """|sin(2 pi phase)| below this is double support."""
 
 
-def gait_phase(step_count: NDArray[np.int64], dt: float, cycle_time: float) -> Array:
-    """(N,) phase in [0, 1) of a fixed clock ``step_count`` steps after its reset."""
-    return np.asarray((step_count * dt / cycle_time) % 1.0, dtype=np.float64)
-
-
 @dataclass
 class GaitClock:
     """Each env's gait-clock phase, advanced at a fixed cycle or at one set by its commanded forward speed."""

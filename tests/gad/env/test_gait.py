@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from gad.env.config import EnvConfig
-from gad.env.gait import GaitClock, gait_phase
+from gad.env.gait import GaitClock
 from gad.env.h1_env import H1Env
 
 
@@ -16,7 +16,7 @@ def test_fixed_clock_is_the_step_count_clock():
     vx = np.array([0.0, 1.0, 3.0])
     for _ in range(57):
         clock.advance(0.02, vx)
-    np.testing.assert_allclose(clock.phase, gait_phase(np.full(3, 57), 0.02, 0.8), atol=1e-12)
+    np.testing.assert_allclose(clock.phase, (57 * 0.02 / 0.8) % 1.0, atol=1e-12)  # t / cycle, mod 1
     np.testing.assert_array_equal(clock.cycles(vx), [0.8, 0.8, 0.8])
 
 
