@@ -317,7 +317,7 @@ def style_data(cfg: StudentConfig, dataset: str) -> StyleData:
     return StyleData(ds.info.dataset_id, styles, mocap, (ds.amp["mean"], ds.amp["std"]), posture, reference)
 
 
-def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None, gait_clock: dict) -> dict:
+def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None) -> dict:
     posture = data.posture if data is not None else None
     return {
         "kind": "student",
@@ -333,7 +333,6 @@ def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None, gait_clock: 
         "posture": posture.to_meta() if posture is not None else {},
         "reference_init": cfg.reference_init,
         "dataset_disc": cfg.dataset_disc.form,
-        "gait_clock": gait_clock,
     }
 
 
@@ -370,7 +369,7 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
         ppo = replace(ppo, policy_coef=0.0, entropy_coef=0.0, value_coef=0.0, adaptive_lr=False, lr=1e-3)
     mocap, styles, stats = (data.mocap, data.styles, data.stats) if data else (None, None, None)
     method = StudentMethod(cfg, env, ac, teacher_ac, stream, mocap, styles, stats, teacher_policy.action_reference, posture)
-    runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=_meta(cfg, teacher, data, teacher_policy.gait_clock), config=cfg)
+    runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=_meta(cfg, teacher, data), config=cfg)
     if resume:
         runner.load(resume)
     runner.learn()

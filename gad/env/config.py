@@ -110,6 +110,9 @@ class RewardConfig:
     step_rate: tuple[float, float] = (0.0, 0.0)
     """(a, b): a clock at a + b |vx| steps per second (a cycle of 2 / (a + b |vx|) s, vx the commanded forward
     speed in m/s), the cadence of human gait; (0, 0) = the fixed ``cycle_time``."""
+    step_rate_from: tuple[float, float] = (0.0, 0.0)
+    """(a, b) the clock starts from when ``RunConfig.clock_iterations`` moves it to ``step_rate`` over training (a
+    teacher is led from its own cadence to a new one)."""
     air_time_min: float = 0.2
     """Air time (s) above which ``ankle_air_time`` pays at a touch-down (below it, it costs)."""
     ref_joint_scale: float = 0.17

@@ -53,9 +53,19 @@ class GaitClock:
             return np.full(len(vx), self.cycle_time)
         return 2.0 / (a + b * np.abs(vx))
 
+    def record(self) -> dict:
+        """``{cycle_time, step_rate}``: what a checkpoint keeps of the clock its policy acts on."""
+        return {"cycle_time": self.cycle_time, "step_rate": list(self.step_rate)}
+
     def advance(self, dt: float, vx: Array) -> None:
         """Advance every clock by one step of ``dt`` seconds at the cycle of its command ``vx``."""
         self.phase = (self.phase + dt / self.cycles(vx)) % 1.0
+
+
+def rate_between(start: tuple[float, float], end: tuple[float, float], progress: float) -> tuple[float, float]:
+    """The clock rate (a, b) ``progress`` (clipped to 0..1) of the way from ``start`` to ``end``, linearly."""
+    f = min(max(progress, 0.0), 1.0)
+    return start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1])
 
 
 def stance_and_reference(

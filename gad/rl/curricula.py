@@ -9,7 +9,8 @@ measured (tracking as a fraction of its maximum, episode length, falls) and
 - while no aid is on, widens a :class:`~gad.env.commands.CurriculumSampler`'s command ranges on the
   measured tracking, and switches the reward to stage 2 (``stage2``: ``auto`` once the smoothed episode
   length reaches ``stage2_episode_frac`` after ``stage2_iter``; ``iteration`` at ``stage2_iter``), ramping
-  the stage-2 weights in over ``stage2_ramp`` iterations.
+  the stage-2 weights in over ``stage2_ramp`` iterations;
+- moves the gait clock's rate from ``rewards.step_rate_from`` to ``rewards.step_rate`` over ``clock_iterations``.
 
 Its state (the stage switch iteration, the smoothed episode length) goes into the checkpoint.
 """
@@ -22,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gad.env.commands import CurriculumSampler
+from gad.env.gait import rate_between
 from gad.env.h1_env import H1Env
 from gad.rl import distributed
 
@@ -49,18 +51,33 @@ class Curricula:
         self.run = run
         self.stage2_start: int | None = None
         self.ep_frac_ema: float | None = None
+        self.clock_start: int | None = None
 
     def start(self, env: H1Env, it: int) -> None:
-        """A fresh run with an aid starts at its full strength."""
+        """A fresh run with an aid starts at its full strength; a moving clock starts where it is."""
         if self.run.assist != "off" and it == 0:
             env.set_assist(1.0)
+        if self.run.clock_iterations > 0:
+            self.clock_start = it if self.clock_start is None else self.clock_start
+            self._move_clock(env, it)
+
+    def _move_clock(self, env: H1Env, it: int) -> None:
+        if self.run.clock_iterations > 0 and self.clock_start is not None:
+            rc = env.cfg.rewards
+            env.clock.step_rate = rate_between(
+                rc.step_rate_from, rc.step_rate, (it - self.clock_start) / self.run.clock_iterations
+            )
 
     def state_dict(self) -> dict:
-        return {"stage2_start": -1 if self.stage2_start is None else self.stage2_start}
+        return {
+            "stage2_start": -1 if self.stage2_start is None else self.stage2_start,
+            "clock_start": -1 if self.clock_start is None else self.clock_start,
+        }
 
     def load_state_dict(self, d: dict) -> None:
-        s2 = int(d.get("stage2_start", -1))
+        s2, c0 = int(d.get("stage2_start", -1)), int(d.get("clock_start", -1))
         self.stage2_start = None if s2 < 0 else s2
+        self.clock_start = None if c0 < 0 else c0
 
     def update(self, env: H1Env, it: int, stats: IterationStats, before_stage2: Callable[[], object]) -> dict[str, float]:
         """Move the curricula after iteration ``it``; ``before_stage2()`` runs once, just before the switch
@@ -86,7 +103,10 @@ class Curricula:
                 self.stage2_start = it
         if self.stage2_start is not None:
             env.set_stage(2, min(1.0, (it - self.stage2_start + 1) / max(1, r.stage2_ramp)))
+        self._move_clock(env, it + 1)
         out = {"track_lin_frac": lin, "track_ang_frac": ang, "stage": float(env.stage), "stage2_scale": env.stage2_scale}
+        if self.run.clock_iterations > 0:
+            out["clock_steps_per_s_a"], out["clock_steps_per_s_b"] = env.clock.step_rate
         out["ep_frac_ema"] = self.ep_frac_ema if self.ep_frac_ema is not None else float("nan")
         out["assist"] = env.assist_scale
         out["falls_per_1000"] = fall_rate

@@ -74,6 +74,10 @@ class RunConfig:
     then without it, then learns mobility. Evaluation never uses it."""
     assist_iterations: int = 800
     """``linear``: iterations to fade out."""
+    clock_iterations: int = 0
+    """Iterations over which the gait clock's rate moves linearly from ``rewards.step_rate_from`` to
+    ``rewards.step_rate``, counted from the run's (or the resumed checkpoint's) first iteration (0: at
+    ``step_rate`` throughout)."""
     assist_step: float = 0.008
     """``adaptive``: decrement per iteration."""
     assist_max_falls: float = 0.5
@@ -157,7 +161,7 @@ class OnPolicyRunner:
                 "method": self.method.state_dict(),
                 "torch_rng": torch.get_rng_state(),
                 "env_rng": json.dumps(self.env.rng.bit_generator.state),
-                "meta": self.meta,
+                "meta": {**self.meta, "gait_clock": self.env.clock.record()},  # the clock it acts on now
             },
             tmp,
         )

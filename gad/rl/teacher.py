@@ -44,7 +44,6 @@ def train_teacher(cfg: TeacherConfig, resume: str | None = None) -> OnPolicyRunn
         "kind": "teacher",
         "hidden": list(cfg.hidden),
         "action_reference": cfg.env.action_reference,
-        "gait_clock": {"cycle_time": cfg.env.rewards.cycle_time, "step_rate": list(cfg.env.rewards.step_rate)},
         "env": repr(cfg.env),
         "run": asdict(cfg.run),
         "ppo": repr(cfg.ppo),

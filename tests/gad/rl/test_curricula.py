@@ -6,6 +6,7 @@ import pytest
 
 from gad.env import EnvConfig, H1Env
 from gad.env.observations import PRIVILEGED_DIM
+from gad.rl.curricula import Curricula
 from gad.rl.networks import mlp_actor_critic
 from gad.rl.runner import IterationStats, Method, OnPolicyRunner, RunConfig
 
@@ -28,3 +29,27 @@ def test_adaptive_balance_aid_fades_while_falls_are_rare_and_gates_the_curricula
         r.it += 40
         r.curricula.update(env, r.it, IterationStats(episodes=dict(full), falls=0), lambda: None)
     assert env.assist_scale == 0.0 and env.stage == 2 and env.command_source.level_lin > 0
+
+
+def test_the_gait_clock_moves_from_its_start_rate_to_its_target_and_checkpoints_record_it(tmp_path):
+    from dataclasses import replace
+
+    from gad.checkpoint import load_checkpoint
+
+    cfg = EnvConfig(num_envs=4)
+    env = H1Env(replace(cfg, rewards=replace(cfg.rewards, step_rate_from=(3.0, 1.0), step_rate=(1.0, 0.5))))
+    run = RunConfig(log_dir=str(tmp_path), clock_iterations=4, steps_per_env=8)
+    r = OnPolicyRunner(env, mlp_actor_critic(PRIVILEGED_DIM, PRIVILEGED_DIM, 19, (16,)), Method(), run)
+    r.it = 10  # a fine-tune: the clock moves from the iteration it starts at
+    r.curricula.start(env, r.it)
+    assert env.clock.step_rate == (3.0, 1.0)
+    stats = IterationStats(episodes={}, falls=0)
+    r.curricula.update(env, r.it, stats, lambda: None)  # after iteration 10: a quarter of the way
+    assert env.clock.step_rate == pytest.approx((2.5, 0.875))
+    assert load_checkpoint(r.save())["meta"]["gait_clock"]["step_rate"] == pytest.approx([2.5, 0.875])
+    for it in range(11, 20):
+        r.curricula.update(env, it, stats, lambda: None)
+    assert env.clock.step_rate == pytest.approx((1.0, 0.5))  # there, and held
+    resumed = Curricula(run)
+    resumed.load_state_dict(r.curricula.state_dict())
+    assert resumed.clock_start == 10
