@@ -1,5 +1,9 @@
 """The phase clock of the teacher's gait terms (humanoid-gym's reference, as the paper uses it).
 
+The clock runs at a fixed cycle (``rewards.cycle_time``) or, with ``rewards.step_rate`` = (a, b), at a + b |vx|
+steps per second for the commanded forward speed vx, as human cadence rises with speed (:class:`GaitClock`);
+``RunConfig.clock_iterations`` moves that rate over training from ``rewards.step_rate_from`` to its target.
+
 Left foot in stance while sin(2 pi phase) >= 0, right while < 0, both in the double-support band
 |sin| < 0.1 and whenever the command asks to stand still. The reference joint pose swings the
 swinging leg's hip pitch, knee and ankle (amplitude a, 2a, a) so the foot stays parallel to the pelvis.
