@@ -131,6 +131,7 @@ def test_student_spec_describes_the_env_observation_and_action(tiny_student, tmp
     assert act["joints"] == list(H1_JOINTS) and spec["deployable"] is True
     cfg = EnvConfig()
     assert act["default_pose"] == list(cfg.default_pose) and act["scale"] == cfg.action_scale and act["base"] == "default_pose"
+    assert act["gait_clock"] == policy.meta["gait_clock"]  # the clock the checkpoint was trained on
     assert policy.posture is not None and act["posture"] == policy.posture.to_meta()
     # the layout read back from recorded inputs: history oldest first ending in the current frame, the command last,
     # and the observed joint positions are q - default_pose - posture offset of the command's style
