@@ -61,9 +61,15 @@ class GaitClock:
         """``{cycle_time, step_rate}``: what a checkpoint keeps of the clock its policy acts on."""
         return {"cycle_time": self.cycle_time, "step_rate": list(self.step_rate)}
 
-    def advance(self, dt: float, vx: Array) -> None:
-        """Advance every clock by one step of ``dt`` seconds at the cycle of its command ``vx``."""
-        self.phase = (self.phase + dt / self.cycles(vx)) % 1.0
+    def advance(self, dt: float, vx: Array, steps: NDArray[np.int64]) -> None:
+        """Advance every clock by one step of ``dt`` seconds at the cycle of its command ``vx``; ``steps`` (N,) the
+        steps since each env's reset, this one included. A fixed clock reads its phase from them (t / cycle, mod 1:
+        no rounding builds up over an episode); one whose rate follows the command adds dt / cycle."""
+        a, b = self.step_rate
+        if a <= 0.0 and b <= 0.0:
+            self.phase = (steps * dt / self.cycle_time) % 1.0
+        else:
+            self.phase = (self.phase + dt / self.cycles(vx)) % 1.0
 
 
 def rate_between(start: tuple[float, float], end: tuple[float, float], progress: float) -> tuple[float, float]:

@@ -299,7 +299,7 @@ class H1Env:
         self.state[:, 1 + self.nq : 1 + self.nq + 2] += kick
         self.state, self.sens = self.backend.rollout(self.state, ctrl)
         self.step_count += 1
-        self.clock.advance(self.dt, self.commands[:, 0])
+        self.clock.advance(self.dt, self.commands[:, 0], self.step_count)
         if self.swings:
             self.sweep_rms = update_sweep_rms(self.sweep_rms, leg_sweep(self.qpos[:, 7:]), self.dt)
 

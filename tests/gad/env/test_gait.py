@@ -14,9 +14,9 @@ from gad.env.h1_env import H1Env
 def test_fixed_clock_is_the_step_count_clock():
     clock = GaitClock(0.8, (0.0, 0.0), np.zeros(3))
     vx = np.array([0.0, 1.0, 3.0])
-    for _ in range(57):
-        clock.advance(0.02, vx)
-    np.testing.assert_allclose(clock.phase, (57 * 0.02 / 0.8) % 1.0, atol=1e-12)  # t / cycle, mod 1
+    for k in range(1, 58):
+        clock.advance(0.02, vx, np.full(3, k))
+    assert np.all(clock.phase == (57 * 0.02 / 0.8) % 1.0)  # t / cycle, mod 1, exactly: no rounding built up
     np.testing.assert_array_equal(clock.cycles(vx), [0.8, 0.8, 0.8])
 
 
@@ -25,8 +25,8 @@ def test_cadence_clock_steps_at_its_rate_for_each_speed():
     vx = np.array([0.0, 2.0, -2.0])
     np.testing.assert_allclose(clock.cycles(vx), [2.0, 1.0, 1.0])  # 1 and 2 steps/s; backward as forward
     dt, steps = 0.02, 25  # half a second
-    for _ in range(steps):
-        clock.advance(dt, vx)
+    for k in range(1, steps + 1):
+        clock.advance(dt, vx, np.full(3, k))
     np.testing.assert_allclose(clock.phase, [0.25, 0.5, 0.5], atol=1e-12)
 
 
@@ -64,5 +64,5 @@ def test_the_gait_is_computed_once_per_command_and_clock():
     env.commands[1, 0] = 1.0  # a new command: a longer stride
     moved = env._gait()
     assert moved is not first and not np.allclose(moved[1][1], first[1][1])
-    env.clock.advance(env.dt, env.commands[:, 0])  # the clock moved: a new phase
+    env.clock.advance(env.dt, env.commands[:, 0], env.step_count + 1)  # the clock moved: a new phase
     assert env._gait() is not moved
