@@ -47,14 +47,18 @@ def checkpoint_kind(ck: dict) -> str:
     return kind
 
 
-PRETRAINED_TEACHER = Path(__file__).resolve().parents[1] / "checkpoints" / "teacher_h1.pt"
-"""The teacher checkpoint committed with the project, found from the package (any working folder)."""
+COMMITTED = Path(__file__).resolve().parents[1] / "checkpoints"
+"""The checkpoints committed with the project, found from the package (any working folder)."""
+PRETRAINED_TEACHER = COMMITTED / "teacher_h1.pt"
+"""The committed teacher (a gait clock of a fixed 0.8 s cycle)."""
+CADENCE_TEACHER = COMMITTED / "teacher_h1_cadence.pt"
+"""The committed teacher on a cadence clock (fewer, longer steps at each speed; docs/results.md)."""
 
 
 def resolve_teacher(path: str | Path) -> str:
-    """``path`` if it exists; the committed teacher if ``path`` names it relative to another folder (a student's
+    """``path`` if it exists; a committed checkpoint if ``path`` names one relative to another folder (a student's
     meta records the path it was trained with); else ``path`` as given, for the loader to report."""
     p = Path(path)
-    if not p.is_file() and p.name == PRETRAINED_TEACHER.name and PRETRAINED_TEACHER.is_file():
-        return str(PRETRAINED_TEACHER)
+    if not p.is_file() and (COMMITTED / p.name).is_file():
+        return str(COMMITTED / p.name)
     return str(p)

@@ -60,3 +60,27 @@ def test_the_committed_teacher_is_found_from_any_folder(tmp_path, monkeypatch):
     assert PRETRAINED_TEACHER == TEACHER
     assert resolve_teacher("checkpoints/teacher_h1.pt") == str(TEACHER)  # as a student's meta records it
     assert resolve_teacher("elsewhere/mine.pt") == "elsewhere/mine.pt"  # anything else is left for the loader
+
+
+def test_committed_cadence_teacher_steps_on_its_clock_and_tracks():
+    """checkpoints/teacher_h1_cadence.pt carries its cadence clock, tracks above the same kind of floor, and at the
+    slow style's speed takes fewer, longer steps than the fixed-clock teacher (1.6 against 2.9 per second on one
+    machine: the margin, not the figure, is asserted)."""
+    from gad.checkpoint import CADENCE_TEACHER
+    from gad.env.gait import leg_sweep
+    from gad.metrics.style_metric import step_rate
+    from gad.views.playback import Schedule, play
+
+    if not CADENCE_TEACHER.is_file():
+        pytest.fail(f"{CADENCE_TEACHER} is missing")
+    cadence = load_policy(CADENCE_TEACHER)
+    a, b = cadence.gait_clock["step_rate"]
+    assert 1.0 < a < 1.5 and 0.4 < b < 0.8  # 1.6 steps per second at 0.66 m/s
+    r, _ = evaluate_policy(cadence, episodes=32, seed=12345)
+    assert r.lin_track > 4.6 and r.survival >= 900
+    rates = []
+    for policy in (cadence, load_policy(TEACHER)):
+        run = play(policy, Schedule.constant((0.66, 0.0, 0.0)), 400, 7)
+        assert run.survived == 400
+        rates.append(step_rate([leg_sweep(run.motion.joint_pos[50:])], 1.0 / run.dt))
+    assert rates[0] < 0.8 * rates[1]
