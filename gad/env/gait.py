@@ -67,7 +67,7 @@ class GaitClock:
         no rounding builds up over an episode); one whose rate follows the command adds dt / cycle."""
         a, b = self.step_rate
         if a <= 0.0 and b <= 0.0:
-            self.phase = (steps * dt / self.cycle_time) % 1.0
+            self.phase = np.asarray((steps * dt / self.cycle_time) % 1.0, dtype=np.float64)
         else:
             self.phase = (self.phase + dt / self.cycles(vx)) % 1.0
 
