@@ -54,8 +54,8 @@ def dimension_terms(path: str, dataset: str, top: int = 6) -> None:
 def teacher_arm_actions(vx: float) -> None:
     pol = load_policy(str(PRETRAINED_TEACHER))
     base = EnvConfig()
-    cfg = replace(base, num_envs=4, seed=1, episode_steps=400, random_start_step=False,
-                  randomization=replace(base.randomization, push_interval_s=0.0))  # fmt: skip
+    cfg = pol.env_config(replace(base, num_envs=4, seed=1, episode_steps=400, random_start_step=False,
+                  randomization=replace(base.randomization, push_interval_s=0.0)))  # fmt: skip
     arms = joint_indices(UPPER_BODY)
     for mode in ("policy", "zero action"):
         env = H1Env(cfg, fixed_sampler((vx, 0.0, 0.0)))
