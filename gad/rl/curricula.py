@@ -12,7 +12,7 @@ measured (tracking as a fraction of its maximum, episode length, falls) and
   the stage-2 weights in over ``stage2_ramp`` iterations;
 - moves the gait clock's rate from ``rewards.step_rate_from`` to ``rewards.step_rate`` over ``clock_iterations``.
 
-Its state (the stage switch iteration, the smoothed episode length) goes into the checkpoint.
+Its state (the stage switch iteration, the clock's start iteration) goes into the checkpoint.
 """
 
 from __future__ import annotations

@@ -74,14 +74,14 @@ class RunConfig:
     then without it, then learns mobility. Evaluation never uses it."""
     assist_iterations: int = 800
     """``linear``: iterations to fade out."""
-    clock_iterations: int = 0
-    """Iterations over which the gait clock's rate moves linearly from ``rewards.step_rate_from`` to
-    ``rewards.step_rate``, counted from the run's (or the resumed checkpoint's) first iteration (0: at
-    ``step_rate`` throughout)."""
     assist_step: float = 0.008
     """``adaptive``: decrement per iteration."""
     assist_max_falls: float = 0.5
     """``adaptive``: the aid is lowered while falls per env per 1000 steps stay below this."""
+    clock_iterations: int = 0
+    """Iterations over which the gait clock's rate moves linearly from ``rewards.step_rate_from`` to
+    ``rewards.step_rate``, counted from the run's (or the resumed checkpoint's) first iteration (0: at
+    ``step_rate`` throughout)."""
     time_limit_s: float = 0.0
     """Stop after this many seconds of wall time (0 = no limit), saving a checkpoint."""
     torch_threads: int = 1

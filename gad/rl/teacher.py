@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import asdict, dataclass, field, replace
 
 import torch
 
+from gad.checkpoint import load_checkpoint
 from gad.env import EnvConfig, H1Env
 from gad.policy import TEACHER_HIDDEN, teacher_network
 from gad.rl.method import Method
@@ -51,6 +53,9 @@ def train_teacher(cfg: TeacherConfig, resume: str | None = None) -> OnPolicyRunn
     runner = OnPolicyRunner(env, ac, Method(), cfg.run, cfg.ppo, meta=meta, config=cfg)
     if resume:
         runner.load(resume)
+        was = load_checkpoint(resume)["meta"].get("gait_clock")
+        if was and cfg.run.clock_iterations == 0 and was != env.clock.record():
+            print(f"note: {resume} acted on the gait clock {was}; this run uses {env.clock.record()}", file=sys.stderr)
     runner.learn()
     return runner
 

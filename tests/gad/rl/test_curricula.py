@@ -53,3 +53,20 @@ def test_the_gait_clock_moves_from_its_start_rate_to_its_target_and_checkpoints_
     resumed = Curricula(run)
     resumed.load_state_dict(r.curricula.state_dict())
     assert resumed.clock_start == 10
+
+
+def test_resuming_a_teacher_on_another_clock_says_so(tmp_path, capsys):
+    from dataclasses import replace
+
+    from gad.rl.teacher import smoke_config, train_teacher
+
+    cfg = smoke_config(str(tmp_path / "a"), envs=4, iterations=1)
+    cadence = replace(cfg, env=replace(cfg.env, rewards=replace(cfg.env.rewards, step_rate=(1.0, 0.5))))
+    train_teacher(cadence)
+    train_teacher(smoke_config(str(tmp_path / "b"), envs=4, iterations=2), resume=str(tmp_path / "a" / "last.pt"))
+    assert "acted on the gait clock" in capsys.readouterr().err
+    train_teacher(
+        replace(cadence, run=replace(cadence.run, iterations=2, log_dir=str(tmp_path / "c"))),
+        resume=str(tmp_path / "a" / "last.pt"),
+    )
+    assert "acted on the gait clock" not in capsys.readouterr().err  # the same clock: nothing to say
