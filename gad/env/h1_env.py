@@ -102,18 +102,16 @@ class H1Env:
         z = lambda *s: np.zeros((self.n, *s))
         self.actions, self.actions_last, self.actions_last2 = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
         self.tau_last, self.tau_last2, self.qd_last = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
-        self.commands = z(3)
+        self.commands, self.episode_return = z(3), z()
         self.step_count = np.zeros(self.n, dtype=np.int64)
         self.clock = GaitClock(cfg.rewards.cycle_time, cfg.rewards.step_rate, z())
         self._gait_memo: tuple[Array, Array, tuple[Array, Array]] | None = None
-        self.air_time = z(2)
+        self.air_time, self.push = z(2), z(2)
         self.contact_last = np.zeros((self.n, 2), bool)
-        self.push = z(2)
         self.history = z(cfg.history, ob.STUDENT_DIM)
         self.term_names: tuple[str, ...] = ()
         self.episode_sums = np.zeros((0, self.n))
         """(T, N) each env's episode sum of each weighted reward term, in ``term_names`` order."""
-        self.episode_return = z()
         self.reset_all()
 
     # ------------------------------------------------------------------ state access
