@@ -50,11 +50,16 @@ class GaitClock:
     phase: Array
     """(N,) phase in [0, 1), 0 at each env's reset."""
 
+    @property
+    def fixed(self) -> bool:
+        """True for a clock of the fixed ``cycle_time`` (``step_rate`` unset)."""
+        return self.step_rate[0] <= 0.0 and self.step_rate[1] <= 0.0
+
     def cycles(self, vx: Array) -> Array:
         """(N,) the cycle (s) at commanded forward speeds ``vx`` (N,) m/s."""
-        a, b = self.step_rate
-        if a <= 0.0 and b <= 0.0:
+        if self.fixed:
             return np.full(len(vx), self.cycle_time)
+        a, b = self.step_rate
         return 2.0 / (a + b * np.abs(vx))
 
     def record(self) -> dict:
@@ -65,8 +70,7 @@ class GaitClock:
         """Advance every clock by one step of ``dt`` seconds at the cycle of its command ``vx``; ``steps`` (N,) the
         steps since each env's reset, this one included. A fixed clock reads its phase from them (t / cycle, mod 1:
         no rounding builds up over an episode); one whose rate follows the command adds dt / cycle."""
-        a, b = self.step_rate
-        if a <= 0.0 and b <= 0.0:
+        if self.fixed:
             self.phase = np.asarray((steps * dt / self.cycle_time) % 1.0, dtype=np.float64)
         else:
             self.phase = (self.phase + dt / self.cycles(vx)) % 1.0

@@ -117,15 +117,16 @@ def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7, en
     from dataclasses import replace
 
     base = env_cfg or EnvConfig()
-    cfg = replace(
-        policy.clocked(base),
-        num_envs=1,
-        seed=seed,
-        episode_steps=steps + 1,  # no timeout within the run: done means fallen
-        random_start_step=False,
-        action_reference=policy.action_reference,
-        randomization=replace(base.randomization, push_interval_s=0.0),
-        command_resample_s=base.dt,
+    cfg = policy.env_config(
+        replace(
+            base,
+            num_envs=1,
+            seed=seed,
+            episode_steps=steps + 1,  # no timeout within the run: done means fallen
+            random_start_step=False,
+            randomization=replace(base.randomization, push_interval_s=0.0),
+            command_resample_s=base.dt,
+        )
     )
     source = ScheduleSource(schedule)
     env = H1Env(cfg, source, posture=policy.posture)
