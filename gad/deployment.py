@@ -83,7 +83,11 @@ def input_layout(policy: Policy) -> dict:
         {"name": "current", "offset": h * STUDENT_DIM, "size": STUDENT_DIM, "frames": 1},
         {"name": "command", "offset": (h + 1) * STUDENT_DIM, "size": 3, "meaning": MEANING["command"]},
     ]
-    return {"dim": (h + 1) * STUDENT_DIM + 3, "blocks": blocks, "frame": frame_layout(STUDENT_LAYOUT), "history": h}
+    dim = (h + 1) * STUDENT_DIM + 3
+    if policy.clock_obs:  # a clocked student: the gait clock of action.gait_clock after the command
+        blocks.append({"name": "clock", "offset": dim, "size": 2, "meaning": MEANING["phase"]})
+        dim += 2
+    return {"dim": dim, "blocks": blocks, "frame": frame_layout(STUDENT_LAYOUT), "history": h}
 
 
 def action_convention(policy: Policy) -> dict:

@@ -23,15 +23,18 @@ TEACHER_HIDDEN = (256, 128, 64)
 """Hidden sizes of the teacher's actor and critic (a checkpoint's meta may name others)."""
 
 
-def actor_input(obs: Observation) -> torch.Tensor:
-    """The student's actor input: history, current observation, command."""
-    return torch.cat([obs.student_history, obs.student, obs.command], dim=-1)
+def actor_input(obs: Observation, clock: bool = False) -> torch.Tensor:
+    """The student's actor input: history, current observation, command, and the gait clock if ``clock``."""
+    parts = [obs.student_history, obs.student, obs.command]
+    return torch.cat([*parts, obs.clock] if clock else parts, dim=-1)
 
 
-def student_network(history: int, init_std: float | tuple[float, ...] = 1.0) -> ActorCritic:
-    """The student: history encoder + actor on deployable observations, critic on privileged ones."""
-    actor = StudentActor(STUDENT_DIM, history, NUM_JOINTS)
-    return ActorCritic(actor, STUDENT_DIM * (history + 1) + 3, PRIVILEGED_DIM, NUM_JOINTS, init_std=init_std)
+def student_network(history: int, init_std: float | tuple[float, ...] = 1.0, clock: bool = False) -> ActorCritic:
+    """The student: history encoder + actor on deployable observations (and the gait clock if ``clock``), critic on
+    privileged ones."""
+    extra = 3 + (2 if clock else 0)
+    actor = StudentActor(STUDENT_DIM, history, NUM_JOINTS, extra=extra)
+    return ActorCritic(actor, STUDENT_DIM * (history + 1) + extra, PRIVILEGED_DIM, NUM_JOINTS, init_std=init_std)
 
 
 def teacher_network(hidden: tuple[int, ...] = TEACHER_HIDDEN, init_std: float | tuple[float, ...] = 1.0) -> ActorCritic:
@@ -45,7 +48,7 @@ def _load_weights(path: str, kind: str) -> tuple[ActorCritic, dict]:
         raise CheckpointError(f"{path}: a {ck['meta'].get('kind')} checkpoint, not a {kind}")
     meta = ck["meta"]
     if kind == "student":
-        ac = student_network(int(meta.get("history", 5)))
+        ac = student_network(int(meta.get("history", 5)), clock=bool(meta.get("clock_obs", False)))
     else:
         ac = teacher_network(tuple(int(h) for h in meta.get("hidden", TEACHER_HIDDEN)))
     try:
@@ -107,8 +110,13 @@ class Policy:
     def name(self) -> str:
         return str(self.meta.get("method", "student")) if self.kind == "student" else "teacher"
 
+    @property
+    def clock_obs(self) -> bool:
+        """True for a student that reads the gait clock (``StudentConfig.clock_obs``)."""
+        return self.kind == "student" and bool(self.meta.get("clock_obs", False))
+
     def inputs(self, obs: Observation) -> torch.Tensor:
-        return actor_input(obs) if self.kind == "student" else obs.privileged
+        return actor_input(obs, self.clock_obs) if self.kind == "student" else obs.privileged
 
     @torch.no_grad()
     def act(self, obs: Observation) -> np.ndarray:

@@ -117,7 +117,7 @@ class StudentMethod(Method):
             self.slots.append(slot("full", [stream, _Unconditioned(mocap)], cfg.w_teacher, 0, cfg.disc))
 
     def actor_obs(self, obs):
-        return actor_input(obs)
+        return actor_input(obs, self.cfg.clock_obs)
 
     def critic_obs(self, obs):
         return obs.privileged
@@ -326,6 +326,7 @@ def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None) -> dict:
         "dataset": data.dataset_id if data else "",
         "clips": list(data.styles.names) if data else [],
         "history": cfg.env.history,
+        "clock_obs": cfg.clock_obs,
         "w_teacher": cfg.w_teacher,
         "w_dataset": cfg.w_dataset,
         "warmstart_iters": cfg.warmstart_iters,
@@ -362,7 +363,7 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
     posture = data.posture if data else None
     env = H1Env(cfg.env, commands, posture=posture, reference_states=data.reference if data else None)
     stream = TeacherStream(teacher_ac, cfg.env, commands, cfg.teacher_data, cfg.run.device) if spec.teacher_data else None
-    ac = student_network(cfg.env.history, cfg.dagger_std if not spec.rl else per_joint(cfg.init_std))
+    ac = student_network(cfg.env.history, cfg.dagger_std if not spec.rl else per_joint(cfg.init_std), cfg.clock_obs)
     ppo = cfg.ppo
     if not spec.rl:
         ac.log_std.requires_grad_(False)

@@ -41,6 +41,9 @@ class StudentConfig:
     teacher_d_sees_posture: bool = False
     """The teacher discriminator also sees the ``style_posture`` joints (positions and velocities); off, it
     judges legs, torso and root only and the upper body is left to the dataset discriminator."""
+    clock_obs: bool = False
+    """The student also reads the gait clock (sin, cos of its phase; a robot runs it on board from the command), as
+    humanoid-gym's deployed policies do; off: the paper's student observations (Table available_obs)."""
     reference_init: float = 0.2
     """Share of student episodes that start from a random frame of the commanded style's clips (RSI)."""
     imitate_posture_joints: bool = False

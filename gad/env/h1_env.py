@@ -269,11 +269,12 @@ class H1Env:
         clean = ob.student_obs(self.commands, q - self.q_base, self.qvel[:, 6:], self.actions, k.ang_vel_b, k.roll_pitch)
         noisy = clean + ob.student_noise(self.rng, clean.shape, self.cfg.randomization.obs_noise)
         self.history = np.concatenate([self.history[:, 1:], noisy[:, None]], axis=1)
+        clock = ob.clock_features(self.clock.phase)
         priv = ob.privileged_obs(
-            self.clock.phase, clean, q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force
+            clock, clean, q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force
         )
         f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
-        return ob.Observation(f32(noisy), f32(self.history.reshape(self.n, -1)), f32(priv), f32(self.commands))
+        return ob.Observation(f32(noisy), f32(self.history.reshape(self.n, -1)), f32(priv), f32(self.commands), f32(clock))
 
     # ------------------------------------------------------------------ step
     def reference_offset(self) -> Array:

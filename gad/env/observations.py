@@ -1,7 +1,8 @@
 """Observation groups of the paper's Table available_obs, as pure functions of named arrays.
 
 - student (deployable): command, joint pos, joint vel, last action, base angular
-  velocity, roll/pitch; with an N-step history.
+  velocity, roll/pitch; with an N-step history. A clocked student (``StudentConfig.clock_obs``) also reads
+  the gait clock, which a robot runs on board from its command (:class:`gad.env.gait.GaitClock`).
 - privileged (teacher, and the student's asymmetric critic): adds gait phase, the
   reference-joint difference, base linear velocity, push, friction, body mass and
   contact status (stance mask and foot contact forces).
@@ -70,9 +71,16 @@ class Observation:
     student_history: torch.Tensor  # (N, history * STUDENT_DIM) oldest first, the current one last
     privileged: torch.Tensor  # (N, PRIVILEGED_DIM) noiseless, teacher and critics
     command: torch.Tensor  # (N, 3)
+    clock: torch.Tensor  # (N, 2) the gait clock (sin, cos of 2 pi phase): a clocked student's extra input
 
     def to(self, device: torch.device | str) -> Observation:
-        return Observation(*(getattr(self, f).to(device) for f in ("student", "student_history", "privileged", "command")))
+        fields = ("student", "student_history", "privileged", "command", "clock")
+        return Observation(*(getattr(self, f).to(device) for f in fields))
+
+
+def clock_features(phase: Array) -> Array:
+    """(N, 2) sin and cos of 2 pi ``phase`` (N,): the gait clock as an observation reads it."""
+    return np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], -1)
 
 
 def student_obs(
@@ -92,7 +100,7 @@ def student_noise(rng: np.random.Generator, shape: tuple[int, ...], scale: float
 
 
 def privileged_obs(
-    phase: Array,
+    clock: Array,
     student_clean: Array,
     ref_diff: Array,
     lin_vel_b: Array,
@@ -102,12 +110,13 @@ def privileged_obs(
     stance: Array,
     contact_force: Array,
 ) -> Array:
-    """(N, PRIVILEGED_DIM) privileged observation (noiseless), built around the clean student block."""
+    """(N, PRIVILEGED_DIM) privileged observation (noiseless), built around the clean student block; ``clock``
+    (N, 2) from :func:`clock_features`."""
     s = student_clean
     j = 3 + 3 * NUM_JOINTS  # command, joint pos, joint vel, last action
     return np.concatenate(
         [
-            np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], -1),
+            clock,
             s[:, :j],
             ref_diff,
             lin_vel_b * SCALE["lin_vel"],

@@ -57,18 +57,24 @@ class HistoryEncoder(nn.Module):
 
 
 class StudentActor(nn.Module):
-    """Student policy mean: [E(history), current obs, command] -> MLP -> action."""
+    """Student policy mean: [E(history), current obs, command (, clock)] -> MLP -> action."""
 
     def __init__(
-        self, frame_dim: int, history: int, act_dim: int, hidden: tuple[int, ...] = (256, 128, 64), latent: int = 32
+        self,
+        frame_dim: int,
+        history: int,
+        act_dim: int,
+        hidden: tuple[int, ...] = (256, 128, 64),
+        latent: int = 32,
+        extra: int = 3,
     ) -> None:
         super().__init__()
         self.frame_dim, self.history = frame_dim, history
         self.encoder = HistoryEncoder(frame_dim, history, latent)
-        self.head = mlp([latent + frame_dim + 3, *hidden, act_dim])
+        self.head = mlp([latent + frame_dim + extra, *hidden, act_dim])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """x = concat(history (N*D), current (D), command (3))."""
+        """x = concat(history (N*D), current (D), ``extra`` inputs: command (3), a clocked student's clock (2))."""
         h = x[:, : self.frame_dim * self.history]
         cur = x[:, self.frame_dim * self.history :]
         return self.head(torch.cat([self.encoder(h), cur], dim=-1))

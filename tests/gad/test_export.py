@@ -9,16 +9,15 @@ import numpy as np
 import pytest
 import torch
 
-from gad.checkpoint import PRETRAINED_TEACHER
+from gad.checkpoint import CADENCE_TEACHER, PRETRAINED_TEACHER
 from gad.export import main
 from gad.policy import Policy, load_policy
 
 TEACHER = PRETRAINED_TEACHER
 
 
-@pytest.fixture(scope="module")
-def tiny_student(tmp_path_factory, two_style_dataset) -> Path:
-    """A 1-iteration GAD student of the committed teacher on the two-style dataset (style posture on)."""
+def _train_tiny(root: Path, dataset: Path, teacher: Path, **kw) -> Path:
+    """A 1-iteration GAD student of ``teacher`` on the two-style dataset (style posture on); ``kw``: StudentConfig."""
     import dataclasses
 
     from gad.distill.student import StudentConfig, train_student
@@ -26,19 +25,31 @@ def tiny_student(tmp_path_factory, two_style_dataset) -> Path:
     from gad.env import EnvConfig
     from gad.rl.runner import RunConfig
 
-    root = tmp_path_factory.mktemp("student")
     cfg = StudentConfig(
         env=EnvConfig(num_envs=4),
         run=RunConfig(iterations=1, steps_per_env=8, log_dir=str(root), stage2="never"),
         teacher_data=TeacherDataConfig(num_envs=4, steps_per_iter=8, prefill_steps=10, warmup_s=0.05),
         clips=("slow", "fast"),
+        **kw,
     )
     small = {"batch_size": 16, "hidden": (32,)}
     cfg = dataclasses.replace(
         cfg, disc=dataclasses.replace(cfg.disc, **small), dataset_disc=dataclasses.replace(cfg.dataset_disc, **small)
     )
-    train_student(cfg, teacher=str(TEACHER), dataset=str(two_style_dataset))
+    train_student(cfg, teacher=str(teacher), dataset=str(dataset))
     return root / "last.pt"
+
+
+@pytest.fixture(scope="module")
+def tiny_student(tmp_path_factory, two_style_dataset) -> Path:
+    """A 1-iteration GAD student of the committed teacher."""
+    return _train_tiny(tmp_path_factory.mktemp("student"), two_style_dataset, TEACHER)
+
+
+@pytest.fixture(scope="module")
+def clocked_student(tmp_path_factory, two_style_dataset) -> Path:
+    """A 1-iteration GAD student of the cadence teacher that reads the gait clock."""
+    return _train_tiny(tmp_path_factory.mktemp("clocked"), two_style_dataset, CADENCE_TEACHER, clock_obs=True)
 
 
 def _recorded(policy: Policy, steps: int = 8) -> tuple[list, np.ndarray, np.ndarray]:
@@ -49,10 +60,9 @@ def _recorded(policy: Policy, steps: int = 8) -> tuple[list, np.ndarray, np.ndar
     from gad.env.commands import fixed_sampler
 
     base = EnvConfig()
-    cfg = EnvConfig(
-        num_envs=2, seed=3, random_start_step=False, action_reference=policy.action_reference,
-        randomization=replace(base.randomization, obs_noise=0.0),
-    )  # fmt: skip
+    cfg = policy.env_config(EnvConfig(
+        num_envs=2, seed=3, random_start_step=False, randomization=replace(base.randomization, obs_noise=0.0),
+    ))  # fmt: skip
     env = H1Env(cfg, fixed_sampler((0.6, 0.0, 0.0)), posture=policy.posture)
     obs, inputs, actions = [], [], []
     for _ in range(steps):
@@ -197,3 +207,25 @@ def test_the_command_offers_every_export_format():
     from gad.deployment import FORMATS
 
     assert gad.export.EXPORT_FORMATS == tuple(FORMATS)
+
+
+def test_a_clocked_students_export_feeds_the_gait_clock_after_the_command(clocked_student, tmp_path):
+    from gad.env.observations import STUDENT_DIM, clock_features
+
+    out = tmp_path / "c.onnx"
+    assert main([str(clocked_student), "--out", str(out)]) == 0
+    spec = json.loads((tmp_path / "c.onnx.json").read_text())
+    policy = load_policy(str(clocked_student))
+    h = int(policy.meta["history"])
+    assert policy.clock_obs and spec["input"]["dim"] == (h + 1) * STUDENT_DIM + 5
+    clock = spec["input"]["blocks"][-1]
+    assert (clock["name"], clock["offset"], clock["size"]) == ("clock", (h + 1) * STUDENT_DIM + 3, 2)
+    assert spec["action"]["gait_clock"]["step_rate"] == policy.meta["gait_clock"]["step_rate"] != [0.0, 0.0]
+    obs, x, expected = _recorded(policy, steps=6)
+    assert np.abs(_run_onnx(out, x) - expected).max() <= 1e-5
+    # the clock block is the env's phase: steps of dt at the cadence clock's rate for the command's vx
+    a, b = spec["action"]["gait_clock"]["step_rate"]
+    dt = spec["action"]["control_dt"]
+    phase = np.arange(6) * dt * (a + b * 0.6) / 2.0  # from 0 at the reset
+    assert np.allclose(x[::2, -2:], clock_features(phase), atol=1e-5)
+    assert np.allclose(x[:, -5:-2], np.concatenate([o[2] for o in obs]))
