@@ -10,7 +10,8 @@ Methods (``StudentConfig.method``):
 - ``dagger``: the student imitates the teacher's actions on its own states (no RL objective).
 - ``dagger-style``: DAgger loss + PPO on r_task + w_dataset r_dataset.
 
-r_task = (exp(-|e_v|^2/s) + exp(-e_w^2/s)) / 2 with the env's training sigma s.
+r_task = (exp(-|e_v|^2/s) + exp(-e_w^2/s)) / 2 with the env's training sigma s. A clocked student
+(``clock_obs``) may also be paid ``w_gait`` per step for stepping on its gait clock.
 """
 
 from __future__ import annotations
@@ -128,8 +129,17 @@ class StudentMethod(Method):
 
     def collection_reward(self, res):
         """The task part of the reward (what the collector computes beside the update)."""
+        c = self.cfg
         rt = r_task(res, self.env.cfg.rewards.tracking_sigma).to(res.amp_s.device)
-        return (self.cfg.w_task * rt if self.spec.rl else torch.zeros_like(rt)), {"r_task": float(rt.mean())}
+        logs = {"r_task": float(rt.mean())}
+        if not self.spec.rl:
+            return torch.zeros_like(rt), logs
+        r = c.w_task * rt
+        if c.w_gait > 0:  # paid to step on the gait clock it reads
+            match = torch.as_tensor(res.info.stance_match, dtype=torch.float32, device=rt.device)
+            r = r + c.w_gait * match
+            logs["r_gait"] = float(match.mean())
+        return r, logs
 
     def learner_reward(self, transitions):
         """The discriminators' part of the reward (T, N) of a collection, step by step as :meth:`reward` adds it."""
@@ -242,7 +252,7 @@ class StudentMethod(Method):
         return logs
 
     def log_columns(self):
-        cols = ["shape_r_task", "bc_coef"]
+        cols = ["shape_r_task", "bc_coef"] + (["shape_r_gait"] if self.cfg.w_gait > 0 else [])
         for sl in self.slots:
             cols += [f"shape_r_{sl.name}"] + [f"d_{sl.name}_{k}" for k in DISC_LOGS]
         return tuple(cols)
@@ -327,6 +337,7 @@ def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None) -> dict:
         "clips": list(data.styles.names) if data else [],
         "history": cfg.env.history,
         "clock_obs": cfg.clock_obs,
+        "w_gait": cfg.w_gait,
         "w_teacher": cfg.w_teacher,
         "w_dataset": cfg.w_dataset,
         "warmstart_iters": cfg.warmstart_iters,
@@ -345,6 +356,8 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
     unknown = sorted({n for n in (*cfg.style_posture, *cfg.hold_joints) if n not in H1_JOINTS})
     if unknown:
         raise GadError(f"style_posture / hold_joints: unknown H1 joint(s) {unknown}; the joints are {', '.join(H1_JOINTS)}")
+    if cfg.w_gait > 0 and not cfg.clock_obs:
+        raise GadError("w_gait pays a student to step on the gait clock: it needs clock_obs=true to read the clock")
     if spec.mocap and dataset is None:
         raise GadError(f"method {cfg.method} needs a motionkit dataset (--dataset ID or folder)")
     torch.manual_seed(cfg.run.seed)

@@ -65,6 +65,9 @@ class StudentConfig:
     """Dataset styles used by the dataset discriminator."""
     w_task: float = 1.0
     """Weight of r_task."""
+    w_gait: float = 0.0
+    """Weight of the stance-match reward in the task reward (the teacher's ``feet_contact_number`` reading against the
+    gait clock, +1 .. -1 per step; RL phase only): a clocked student (``clock_obs``) paid to step on the clock; 0 = off."""
     w_teacher: float = 0.25
     """Weight of the teacher-discriminator reward (and of SD-Full's single one)."""
     w_dataset: float = 1.5

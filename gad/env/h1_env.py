@@ -28,7 +28,7 @@ from gad.env.kinematics import merge_rows, state_kinematics
 from gad.env.model import model_variants
 from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, StepResult, Transition
 from gad.env.reference_init import ReferenceStates, state_from_amp
-from gad.env.rewards import StepData, compute_rewards
+from gad.env.rewards import StepData, compute_rewards, feet_contact_number
 from motionkit.data.features import amp_features_from_body
 from motionkit.robot.h1 import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
 from motionkit.robot.kinematics import KinematicTree
@@ -378,8 +378,8 @@ class H1Env:
         done = fell | timeout
         ids = np.flatnonzero(done)
         info = StepInfo(
-            self.commands.copy(), k.lin_vel_h, k.ang_vel_w, k.tau, d.qd, dict(zip(names, stacked.mean(axis=1).tolist(), strict=True)), diag,
-            self._close_episodes(ids),
+            self.commands.copy(), k.lin_vel_h, k.ang_vel_w, k.tau, d.qd, feet_contact_number(d, cfg.rewards),
+            dict(zip(names, stacked.mean(axis=1).tolist(), strict=True)), diag, self._close_episodes(ids),
         )  # fmt: skip
         self._reset_ids(ids)
         resample = (self.step_count % int(round(cfg.command_resample_s / self.dt)) == 0) & (self.step_count > 0)

@@ -53,6 +53,7 @@ class StepInfo:
     ang_vel_w: Array  # (N, 3)
     tau: Array  # (N, 19)
     qd: Array  # (N, 19)
+    stance_match: Array  # (N,) feet whose contact matches the gait clock's stance, +1 both .. -1 neither (unweighted)
     terms: dict[str, float]  # batch mean of each weighted reward term
     reward: RewardDiagnostics
     episodes: EpisodeStats | None

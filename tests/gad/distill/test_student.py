@@ -292,3 +292,27 @@ def test_the_posture_anchor_is_inactive_without_a_style_posture(tiny_assets, tmp
     assert cfg.posture_anchor > 0
     m = train_student(cfg, teacher=str(teacher), dataset=str(ds)).method
     assert not m._anchoring() and m.aux_target(m.env.obs) is None
+
+
+def test_a_clocked_student_is_paid_to_step_on_its_gait_clock(tiny_assets, tmp_path):
+    from gad.distill.student import r_task, train_student
+    from gad.errors import GadError
+    from gad.policy import load_policy
+
+    teacher, ds = tiny_assets
+    with pytest.raises(GadError, match="clock_obs"):  # a student that cannot read the clock cannot follow it
+        train_student(_tiny_gad(tmp_path / "blind", 1, w_gait=0.5), teacher=str(teacher), dataset=str(ds))
+    runner = train_student(_tiny_gad(tmp_path, 1, clock_obs=True, w_gait=0.5), teacher=str(teacher), dataset=str(ds))
+    m, env = runner.method, runner.env
+    res = env.step(np.random.default_rng(0).uniform(-1, 1, (env.n, 19)))
+    match = res.info.stance_match
+    assert set(np.unique(match)) <= {-1.0, 0.0, 1.0}
+    w = env.cfg.rewards.stage1["feet_contact_number"]  # the teacher's own term reads the same match
+    assert res.info.terms["feet_contact_number"] == pytest.approx(w * env.dt * match.mean(), abs=1e-9)
+    r, logs = m.collection_reward(res)
+    expected = r_task(res, env.cfg.rewards.tracking_sigma) + 0.5 * torch.as_tensor(match, dtype=torch.float32)
+    torch.testing.assert_close(r, expected)
+    assert logs["r_gait"] == pytest.approx(float(match.mean()))
+    policy = load_policy(str(tmp_path / "last.pt"))
+    assert policy.clock_obs and policy.meta["w_gait"] == 0.5
+    assert "shape_r_gait" in (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
