@@ -11,7 +11,7 @@ Methods (``StudentConfig.method``):
 - ``dagger-style``: DAgger loss + PPO on r_task + w_dataset r_dataset.
 
 r_task = (exp(-|e_v|^2/s) + exp(-e_w^2/s)) / 2 with the env's training sigma s. A clocked student
-(``clock_obs``) may also be paid ``w_gait`` per step for stepping on its gait clock.
+(``clock_obs``) may also be paid w_gait * stance_match * r_task per step for stepping on its gait clock.
 """
 
 from __future__ import annotations
@@ -135,9 +135,9 @@ class StudentMethod(Method):
         if not self.spec.rl:
             return torch.zeros_like(rt), logs
         r = c.w_task * rt
-        if c.w_gait > 0:  # paid to step on the gait clock it reads
+        if c.w_gait > 0:  # paid to step on the gait clock it reads, as far as it tracks: stepping in place earns nothing
             match = torch.as_tensor(res.info.stance_match, dtype=torch.float32, device=rt.device)
-            r = r + c.w_gait * match
+            r = r + c.w_gait * match * rt
             logs["r_gait"] = float(match.mean())
         return r, logs
 

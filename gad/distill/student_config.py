@@ -66,8 +66,9 @@ class StudentConfig:
     w_task: float = 1.0
     """Weight of r_task."""
     w_gait: float = 0.0
-    """Weight of the stance-match reward in the task reward (the teacher's ``feet_contact_number`` reading against the
-    gait clock, +1 .. -1 per step; RL phase only): a clocked student (``clock_obs``) paid to step on the clock; 0 = off."""
+    """Weight of the stance-match reward, w_gait * match * r_task (match: the teacher's ``feet_contact_number`` reading
+    against the gait clock, +1 .. -1; RL phase only): a clocked student (``clock_obs``) paid to step on its clock as
+    far as it tracks the command; 0 = off."""
     w_teacher: float = 0.25
     """Weight of the teacher-discriminator reward (and of SD-Full's single one)."""
     w_dataset: float = 1.5

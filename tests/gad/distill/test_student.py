@@ -310,7 +310,8 @@ def test_a_clocked_student_is_paid_to_step_on_its_gait_clock(tiny_assets, tmp_pa
     w = env.cfg.rewards.stage1["feet_contact_number"]  # the teacher's own term reads the same match
     assert res.info.terms["feet_contact_number"] == pytest.approx(w * env.dt * match.mean(), abs=1e-9)
     r, logs = m.collection_reward(res)
-    expected = r_task(res, env.cfg.rewards.tracking_sigma) + 0.5 * torch.as_tensor(match, dtype=torch.float32)
+    rt = r_task(res, env.cfg.rewards.tracking_sigma)
+    expected = rt + 0.5 * torch.as_tensor(match, dtype=torch.float32) * rt  # in proportion to the tracking
     torch.testing.assert_close(r, expected)
     assert logs["r_gait"] == pytest.approx(float(match.mean()))
     policy = load_policy(str(tmp_path / "last.pt"))
