@@ -16,7 +16,7 @@ from typing import Any
 
 from gad.argtypes import version
 from gad.env.config import EnvConfig
-from gad.env.observations import PRIVILEGED_LAYOUT, SCALE, STUDENT_DIM, STUDENT_LAYOUT
+from gad.env.observations import CLOCK_DIM, PRIVILEGED_LAYOUT, SCALE, STUDENT_DIM, STUDENT_LAYOUT
 from gad.errors import GadError
 from gad.policy import Policy
 from motionkit.io_utils import atomic_write, atomic_write_text
@@ -85,8 +85,8 @@ def input_layout(policy: Policy) -> dict:
     ]
     dim = (h + 1) * STUDENT_DIM + 3
     if policy.clock_obs:  # a clocked student: the gait clock of action.gait_clock after the command
-        blocks.append({"name": "clock", "offset": dim, "size": 2, "meaning": MEANING["phase"]})
-        dim += 2
+        blocks.append({"name": "clock", "offset": dim, "size": CLOCK_DIM, "meaning": MEANING["phase"]})
+        dim += CLOCK_DIM
     return {"dim": dim, "blocks": blocks, "frame": frame_layout(STUDENT_LAYOUT), "history": h}
 
 

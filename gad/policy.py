@@ -14,7 +14,7 @@ import torch
 from gad.checkpoint import checkpoint_kind, load_checkpoint
 from gad.distill.posture import StylePosture
 from gad.env.config import EnvConfig
-from gad.env.observations import PRIVILEGED_DIM, STUDENT_DIM, Observation
+from gad.env.observations import CLOCK_DIM, PRIVILEGED_DIM, STUDENT_DIM, Observation
 from gad.errors import CheckpointError
 from gad.rl.networks import ActorCritic, StudentActor, mlp_actor_critic
 from motionkit.robot.h1 import NUM_JOINTS
@@ -32,7 +32,7 @@ def actor_input(obs: Observation, clock: bool = False) -> torch.Tensor:
 def student_network(history: int, init_std: float | tuple[float, ...] = 1.0, clock: bool = False) -> ActorCritic:
     """The student: history encoder + actor on deployable observations (and the gait clock if ``clock``), critic on
     privileged ones."""
-    extra = 3 + (2 if clock else 0)
+    extra = 3 + (CLOCK_DIM if clock else 0)  # the command, and the clock
     actor = StudentActor(STUDENT_DIM, history, NUM_JOINTS, extra=extra)
     return ActorCritic(actor, STUDENT_DIM * (history + 1) + extra, PRIVILEGED_DIM, NUM_JOINTS, init_std=init_std)
 

@@ -22,6 +22,9 @@ from motionkit.robot.h1 import NUM_JOINTS
 
 Array = NDArray[np.float64]
 
+CLOCK_DIM = 2
+"""Width of the gait clock as an observation reads it (sin, cos of 2 pi phase; :func:`clock_features`)."""
+
 STUDENT_LAYOUT: tuple[tuple[str, int], ...] = (
     ("command", 3),
     ("joint_pos", NUM_JOINTS),
@@ -31,7 +34,7 @@ STUDENT_LAYOUT: tuple[tuple[str, int], ...] = (
     ("roll_pitch", 2),
 )
 PRIVILEGED_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("phase", 2),
+    ("phase", CLOCK_DIM),
     ("command", 3),
     ("joint_pos", NUM_JOINTS),
     ("joint_vel", NUM_JOINTS),
@@ -71,7 +74,7 @@ class Observation:
     student_history: torch.Tensor  # (N, history * STUDENT_DIM) oldest first, the current one last
     privileged: torch.Tensor  # (N, PRIVILEGED_DIM) noiseless, teacher and critics
     command: torch.Tensor  # (N, 3)
-    clock: torch.Tensor  # (N, 2) the gait clock (sin, cos of 2 pi phase): a clocked student's extra input
+    clock: torch.Tensor  # (N, CLOCK_DIM) the gait clock (sin, cos of 2 pi phase): a clocked student's extra input
 
     def to(self, device: torch.device | str) -> Observation:
         fields = ("student", "student_history", "privileged", "command", "clock")
@@ -79,7 +82,7 @@ class Observation:
 
 
 def clock_features(phase: Array) -> Array:
-    """(N, 2) sin and cos of 2 pi ``phase`` (N,): the gait clock as an observation reads it."""
+    """(N, CLOCK_DIM) sin and cos of 2 pi ``phase`` (N,): the gait clock as an observation reads it."""
     return np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], -1)
 
 
@@ -111,7 +114,7 @@ def privileged_obs(
     contact_force: Array,
 ) -> Array:
     """(N, PRIVILEGED_DIM) privileged observation (noiseless), built around the clean student block; ``clock``
-    (N, 2) from :func:`clock_features`."""
+    (N, CLOCK_DIM) from :func:`clock_features`."""
     s = student_clean
     j = 3 + 3 * NUM_JOINTS  # command, joint pos, joint vel, last action
     return np.concatenate(
