@@ -25,17 +25,16 @@ from gad.checkpoint import PRETRAINED_TEACHER
 from gad.distill.posture import UPPER_BODY, joint_indices
 from gad.env import EnvConfig, H1Env
 from gad.env.commands import fixed_sampler
-from gad.metrics.style_metric import descriptor, standardiser
+from gad.metrics.style_metric import descriptor, dimension_terms, standardiser
 from gad.metrics.style_report import clip_frames, report_rows, rollout_transitions, style_commands, style_reports
 from gad.policy import load_policy
 from motionkit.data.dataset import load_dataset
 from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
 
-NAMES = [f"q:{j}" for j in H1_JOINTS] + [f"qd:{j}" for j in H1_JOINTS] + ["height", "roll", "pitch"]
 CLIPS = ("slow", "medium", "fast", "back")
 
 
-def dimension_terms(path: str, dataset: str, top: int = 6) -> None:
+def largest_terms(path: str, dataset: str, top: int = 6) -> None:
     ds = load_dataset(dataset)
     frames = clip_frames(ds, CLIPS)
     mu, sd = standardiser(list(frames.values()))
@@ -43,12 +42,10 @@ def dimension_terms(path: str, dataset: str, top: int = 6) -> None:
     pol = load_policy(path)
     for style in ("slow", "fast"):
         r = rollout_transitions(pol, cmd[style], (12345,), 8, 200, 50)
-        p = (descriptor(r.s, r.s_next, float(ds.info.feature_fps)) - mu) / sd
-        m = (frames[style] - mu) / sd
-        terms = (p.mean(0) - m.mean(0)) ** 2 + (p.std(0) - m.std(0)) ** 2
-        order = np.argsort(-terms)[:top]
-        parts = ", ".join(f"{NAMES[i]} {terms[i]:.1f} (std {p.std(0)[i]:.2f} vs {m.std(0)[i]:.2f})" for i in order)
-        print(f"{pol.name:8s} {style:5s} diagonal sum {terms.sum():6.1f}: {parts}")
+        p = descriptor(r.s, r.s_next, float(ds.info.feature_fps))
+        terms = dimension_terms(p.mean(0), p.std(0, ddof=1), frames[style], mu, sd)
+        parts = ", ".join(f"{t.name} {t.mean + t.spread:.1f}" for t in terms[:top])
+        print(f"{pol.name:8s} {style:5s} diagonal sum {sum(t.mean + t.spread for t in terms):6.1f}: {parts}")
 
 
 def teacher_arm_actions(vx: float) -> None:
@@ -113,7 +110,7 @@ def main() -> None:
     torch.set_num_threads(1)
     print("1. largest per-dimension terms (standardised units)")
     for path in a.policies or [str(PRETRAINED_TEACHER)]:
-        dimension_terms(path, a.dataset)
+        largest_terms(path, a.dataset)
     vx = style_commands(load_dataset(a.dataset), CLIPS)["slow"]
     print(f"2. the committed teacher's arm actions at {vx:+.2f} m/s")
     teacher_arm_actions(vx)

@@ -1,10 +1,12 @@
 """``python -m gad.style_gap``: how far policies walk from a dataset's style clips (:mod:`gad.metrics.style_report`).
 
-    python -m gad.style_gap runs/gad/last.pt --dataset ID [--features] [--json rows.json]
+    python -m gad.style_gap runs/gad/last.pt --dataset ID [--terms 6] [--features] [--json rows.json]
 
 Rolls each policy at each style's command and prints the style metric of :mod:`gad.metrics.style_metric`
 (Frechet distance to the clips, gap closed against the teacher, nearest style, arm posture, gait
-amplitudes and steps per second); ``--features`` adds the per-feature gaps of the AMP states and their linear separability.
+amplitudes and steps per second) and the distance to every style's clips; ``--terms N`` adds the N largest
+per-dimension terms of the distance to the own style's clips and to the nearest style's (what makes a style
+read as another); ``--features`` adds the per-feature gaps of the AMP states and their linear separability.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from numpy.typing import NDArray
 
 from gad.argtypes import add_version, non_negative_int, positive_int
 from gad.errors import GadError
-from gad.metrics.style_metric import gait_summary
+from gad.metrics.style_metric import dimension_terms, gait_summary, standardiser
 from motionkit.errors import MotionkitError
 from motionkit.io_utils import atomic_write_text
 
@@ -42,6 +44,30 @@ def print_rows(rows: list[dict], frames: dict[str, Array], clip_rates: dict[str,
         print(f"{r['policy'][:14]:14s} {r['style']:7s} {r['command_vx']:+6.2f} {r['fd']:7.2f} {r['fd_mean']:7.2f} "
               f"{r['fd_cov']:7.2f} {r.get('g', nan):+6.2f} {r.get('g_cov', nan):+6.2f} {r['nearest']:8s} "
               + " ".join(f"{r[k]:+11.3f}" for k in gait_keys))  # fmt: skip
+
+
+def print_distances(rows: list[dict], styles: tuple[str, ...]) -> None:
+    """Each policy and command's FD to every style's clips, the nearest marked with a *."""
+    print("FD to each style's clips (* nearest)")
+    print(f"{'policy':14s} {'command':8s} " + " ".join(f"{c:>9s}" for c in styles))
+    for r in rows:
+        cells = (f"{r['fd_by_style'][c]:8.1f}{'*' if c == r['nearest'] else ' '}" for c in styles)
+        print(f"{r['policy'][:14]:14s} {r['style']:8s} " + " ".join(cells))
+
+
+def print_terms(reports: list, frames: dict[str, Array], top: int) -> list[dict]:
+    """The ``top`` largest per-dimension terms of each policy and command's FD to its own style's clips and, where
+    another is nearer, to the nearest's: standardised mean^2 + spread^2, with the policy's and the clips' means."""
+    std = standardiser(list(frames.values()))
+    out = []
+    for rep in reports:
+        for sc in rep.scores:
+            for c in dict.fromkeys((sc.style, sc.nearest)):
+                terms = dimension_terms(sc.frame_mean, sc.frame_std, frames[c], *std)[:top]
+                print(f"{rep.name} at the {sc.style} command against {c}'s clips (FD {sc.fd_by_style[c]:.1f}): "
+                      + ", ".join(f"{t.name} {t.mean:.1f}+{t.spread:.1f} ({t.policy_mean:+.3f} vs {t.clips_mean:+.3f})" for t in terms))  # fmt: skip
+                out.append({"policy": rep.name, "style": sc.style, "clips": c, "terms": [asdict(t) for t in terms]})
+    return out
 
 
 def print_feature_gaps(real: Array, fake: Array, top: int) -> dict:
@@ -77,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="roll policies without a style posture with the clips' upper-body posture (the untrained mechanism alone)",
     )
     p.add_argument("--top", type=positive_int, default=12, help="features listed with --features")
+    p.add_argument("--terms", type=non_negative_int, default=0, help="per-dimension terms listed per policy and command")
     p.add_argument("--json", default=None, help="write the rows here")
     return p
 
@@ -109,6 +136,9 @@ def main(argv: list[str] | None = None) -> int:
         rates = clip_step_rates(load_dataset(a.dataset), clips)
         out: dict = {"rows": report_rows(reports, baseline), "clip_steps_per_s": rates}
         print_rows(out["rows"], frames, rates)
+        print_distances(out["rows"], clips)
+        if a.terms:
+            out["terms"] = print_terms(reports, frames, a.terms)
         if a.features:
             for c in a.policies:
                 states = policy_states(c, a.dataset, clips, a.envs, a.steps, a.skip, seeds[0])

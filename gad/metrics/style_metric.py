@@ -96,6 +96,35 @@ def frechet_frames(policy: Array, clips: Array, mean: Array, std: Array) -> Frec
     return frechet(*p, *m)
 
 
+@dataclass(frozen=True)
+class DimensionTerm:
+    """One descriptor dimension's part of a Frechet distance with its covariances' cross terms left out."""
+
+    name: str
+    mean: float
+    """(mu_p - mu_m)^2, standardised: the FD's mean term is the sum of these."""
+    spread: float
+    """(sd_p - sd_m)^2, standardised: summed, the covariance term the FD would have with diagonal covariances."""
+    policy_mean: float
+    """The policy frames' mean, in the dimension's own unit (rad, rad/s, m)."""
+    clips_mean: float
+
+
+def dimension_terms(policy_mean: Array, policy_std: Array, clips: Array, mean: Array, std: Array) -> list[DimensionTerm]:
+    """Each of the 41 dimensions' :class:`DimensionTerm` of policy frames with moments (``policy_mean``,
+    ``policy_std``), (41,) each, against (M, 41) ``clips``, standardised by (mean, std); largest first."""
+    clips = np.asarray(clips, dtype=np.float64)
+    mu_p, sd_p = (np.asarray(policy_mean) - mean) / std, np.asarray(policy_std) / std
+    mu_m, sd_m = (clips.mean(0) - mean) / std, clips.std(0, ddof=1) / std
+    terms = [
+        DimensionTerm(
+            n, float((mu_p[i] - mu_m[i]) ** 2), float((sd_p[i] - sd_m[i]) ** 2), float(policy_mean[i]), float(clips[:, i].mean())
+        )
+        for i, n in enumerate(DESCRIPTOR_NAMES)
+    ]
+    return sorted(terms, key=lambda t: -(t.mean + t.spread))
+
+
 def gap_closed(student: float, teacher: float) -> float:
     """G = 1 - FD(student) / FD(teacher)."""
     return 1.0 - student / teacher if teacher > 0 else float("nan")
@@ -154,6 +183,10 @@ class StyleScore:
     nearest: str
     gait: dict[str, float]
     """:func:`gait_summary` of the policy's frames, and ``steps per s`` (:func:`step_rate`) of its rollouts."""
+    frame_mean: Array
+    """(41,) the policy frames' mean (for :func:`dimension_terms`)."""
+    frame_std: Array
+    """(41,) their std (ddof 1, as the Gaussian fit's covariance)."""
 
 
 def score_style(
@@ -169,7 +202,9 @@ def score_style(
     by = {s: frechet_frames(policy, c, *std) for s, c in clips.items()}
     totals = {s: f.total for s, f in by.items()}
     gait = {**gait_summary(policy), "steps per s": steps_per_s}
-    return StyleScore(style, command_vx, len(policy), by[style], totals, min(totals, key=totals.__getitem__), gait)
+    nearest = min(totals, key=totals.__getitem__)
+    p = np.asarray(policy, dtype=np.float64)
+    return StyleScore(style, command_vx, len(p), by[style], totals, nearest, gait, p.mean(0), p.std(0, ddof=1))
 
 
 @dataclass(frozen=True)

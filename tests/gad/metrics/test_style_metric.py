@@ -8,7 +8,9 @@ import pytest
 from gad.env.gait import leg_sweep
 from gad.metrics.style_metric import (
     DESCRIPTOR_DIM,
+    DESCRIPTOR_NAMES,
     descriptor,
+    dimension_terms,
     frechet,
     frechet_frames,
     gait_summary,
@@ -99,6 +101,22 @@ def test_nearest_style_and_gait_summary():
     # left: 0.8 sin -> p95 - p5 = 1.6 sin(0.45 pi); right: N(0, 0.05) -> 2 * 1.645 * 0.05; mean of the two
     assert g["range hip_pitch"] == pytest.approx(0.5 * (1.6 * np.sin(0.45 * np.pi) + 2 * 1.645 * 0.05), rel=0.05)
     assert set(g) >= {"mean left_shoulder_roll", "mean right_elbow", "range knee", "range shoulder_pitch"}
+
+
+def test_dimension_terms_split_the_distance_by_dimension():
+    rng = np.random.default_rng(3)
+    clips = rng.normal(size=(20000, DESCRIPTOR_DIM))
+    policy = rng.normal(size=(20000, DESCRIPTOR_DIM))
+    policy[:, 38] = 0.5 + 1.0 * policy[:, 38]  # root height shifted by half a std
+    policy[:, 40] = 3.0 * policy[:, 40]  # pitch three times as spread
+    mean, std = standardiser([clips])
+    terms = dimension_terms(policy.mean(0), policy.std(0, ddof=1), clips, mean, std)
+    assert [t.name for t in terms[:2]] == ["pitch", "root_height"] and {t.name for t in terms} == set(DESCRIPTOR_NAMES)
+    assert terms[0].spread == pytest.approx(4.0, rel=0.05) and terms[1].mean == pytest.approx(0.25, rel=0.1)
+    assert terms[1].policy_mean == pytest.approx(0.5, abs=0.03) and terms[1].clips_mean == pytest.approx(0.0, abs=0.03)
+    fd = frechet_frames(policy, clips, mean, std)
+    assert sum(t.mean for t in terms) == pytest.approx(fd.mean, rel=1e-6)  # the mean term is exactly their sum
+    assert sum(t.spread for t in terms) == pytest.approx(fd.cov, rel=0.05)  # independent dimensions: cov ~ diagonal
 
 
 def _walking(freq_hz: float, seconds: float, fps: float, noise: float = 0.0, seed: int = 0) -> np.ndarray:

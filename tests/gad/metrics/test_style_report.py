@@ -63,8 +63,11 @@ def test_cli_rolls_a_policy_against_a_dataset(two_style_dataset, tmp_path):
     out = tmp_path / "gap.json"
     args = ["checkpoints/teacher_h1.pt", "--dataset", str(two_style_dataset), "--clips", "slow,fast"]
     small = ["--envs", "2", "--steps", "12", "--skip", "2", "--seeds", "1"]
-    assert main([*args, *small, "--features", "--json", str(out)]) == 0
+    assert main([*args, *small, "--features", "--terms", "3", "--json", str(out)]) == 0
     rep = json.loads(out.read_text())
+    wanted = [(r["style"], c) for r in rep["rows"] for c in dict.fromkeys((r["style"], r["nearest"]))]
+    assert [(t["style"], t["clips"]) for t in rep["terms"]] == wanted  # own style's clips, then the nearest's
+    assert all(len(t["terms"]) == 3 for t in rep["terms"])
     feats = rep["features"]["checkpoints/teacher_h1.pt"]
     assert len(feats["gaps"]) == AMP_DIM and set(feats["separability"]) == {"all", *layout_slices()}
     rows = rep["rows"]
