@@ -40,7 +40,7 @@ from gad.rl.ppo import PPOConfig, load_optimizer_state
 from gad.rl.runner import OnPolicyRunner
 from motionkit.data.dataset import load_dataset
 from motionkit.data.features import AMP_DIM, layout_slices
-from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS, per_joint
+from motionkit.robot.h1 import H1_JOINTS, LEG_JOINTS, NUM_JOINTS, per_joint
 
 DISC_LOGS = ("total", "lsq", "gp", "d_real", "d_fake")
 
@@ -107,7 +107,7 @@ class StudentMethod(Method):
             d = Discriminator(dc, cond, feats).to(dev)
             return DiscSlot(name, d, real, ReplayBuffer(dc.replay_size, cond, dev), weight, cond > 0)
 
-        teacher_feats = None if cfg.teacher_d_sees_posture else features_without(self.posture_joints)
+        teacher_feats = teacher_features(cfg, self.posture_joints)
         if m.teacher_d:
             self.slots.append(slot("teacher", [stream], cfg.w_teacher, 0, cfg.disc, teacher_feats))
         if m.dataset_d:
@@ -276,13 +276,30 @@ def posture_anchor_loss(actions: torch.Tensor, style_one_hot: torch.Tensor) -> t
     return ((counts / counts.sum().clamp(min=1.0))[:, None] * means**2).sum()
 
 
-def features_without(joints: np.ndarray) -> tuple[int, ...] | None:
-    """AMP feature indices without the positions and velocities of ``joints`` (None: all 47)."""
-    if len(joints) == 0:
-        return None
+LEG_POSE_GROUPS = ("root_height", "roll_pitch")
+"""AMP feature groups that a teacher discriminator blind to the legs' pose leaves out with the leg joints' positions."""
+
+
+def features_without(
+    joints: np.ndarray, positions: np.ndarray | None = None, groups: tuple[str, ...] = ()
+) -> tuple[int, ...] | None:
+    """AMP feature indices without the positions and velocities of ``joints``, the positions of ``positions``
+    and the layout ``groups`` (None: all 47)."""
     sl = layout_slices()
     drop = {sl["joint_pos"].start + int(j) for j in joints} | {sl["joint_vel"].start + int(j) for j in joints}
-    return tuple(i for i in range(AMP_DIM) if i not in drop)
+    drop |= {sl["joint_pos"].start + int(j) for j in (positions if positions is not None else ())}
+    drop |= {i for g in groups for i in range(AMP_DIM)[sl[g]]}
+    return tuple(i for i in range(AMP_DIM) if i not in drop) if drop else None
+
+
+def teacher_features(cfg: StudentConfig, posture_joints: np.ndarray) -> tuple[int, ...] | None:
+    """What the teacher discriminator sees: every AMP feature but the style posture's joints (unless
+    ``teacher_d_sees_posture``) and, unless ``teacher_d_sees_leg_pose``, the legs' joint positions, the root
+    height and the roll and pitch (their velocities stay)."""
+    joints = np.zeros(0, np.int64) if cfg.teacher_d_sees_posture else posture_joints
+    if cfg.teacher_d_sees_leg_pose:
+        return features_without(joints)
+    return features_without(joints, joint_indices(LEG_JOINTS), LEG_POSE_GROUPS)
 
 
 class _Unconditioned:

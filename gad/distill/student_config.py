@@ -41,6 +41,9 @@ class StudentConfig:
     teacher_d_sees_posture: bool = False
     """The teacher discriminator also sees the ``style_posture`` joints (positions and velocities); off, it
     judges legs, torso and root only and the upper body is left to the dataset discriminator."""
+    teacher_d_sees_leg_pose: bool = True
+    """The teacher discriminator sees the legs' joint positions and the root's height, roll and pitch; off, it judges
+    the legs by their velocities and the dataset discriminator alone pays for the clips' leg posture and lean."""
     clock_obs: bool = False
     """The student also reads the gait clock (sin, cos of its phase; a robot runs it on board from the command), as
     humanoid-gym's deployed policies do; off: the paper's student observations (Table available_obs)."""

@@ -317,3 +317,27 @@ def test_a_clocked_student_is_paid_to_step_on_its_gait_clock(tiny_assets, tmp_pa
     policy = load_policy(str(tmp_path / "last.pt"))
     assert policy.clock_obs and policy.meta["w_gait"] == 0.5
     assert "shape_r_gait" in (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+
+
+def test_a_teacher_discriminator_blind_to_the_leg_pose_judges_leg_velocities_only(tiny_assets, tmp_path):
+    from gad.distill.posture import UPPER_BODY, joint_indices
+    from gad.distill.student import train_student
+    from motionkit.data.features import layout_slices
+    from motionkit.robot.h1 import LEG_JOINTS
+
+    teacher, ds = tiny_assets
+    sl, legs, arms = layout_slices(), joint_indices(LEG_JOINTS), joint_indices(UPPER_BODY)
+    seen = {}
+    for sees in (True, False):
+        cfg = _tiny_gad(tmp_path / str(sees), 1, teacher_d_sees_leg_pose=sees)
+        (d_teacher,) = [s.disc for s in train_student(cfg, str(teacher), str(ds)).method.slots if s.name == "teacher"]
+        seen[sees] = set(d_teacher.features)
+    leg_pos = {sl["joint_pos"].start + int(j) for j in legs}
+    leg_vel = {sl["joint_vel"].start + int(j) for j in legs}
+    root_pose = set(range(sl["root_height"].start, sl["root_height"].stop)) | set(
+        range(sl["roll_pitch"].start, sl["roll_pitch"].stop)
+    )
+    arm_feats = {sl["joint_pos"].start + int(j) for j in arms} | {sl["joint_vel"].start + int(j) for j in arms}
+    assert leg_pos | root_pose <= seen[True] and not arm_feats & seen[True]  # the default: legs and root, no arms
+    assert not (leg_pos | root_pose | arm_feats) & seen[False] and leg_vel <= seen[False]
+    assert seen[True] - seen[False] == leg_pos | root_pose
