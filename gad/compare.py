@@ -5,8 +5,9 @@
 Prints the distillation table (Teacher, DAgger, GAD-SD) and the comparison table
 (SD-Motion, SD-Full, DAgger+Style, GAD) for whichever methods are given. With ``--dataset ID`` the
 tables get style columns (:mod:`gad.metrics.style_metric`, which the paper does not have): the Frechet
-distance to each style's clips at that style's command, mean over styles, and the gap closed G
-against the teacher (the teacher given, else the students' own).
+distance to each style's clips at that style's command, mean over styles, the gap closed G against the
+teacher (the teacher given, else the students' own), mean and smallest over styles, and how many styles'
+rollouts are nearest their own clips.
 """
 
 from __future__ import annotations
@@ -64,9 +65,11 @@ def run(a: argparse.Namespace) -> None:
         if not have:
             continue
         print(f"\n{title}: {a.episodes} episodes, seed {a.seed}")
-        print(HEADER + (f" {'StyleFD':>8s} {'StyleG':>7s}" if style else ""))
+        print(HEADER + (f" {'StyleFD':>8s} {'StyleG':>7s} {'G min':>6s} {'own':>5s}" if style else ""))
+        n = len(a.clips.split(","))
         for k in have:
-            extra = f" {style[k]['fd']:8.2f} {style[k]['g']:+7.2f}" if k in style else ""
+            s = style.get(k)
+            extra = f" {s['fd']:8.2f} {s['g']:+7.2f} {s['g_min']:+6.2f} {s['own']:>3d}/{n}" if s else ""
             print(results[k].row(NAMES[k]) + extra)
     if a.json:
         atomic_write_text(Path(a.json), json.dumps({k: {**r.__dict__, **style.get(k, {})} for k, r in results.items()}, indent=1))

@@ -36,7 +36,8 @@ PAPER_RESULTS: dict[str, dict[str, float]] = {
 def style_columns(
     paths: dict[str, str], dataset: str, clips: tuple[str, ...], envs: int = 8, steps: int = 300
 ) -> dict[str, dict[str, float]]:
-    """Method -> mean style FD and mean G over ``clips`` (3 seeds x ``envs`` envs x ``steps`` steps per style)."""
+    """Method -> mean style FD and mean G over ``clips``, the smallest G of any style (``g_min``) and how many styles'
+    rollouts are nearest their own clips (``own``); 3 seeds x ``envs`` envs x ``steps`` steps per style."""
     import numpy as np
 
     pols = dict(paths)
@@ -48,5 +49,7 @@ def style_columns(
     out = {}
     for k in paths:
         mine = [r for r in rows if r["policy"] == k]
-        out[k] = {"fd": float(np.mean([r["fd"] for r in mine])), "g": float(np.mean([r["g"] for r in mine]))}
+        g = [r["g"] for r in mine]
+        own = sum(r["nearest"] == r["style"] for r in mine)
+        out[k] = {"fd": float(np.mean([r["fd"] for r in mine])), "g": float(np.mean(g)), "g_min": float(min(g)), "own": own}
     return out

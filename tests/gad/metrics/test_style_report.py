@@ -92,7 +92,13 @@ def test_compare_adds_style_columns(two_style_dataset, tmp_path, capsys):
     assert compare([*args, "--style-envs", "2", "--style-steps", "12", "--json", str(out)]) == 0
     assert "StyleFD" in capsys.readouterr().out
     row = json.loads(out.read_text())["teacher"]
-    assert row["g"] == 0.0 and row["fd"] > 0  # the teacher is its own baseline
+    assert row["g"] == 0.0 and row["g_min"] == 0.0 and row["fd"] > 0  # the teacher is its own baseline
+    gap = tmp_path / "gap.json"  # the same rollouts through gad.style_gap: the same nearest styles
+    small = ["--envs", "2", "--steps", "12", "--skip", "6", "--clips", "slow,fast", "--json", str(gap)]
+    assert main(["checkpoints/teacher_h1.pt", "--dataset", str(two_style_dataset), *small]) == 0
+    rows = json.loads(gap.read_text())["rows"]
+    assert row["own"] == sum(r["nearest"] == r["style"] for r in rows)
+    assert row["g_min"] == min(r["g"] for r in rows) and row["fd"] == pytest.approx(np.mean([r["fd"] for r in rows]))
 
 
 def test_rollouts_keep_each_envs_joints_in_time_beside_the_pooled_transitions():
