@@ -24,7 +24,7 @@ from torch import nn
 
 from gad.rl import distributed
 from gad.rl.networks import RunningNorm, mlp
-from motionkit.data.features import AMP_DIM
+from motionkit.data.features import AMP_DIM, layout_slices
 
 
 @dataclass(frozen=True)
@@ -71,6 +71,22 @@ def style_reward(d: torch.Tensor) -> torch.Tensor:
 def critic_reward(d: torch.Tensor, eta: float) -> torch.Tensor:
     """r = (1 + tanh(eta D)) / 2 of the ``wasserstein`` form."""
     return 0.5 * (1.0 + torch.tanh(eta * d))
+
+
+LEG_POSE_GROUPS = ("root_height", "roll_pitch")
+"""AMP feature groups that a teacher discriminator blind to the legs' pose leaves out with the leg joints' positions."""
+
+
+def features_without(
+    joints: np.ndarray, positions: np.ndarray | None = None, groups: tuple[str, ...] = ()
+) -> tuple[int, ...] | None:
+    """AMP feature indices without the positions and velocities of ``joints``, the positions of ``positions``
+    and the layout ``groups`` (None: all 47)."""
+    sl = layout_slices()
+    drop = {sl["joint_pos"].start + int(j) for j in joints} | {sl["joint_vel"].start + int(j) for j in joints}
+    drop |= {sl["joint_pos"].start + int(j) for j in (positions if positions is not None else ())}
+    drop |= {i for g in groups for i in range(AMP_DIM)[sl[g]]}
+    return tuple(i for i in range(AMP_DIM) if i not in drop) if drop else None
 
 
 class Discriminator(nn.Module):

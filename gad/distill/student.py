@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
-from gad.distill.discriminator import DiscConfig, Discriminator, ExpertSet, ReplayBuffer
+from gad.distill.discriminator import LEG_POSE_GROUPS, DiscConfig, Discriminator, ExpertSet, ReplayBuffer, features_without
 from gad.distill.methods import SPECS
 from gad.distill.posture import StylePosture, joint_indices
 from gad.distill.student_config import StudentConfig
@@ -39,7 +39,6 @@ from gad.rl.networks import ActorCritic
 from gad.rl.ppo import PPOConfig, load_optimizer_state
 from gad.rl.runner import OnPolicyRunner
 from motionkit.data.dataset import load_dataset
-from motionkit.data.features import AMP_DIM, layout_slices
 from motionkit.robot.h1 import H1_JOINTS, LEG_JOINTS, NUM_JOINTS, per_joint
 
 DISC_LOGS = ("total", "lsq", "gp", "d_real", "d_fake")
@@ -274,22 +273,6 @@ def posture_anchor_loss(actions: torch.Tensor, style_one_hot: torch.Tensor) -> t
     counts = style_one_hot.sum(0)  # (S,)
     means = (style_one_hot.T @ actions) / counts.clamp(min=1.0)[:, None]  # (S, J)
     return ((counts / counts.sum().clamp(min=1.0))[:, None] * means**2).sum()
-
-
-LEG_POSE_GROUPS = ("root_height", "roll_pitch")
-"""AMP feature groups that a teacher discriminator blind to the legs' pose leaves out with the leg joints' positions."""
-
-
-def features_without(
-    joints: np.ndarray, positions: np.ndarray | None = None, groups: tuple[str, ...] = ()
-) -> tuple[int, ...] | None:
-    """AMP feature indices without the positions and velocities of ``joints``, the positions of ``positions``
-    and the layout ``groups`` (None: all 47)."""
-    sl = layout_slices()
-    drop = {sl["joint_pos"].start + int(j) for j in joints} | {sl["joint_vel"].start + int(j) for j in joints}
-    drop |= {sl["joint_pos"].start + int(j) for j in (positions if positions is not None else ())}
-    drop |= {i for g in groups for i in range(AMP_DIM)[sl[g]]}
-    return tuple(i for i in range(AMP_DIM) if i not in drop) if drop else None
 
 
 def teacher_features(cfg: StudentConfig, posture_joints: np.ndarray) -> tuple[int, ...] | None:

@@ -155,7 +155,7 @@ def test_the_wasserstein_critic_still_ranks_students_far_from_the_mocap():
 
 
 def test_a_discriminator_without_the_arm_features_does_not_see_them():
-    from gad.distill.student import features_without
+    from gad.distill.discriminator import features_without
 
     feats = features_without(ARMS)
     assert feats is not None and len(feats) == AMP_DIM - 2 * len(ARMS)
