@@ -70,7 +70,8 @@ def student_config(log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[s
     the teacher discriminator's weight is small (0.1) and the dataset's large (2.0), and 30 % of its episodes
     start from clip frames. The recipe's style posture covers the arms and the ``stiff`` joints; the warm start
     holds those at the clips' mean (with the shoulder yaws) instead of copying the teacher's, and the teacher
-    discriminator does not see them. No posture anchor: the committed limp student was trained without it."""
+    discriminator does not see them. No posture anchor, and a teacher discriminator that sees the legs' pose: the
+    committed limp student was trained so."""
     base = StudentConfig()
     return replace(
         base,
@@ -86,6 +87,7 @@ def student_config(log_dir: Path, minutes: float, envs: int = 64, stiff: tuple[s
         w_dataset=2.0,
         reference_init=0.3,
         posture_anchor=0.0,
+        teacher_d_sees_leg_pose=True,
     )
 
 

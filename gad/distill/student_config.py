@@ -16,8 +16,9 @@ from gad.rl.runner import RunConfig
 @dataclass(frozen=True)
 class StudentConfig:
     """A student run. The defaults are the recommended recipe (docs/results.md, "Style transfer"): a DAgger
-    warm start, then GAD with the upper body's posture from the clips, a bounded style critic, reference state
-    initialisation and a fixed actor rate. :meth:`paper` is the paper's exact form."""
+    warm start, then GAD with the upper body's posture from the clips, a teacher discriminator that judges the legs
+    by their velocities, a bounded style critic, reference state initialisation and a fixed actor rate. :meth:`paper`
+    is the paper's exact form."""
 
     method: str = "gad"
     """One of :data:`METHODS`."""
@@ -41,9 +42,9 @@ class StudentConfig:
     teacher_d_sees_posture: bool = False
     """The teacher discriminator also sees the ``style_posture`` joints (positions and velocities); off, it
     judges legs, torso and root only and the upper body is left to the dataset discriminator."""
-    teacher_d_sees_leg_pose: bool = True
-    """The teacher discriminator sees the legs' joint positions and the root's height, roll and pitch; off, it judges
-    the legs by their velocities and the dataset discriminator alone pays for the clips' leg posture and lean."""
+    teacher_d_sees_leg_pose: bool = False
+    """The teacher discriminator also sees the legs' joint positions and the root's height, roll and pitch; off, it
+    judges the legs by their velocities and the dataset discriminator alone pays for the clips' leg posture and lean."""
     clock_obs: bool = False
     """The student also reads the gait clock (sin, cos of its phase; a robot runs it on board from the command), as
     humanoid-gym's deployed policies do; off: the paper's student observations (Table available_obs)."""
@@ -111,6 +112,7 @@ class StudentConfig:
             w_dataset=0.5,
             style_posture=(),
             teacher_d_sees_posture=True,
+            teacher_d_sees_leg_pose=True,
             imitate_posture_joints=True,
             hold_joints=(),
             dataset_disc=DiscConfig(),

@@ -341,3 +341,15 @@ def test_a_teacher_discriminator_blind_to_the_leg_pose_judges_leg_velocities_onl
     assert leg_pos | root_pose <= seen[True] and not arm_feats & seen[True]  # the default: legs and root, no arms
     assert not (leg_pos | root_pose | arm_feats) & seen[False] and leg_vel <= seen[False]
     assert seen[True] - seen[False] == leg_pos | root_pose
+
+
+def test_the_papers_form_has_a_teacher_discriminator_that_sees_every_feature():
+    from gad.distill.posture import UPPER_BODY, joint_indices
+    from gad.distill.student import StudentConfig, teacher_features
+    from motionkit.data.features import AMP_DIM
+    from motionkit.robot.h1 import LEG_JOINTS
+
+    arms = joint_indices(UPPER_BODY)
+    assert teacher_features(StudentConfig().paper(), arms) is None
+    default = teacher_features(StudentConfig(), arms)  # the recipe: no arms, no leg pose, no root height and tilt
+    assert default is not None and len(default) == AMP_DIM - 2 * len(arms) - len(LEG_JOINTS) - 3
