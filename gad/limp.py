@@ -17,9 +17,10 @@ import json
 import sys
 from pathlib import Path
 
-from gad.argtypes import add_version
+from gad.argtypes import add_version, positive_float, positive_int
 from gad.errors import GadError
 from motionkit.errors import MotionkitError
+from motionkit.io_utils import atomic_write_text
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,8 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default="processed/limp", help="folder of the synthetic takes and the dataset (default %(default)s)")
     t = sub.add_parser("train", help="train a GAD student on it from the committed teacher")
     t.add_argument("--out", default="processed/limp", help="folder made by `dataset` (default %(default)s)")
-    t.add_argument("--minutes", type=float, default=20.0, help="wall-clock training minutes (default %(default)s)")
-    t.add_argument("--envs", type=int, default=64, help="parallel envs (default %(default)s)")
+    t.add_argument("--minutes", type=positive_float, default=20.0, help="wall-clock training minutes (default %(default)s)")
+    t.add_argument("--envs", type=positive_int, default=64, help="parallel envs (default %(default)s)")
     t.add_argument("--resume", default=None, help="continue this checkpoint for another --minutes")
     t.add_argument(
         "--stiff",
@@ -74,9 +75,9 @@ def main(argv: list[str] | None = None) -> int:
             if a.png:
                 print(f"wrote {figure(a.student, a.dataset, a.png, a.teacher)}")
             if a.json:
-                Path(a.json).write_text(json.dumps({"command_vx": r.command_vx, "survival": r.survival, **{
+                atomic_write_text(Path(a.json), json.dumps({"command_vx": r.command_vx, "survival": r.survival, **{
                     k: getattr(r, k).__dict__ for k in ("clips", "teacher", "student")}}, indent=1))  # fmt: skip
-    except (GadError, MotionkitError, ValueError) as e:
+    except (GadError, MotionkitError, ValueError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

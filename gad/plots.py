@@ -3,6 +3,7 @@
 python -m gad.plots curves runs/teacher runs/gad runs/dagger --out docs/images/learning_curves.png
 python -m gad.plots compare results.json --out docs/images/comparison.png
 python -m gad.plots tradeoff 0:eval0.json:style0.json 1:eval1.json:style1.json --out docs/images/style_tradeoff.png
+    [--teacher teacher_eval0.json,teacher_eval1.json]        (tracking as a multiple of the teacher's)
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-paper", action="store_true", help="leave out the paper's reported values")
     t = sub.add_parser("tradeoff", help="G per style and linear tracking against the dataset weight")
     t.add_argument("points", nargs="+", help="W:EVAL_JSON[,EVAL_JSON...]:STYLE_JSON per student (evaluations averaged)")
+    t.add_argument("--teacher", default=None, help="EVAL_JSON[,EVAL_JSON...] of the teacher: tracking as x teacher")
     t.add_argument("--out", required=True, help="PNG to write")
     return p
 
@@ -48,7 +50,7 @@ def run(a: argparse.Namespace) -> None:
             runs = dict(r.split("=", 1) if "=" in r else (Path(r).name, r) for r in a.runs)
             print(f"wrote {learning_curves(runs, a.out)}")
         elif a.what == "tradeoff":
-            print(f"wrote {tradeoff_plot(tradeoff_points(a.points), a.out)}")
+            print(f"wrote {tradeoff_plot(tradeoff_points(a.points, a.teacher), a.out)}")
         else:
             from gad.metrics.comparison import PAPER_RESULTS  # its module rolls policies: imported only here
 

@@ -101,7 +101,10 @@ def replace_from_dict(obj: Any, d: dict, where: str = "config") -> Any:
             new[k] = {**cur, **_coerce(v, hints[k], f"{where}.{k}")}
         else:
             new[k] = _coerce(v, hints[k], f"{where}.{k}")
-    return dataclasses.replace(obj, **new)
+    try:
+        return dataclasses.replace(obj, **new)
+    except ValueError as e:  # the config's own check of a value (its __post_init__)
+        raise ConfigError(str(e)) from None
 
 
 def load_config_file(path: str | Path, base: Any) -> Any:

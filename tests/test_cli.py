@@ -38,7 +38,7 @@ def test_version_falls_back_to_the_source_trees_version(monkeypatch):
 
     import motionkit
     from gad.argtypes import version as gad_version
-    from motionkit.cli._common import version as motionkit_version
+    from motionkit.cli.argtypes import version as motionkit_version
 
     def missing(name):
         raise metadata.PackageNotFoundError(name)
@@ -114,3 +114,83 @@ def test_human_readable_output_has_no_python_reprs(tmp_path, capsys):
     assert main(["evaluate", str(tmp_path / "rt" / "walk.npz")]) == 0
     frames = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("frames"))
     assert frames.split()[1].isdigit()
+
+
+def _one_error_line(capsys, expected: str) -> None:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["config", "show", "--preset", "nope"], "unknown preset 'nope'"),
+        (["synth", "{tmp}/w.bvh", "--duration", "0"], "must be positive"),
+        (["synth", "{tmp}/w.bvh", "--duration", "0.01"], "at least 2 frames"),
+        (["render", "{tmp}/m.npz", "--out", "{tmp}/m.png", "--frames", "0"], "must be positive"),
+        (["segment", "{tmp}/m.npz", "--fps", "0"], "must be positive"),
+        (["segment", "{tmp}/m.npz", "--config", "{tmp}/missing.toml"], "missing.toml"),
+    ],
+)
+def test_user_errors_of_the_motionkit_commands_are_one_line(tmp_path, capsys, argv, expected):
+    from motionkit.cli import main
+
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    try:
+        rc = main(argv)
+    except SystemExit as e:  # argparse refuses a bad value itself, with its usage line before the error
+        rc = int(e.code or 0)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and expected in err[-1] and err[-1].startswith("motionkit ")
+        return
+    assert rc == 2
+    _one_error_line(capsys, expected)
+
+
+@pytest.mark.parametrize(
+    ("setting", "expected"),
+    [
+        ("run.stage2=bogus", "run.stage2 must be one of"),
+        ("env.backend=gpu", "env.backend must be one of"),
+        ("env.rewards.form=x", "rewards.form must be one of"),
+        ("disc.form=y", "discriminator form 'y'"),
+        ("method=zz", "method must be one of"),
+        ('style_posture=["left_elbo"]', "unknown H1 joint(s) ['left_elbo']"),
+    ],
+)
+def test_a_bad_config_value_is_one_line_before_training(tmp_path, capsys, setting, expected):
+    import gad.train
+
+    assert gad.train.main(["--log-dir", str(tmp_path / "run"), "--set", setting]) == 2
+    _one_error_line(capsys, expected)
+    assert not (tmp_path / "run").exists()
+
+
+def test_an_unknown_reward_term_is_one_line(tmp_path, capsys):
+    import gad.train
+
+    argv = [
+        "teacher",
+        "--envs",
+        "2",
+        "--iterations",
+        "1",
+        "--log-dir",
+        str(tmp_path / "t"),
+        "--set",
+        "env.rewards.stage1={nope=1.0}",
+    ]
+    assert gad.train.main(argv) == 2
+    _one_error_line(capsys, "unknown reward terms ['nope']")
+
+
+def test_the_mjx_backend_without_jax_is_one_line(tmp_path, capsys):
+    import importlib.util
+
+    import gad.train
+
+    if importlib.util.find_spec("jax") is not None:
+        pytest.skip("jax is installed: the MJX backend loads")
+    argv = ["teacher", "--envs", "2", "--iterations", "1", "--backend", "mjx", "--log-dir", str(tmp_path / "t")]
+    assert gad.train.main(argv) == 2
+    _one_error_line(capsys, "the MJX backend needs the gad[gpu] extra")

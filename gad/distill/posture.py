@@ -27,20 +27,17 @@ from numpy.typing import NDArray
 
 from gad.distill.styles import StyleTable
 from gad.env.gait import leg_sweep
-from motionkit.robot.h1 import H1_JOINTS, NUM_JOINTS
+from motionkit.robot.h1 import ARM_JOINTS, NUM_JOINTS, joint_ids
 
 Array = NDArray[np.float64]
 
-UPPER_BODY: tuple[str, ...] = tuple(j for j in H1_JOINTS if "shoulder" in j or "elbow" in j)
+UPPER_BODY: tuple[str, ...] = ARM_JOINTS
 """Joints whose posture a style sets by default: both arms (shoulder pitch, roll, yaw; elbow)."""
 
 
 def joint_indices(names: tuple[str, ...]) -> NDArray[np.int64]:
-    """Indices into the 19 H1 joints of ``names``."""
-    unknown = [n for n in names if n not in H1_JOINTS]
-    if unknown:
-        raise ValueError(f"unknown H1 joint(s) {unknown}")
-    return np.array([H1_JOINTS.index(n) for n in names], dtype=np.int64)
+    """Indices into the 19 H1 joints of ``names`` (:func:`motionkit.robot.h1.joint_ids` as an array)."""
+    return np.array(joint_ids(*names), dtype=np.int64)
 
 
 @dataclass(frozen=True)

@@ -5,12 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from gad.distill.discriminator import DiscConfig
+from gad.distill.methods import METHODS
 from gad.distill.posture import UPPER_BODY
 from gad.distill.teacher_data import TeacherDataConfig
 from gad.env import EnvConfig
 from gad.env.commands import CommandCurriculum
 from gad.rl.ppo import PPOConfig
 from gad.rl.runner import RunConfig
+from motionkit.robot.h1 import H1_JOINTS
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,14 @@ class StudentConfig:
     """Initial action std per joint kind (RL methods)."""
     dagger_std: float = 0.05
     """Exploration std of the DAgger student (fixed)."""
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
+        for name in ("style_posture", "hold_joints"):
+            unknown = [j for j in getattr(self, name) if j not in H1_JOINTS]
+            if unknown:
+                raise ValueError(f"{name}: unknown H1 joint(s) {unknown}; the joints are {H1_JOINTS}")
 
     def paper(self) -> StudentConfig:
         """This config in the paper's exact form: no warm start, w_teacher 1, w_dataset 0.5, the H1 default pose,

@@ -22,11 +22,12 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from gad.env.config import BACKENDS, EnvConfig
 from gad.env.model import SensorLayout
+from gad.errors import GadError
 from motionkit.robot.h1 import FOOT_BODIES, foot_geoms
 
 Array = NDArray[np.float64]
-BACKENDS = ("cpu", "mjx")
 
 
 class SimBackend(Protocol):
@@ -85,7 +86,9 @@ class MJXBackend:
             import jax.numpy as jnp
             from mujoco import mjx
         except ImportError as exc:
-            raise ImportError("the MJX backend needs the gad[gpu] extra: pip install 'motionkit[gpu]' (mujoco-mjx, jax)") from exc
+            raise GadError(
+                f"the MJX backend needs the gad[gpu] extra: pip install 'motionkit[gpu]' (mujoco-mjx, jax): {exc}"
+            ) from None
         self.jax, self.jnp, self.mjx = jax, jnp, mjx
         model = models[0]
         self.m = model
@@ -155,7 +158,7 @@ class MJXBackend:
         return out, sens
 
 
-def make_backend(cfg, models: list[mujoco.MjModel], variant: NDArray[np.int64], layout: SensorLayout) -> SimBackend:
+def make_backend(cfg: EnvConfig, models: list[mujoco.MjModel], variant: NDArray[np.int64], layout: SensorLayout) -> SimBackend:
     """The backend ``cfg.backend`` names, over the env's model variants (``variant`` (N,) per env)."""
     if cfg.backend == "cpu":
         return CPUBackend([models[v] for v in variant], cfg.nthread, cfg.decimation)

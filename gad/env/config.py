@@ -137,6 +137,16 @@ class RewardConfig:
     """b of the multiplicative and bounded forms, per second of episode (reward units / s): about the
     positive reward per second of a policy that walks and tracks."""
 
+    def __post_init__(self) -> None:
+        if self.form not in REWARD_FORMS:
+            raise ValueError(f"rewards.form must be one of {REWARD_FORMS}, not {self.form!r}")
+
+
+REWARD_FORMS = ("multiplicative", "bounded", "clipped", "raw")
+"""Values of :attr:`RewardConfig.form`."""
+BACKENDS = ("cpu", "mjx")
+"""Values of :attr:`EnvConfig.backend`."""
+
 
 @dataclass(frozen=True)
 class EnvConfig:
@@ -203,6 +213,10 @@ class EnvConfig:
     """Simulator threads."""
     seed: int = 0
     """Seed of commands, resets, randomisation."""
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"env.backend must be one of {BACKENDS}, not {self.backend!r}")
 
     @property
     def dt(self) -> float:

@@ -17,7 +17,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from gad.env.config import RewardConfig
+from gad.env.config import REWARD_FORMS, RewardConfig
+from gad.errors import TrainingError
 from motionkit.robot.h1 import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids, joint_span
 
 Array = NDArray[np.float64]
@@ -289,7 +290,7 @@ def active_weights(cfg: RewardConfig, stage: int, stage2_scale: float = 1.0) -> 
         w.update({k: v * stage2_scale for k, v in cfg.stage2.items()})
     unknown = set(w) - set(TERMS)
     if unknown:
-        raise KeyError(f"unknown reward terms {sorted(unknown)}; known: {sorted(TERMS)}")
+        raise TrainingError(f"unknown reward terms {sorted(unknown)}; known: {sorted(TERMS)}")
     return {k: v for k, v in w.items() if v != 0.0}
 
 
@@ -331,7 +332,7 @@ def combine(terms: dict[str, Array], cfg: RewardConfig, dt: float) -> tuple[Arra
     elif cfg.form == "raw":
         total = pos + neg
     else:
-        raise ValueError(f"unknown reward form {cfg.form!r}; choose multiplicative, bounded, clipped or raw")
+        raise ValueError(f"unknown reward form {cfg.form!r}; choose from {REWARD_FORMS}")
     if "termination" in terms:
         total = total + terms["termination"]
     diag = RewardDiagnostics(float(np.mean(pos + neg < 0.0)) if n else 0.0, float(np.mean(neg < -b)) if n else 0.0)

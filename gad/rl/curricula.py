@@ -30,9 +30,6 @@ from gad.rl import distributed
 if TYPE_CHECKING:  # the runner imports this module
     from gad.rl.runner import IterationStats, RunConfig
 
-STAGE2_MODES = ("auto", "iteration", "never")
-ASSIST_MODES = ("off", "linear", "adaptive")
-
 
 def tracking_weights(env: H1Env) -> tuple[float, float]:
     """Stage-1 weights of the linear and angular tracking terms (what a tracking fraction divides by)."""
@@ -44,10 +41,6 @@ class Curricula:
     """Moves ``env``'s command ranges, reward stage and balance aid as ``run`` says (see the module doc)."""
 
     def __init__(self, run: RunConfig) -> None:
-        if run.stage2 not in STAGE2_MODES:
-            raise ValueError(f"RunConfig.stage2 must be auto, iteration or never, not {run.stage2!r}")
-        if run.assist not in ASSIST_MODES:
-            raise ValueError(f"RunConfig.assist must be off, linear or adaptive, not {run.assist!r}")
         self.run = run
         self.stage2_start: int | None = None
         self.ep_frac_ema: float | None = None

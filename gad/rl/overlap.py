@@ -30,7 +30,8 @@ from gad.rl.logger import RunLogger
 if TYPE_CHECKING:
     from gad.env.records import Transition
     from gad.rl.networks import ActorCritic
-    from gad.rl.runner import IterationStats, OnPolicyRunner, Storage
+    from gad.rl.ppo import Storage
+    from gad.rl.runner import IterationStats, OnPolicyRunner
 
 Collected = tuple["Storage", torch.Tensor, "IterationStats", "list[Transition]", float]
 """A collection's storage, last values, statistics, AMP transitions and its own wall time (s)."""

@@ -33,6 +33,11 @@ from gad.rl.overlap import learn_overlapped
 from gad.rl.ppo import PPO, PPOConfig, Storage
 from motionkit.robot.h1 import NUM_JOINTS
 
+STAGE2_MODES = ("auto", "iteration", "never")
+"""Values of :attr:`RunConfig.stage2`."""
+ASSIST_MODES = ("off", "linear", "adaptive")
+"""Values of :attr:`RunConfig.assist`."""
+
 
 @dataclass(frozen=True)
 class RunConfig:
@@ -92,6 +97,12 @@ class RunConfig:
     overlap: bool = False
     """Collect the next iteration on a worker thread while PPO updates on the last one (one iteration of policy
     lag, :mod:`gad.rl.overlap`); methods whose rewards read what the update trains refuse it."""
+
+    def __post_init__(self) -> None:
+        if self.stage2 not in STAGE2_MODES:
+            raise ValueError(f"run.stage2 must be one of {STAGE2_MODES}, not {self.stage2!r}")
+        if self.assist not in ASSIST_MODES:
+            raise ValueError(f"run.assist must be one of {ASSIST_MODES}, not {self.assist!r}")
 
 
 @dataclass

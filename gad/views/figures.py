@@ -80,33 +80,67 @@ def comparison_bars(
     return save_figure(fig, path)
 
 
-def tradeoff_points(specs: list[str]) -> list[dict]:
+def _lin_tracks(evs: str) -> list[float]:
+    """Linear tracking of each ``gad.evaluate --json`` file in the comma-separated ``evs``."""
+    return [next(iter(json.loads(Path(ev).read_text()).values()))["lin_track"] for ev in evs.split(",")]
+
+
+def tradeoff_points(specs: list[str], teacher_evals: str | None = None) -> list[dict]:
     """``W:EVAL_JSON[,EVAL_JSON...]:STYLE_JSON`` (``gad.evaluate --json`` files, e.g. one per evaluation seed, and
     a ``gad.style_gap --json`` file of one student trained at dataset weight W) -> points with the weight, linear
-    tracking (the mean over the evaluation files) and G per style of that student."""
+    tracking (the mean over the evaluation files; with ``teacher_evals``, comma-separated evaluations of the
+    teacher on the same seeds, that mean over the teacher's) and G per style of that student. Several students
+    may share a weight (training seeds); the plot averages them."""
+    teacher = float(np.mean(_lin_tracks(teacher_evals))) if teacher_evals else None
     out = []
     for spec in specs:
         w, evs, st = spec.split(":", 2)
-        lin = np.mean([next(iter(json.loads(Path(ev).read_text()).values()))["lin_track"] for ev in evs.split(",")])
+        lin = float(np.mean(_lin_tracks(evs)))
         rows = [r for r in json.loads(Path(st).read_text())["rows"] if "g" in r and not r["policy"].startswith("teacher")]
-        out.append({"w_dataset": float(w), "lin_track": float(lin), "g": {r["style"]: float(r["g"]) for r in rows}})
+        out.append(
+            {
+                "w_dataset": float(w),
+                "lin_track": lin / teacher if teacher else lin,
+                "relative": teacher is not None,
+                "g": {r["style"]: float(r["g"]) for r in rows},
+            }
+        )
     return sorted(out, key=lambda p: p["w_dataset"])
 
 
+def _by_weight(points: list[dict]) -> list[dict]:
+    """Points that share a dataset weight averaged into one (G per style and tracking)."""
+    out = []
+    for w in sorted({p["w_dataset"] for p in points}):
+        group = [p for p in points if p["w_dataset"] == w]
+        styles = group[0]["g"]
+        g = {s: float(np.mean([p["g"].get(s, np.nan) for p in group])) for s in styles}
+        out.append({"w_dataset": w, "lin_track": float(np.mean([p["lin_track"] for p in group])), "g": g, "n": len(group)})
+    return out
+
+
 def tradeoff_plot(points: list[dict], path: str | Path) -> Path:
-    """The paper's trade-off: gap closed G per style and linear tracking against the dataset weight."""
+    """The paper's trade-off: gap closed G per style and linear tracking against the dataset weight (students
+    at one weight averaged, each also drawn as a small dot)."""
 
     plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.6))
-    w = [p["w_dataset"] for p in points]
+    mean = _by_weight(points)
+    w = [p["w_dataset"] for p in mean]
     for style in points[0]["g"]:
-        a1.plot(w, [p["g"].get(style, np.nan) for p in points], "o-", label=style, color=style_colour(style))
-    a1.plot(w, [np.mean(list(p["g"].values())) for p in points], "k--", label="mean")
+        a1.plot(w, [p["g"].get(style, np.nan) for p in mean], "o-", label=style, color=style_colour(style))
+        a1.plot(
+            [p["w_dataset"] for p in points], [p["g"].get(style, np.nan) for p in points], ".", ms=3, color=style_colour(style)
+        )
+    a1.plot(w, [np.nanmean(list(p["g"].values())) for p in mean], "k--", label="mean")
     a1.axhline(0.0, color="grey", lw=0.8)
     a1.set(xlabel="w_dataset", ylabel="G (gap closed vs teacher)", title="style")
     a1.legend(fontsize=8)
-    a2.plot(w, [p["lin_track"] for p in points], "o-")
-    a2.set(xlabel="w_dataset", ylabel="linear tracking (mean over evaluations)", title="tracking")
+    a2.plot(w, [p["lin_track"] for p in mean], "o-")
+    a2.plot([p["w_dataset"] for p in points], [p["lin_track"] for p in points], ".", ms=4, color="grey")
+    relative = bool(points[0].get("relative"))
+    ylabel = "linear tracking x teacher" if relative else "linear tracking (mean over evaluations)"
+    a2.set(xlabel="w_dataset", ylabel=ylabel, title="tracking")
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
     fig.tight_layout()

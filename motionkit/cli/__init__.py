@@ -14,7 +14,7 @@ from motionkit.errors import MotionkitError
 
 def build_parser() -> argparse.ArgumentParser:
     from motionkit.cli import data, media, source
-    from motionkit.cli._common import version
+    from motionkit.cli.argtypes import version
 
     p = argparse.ArgumentParser(
         prog="motionkit", description="Human mocap to clean, versioned humanoid (Unitree H1) training data."
@@ -32,6 +32,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.fn(args))
     except MotionkitError as exc:
         print(f"motionkit: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file the user named that cannot be read or written
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"motionkit: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
 
 

@@ -1,10 +1,9 @@
-"""Helpers shared by the commands: progress bar, input expansion, argument checks, version."""
+"""Helpers shared by the commands: progress bar, input expansion, argument checks."""
 
 from __future__ import annotations
 
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 from motionkit.errors import MotionkitError
@@ -38,13 +37,3 @@ def positive(name: str, value: int) -> int:
     if value < 1:
         raise MotionkitError(f"{name} must be at least 1, got {value}")
     return value
-
-
-def version() -> str:
-    """The installed distribution's version, else the package's ``__version__`` (a source tree not installed)."""
-    try:
-        return metadata.version("motionkit")
-    except metadata.PackageNotFoundError:
-        from motionkit import __version__
-
-        return __version__

@@ -7,6 +7,7 @@ import sys
 import time
 
 from motionkit.cli._common import ROOT_HELP, expand, positive
+from motionkit.cli.argtypes import positive_float
 from motionkit.errors import MotionkitError
 
 
@@ -89,7 +90,7 @@ def seg_args(s) -> None:
     s.add_argument("--config", default=None, help="segment config TOML (bins, window, durations)")
     s.add_argument("--root", default=None, help=ROOT_HELP)
     s.add_argument("--out", default=None, help="dataset folder (default ROOT/<id>)")
-    s.add_argument("--fps", type=float, default=50.0, help="AMP feature rate")
+    s.add_argument("--fps", type=positive_float, default=50.0, help="AMP feature rate (Hz)")
     s.add_argument("--workers", type=int, default=1, help="parallel readers (process pool, or Ray CPUs)")
     s.add_argument("--executor", default=None, choices=("local", "process", "ray"), help="default: process if --workers > 1")
     s.add_argument("--address", default=None, help="Ray cluster address (auto or HOST:PORT); default: a local Ray")

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from motionkit.cli._common import ROOT_HELP
+from motionkit.cli.argtypes import positive_float, positive_int
 from motionkit.errors import MotionkitError
 from motionkit.source.synthetic import GAIT_STYLES
 
@@ -62,7 +63,11 @@ def cmd_plot(a: argparse.Namespace) -> int:
 def cmd_synth(a: argparse.Namespace) -> int:
     from motionkit.source.synthetic import GaitConfig, write_gait_bvh
 
-    p = write_gait_bvh(a.out, GaitConfig(speed=a.speed, duration=a.duration, yaw_rate=a.yaw_rate, style=a.style))
+    try:
+        cfg = GaitConfig(speed=a.speed, duration=a.duration, yaw_rate=a.yaw_rate, style=a.style)
+    except ValueError as e:
+        raise MotionkitError(str(e)) from None
+    p = write_gait_bvh(a.out, cfg)
     print(f"wrote {p}")
     return 0
 
@@ -82,12 +87,12 @@ def add_parsers(sub) -> None:
     s.add_argument("--source", default=None, help="source BVH shown beside the robot")
     s.add_argument("--rollout", default=None, help="policy rollout npz shown as a third view")
     s.add_argument("--png", default=None, help="also render a PNG filmstrip here")
-    s.add_argument("--frames", type=int, default=6, help="frames of the --png filmstrip (default %(default)s)")
+    s.add_argument("--frames", type=positive_int, default=6, help="frames of the --png filmstrip (default %(default)s)")
     s.set_defaults(fn=cmd_view)
     s = sub.add_parser("render", help="PNG filmstrip (or mp4 video) of a motion with MuJoCo's renderer")
     s.add_argument("inputs", nargs="+", help="H1 motions (npz, Unitree CSV, GMR pkl, mjlab npz); several are stacked")
     s.add_argument("--out", required=True, help="PNG to write")
-    s.add_argument("--frames", type=int, default=6, help="frames across the strip (default %(default)s)")
+    s.add_argument("--frames", type=positive_int, default=6, help="frames across the strip (default %(default)s)")
     s.add_argument("--video", action="store_true", help="an H.264 mp4 of every frame instead (also when --out ends in .mp4)")
     s.set_defaults(fn=cmd_render)
     s = sub.add_parser("plot", help="PNG plots: a take's velocity profile with the style bins, a dataset's AMP features")
@@ -106,7 +111,7 @@ def add_parsers(sub) -> None:
     s = sub.add_parser("synth", help="write a synthetic walking BVH")
     s.add_argument("out", help="BVH file to write")
     s.add_argument("--speed", type=float, default=1.0, help="forward speed, m/s (negative walks backwards; default %(default)s)")
-    s.add_argument("--duration", type=float, default=6.0, help="seconds (default %(default)s)")
+    s.add_argument("--duration", type=positive_float, default=6.0, help="seconds (default %(default)s)")
     s.add_argument("--yaw-rate", type=float, default=0.0, help="turn rate, rad/s (default %(default)s)")
     s.add_argument("--style", default="normal", choices=GAIT_STYLES, help="gait style (default: %(default)s)")
     s.set_defaults(fn=cmd_synth)

@@ -132,7 +132,10 @@ def cmd_retarget(a: argparse.Namespace) -> int:
 def cmd_config(a: argparse.Namespace) -> int:
     from motionkit.config_io import to_toml
     from motionkit.retarget.batch import RetargetOptions, resolve_config
+    from motionkit.retarget.config import PRESETS
 
+    if a.preset not in PRESETS:
+        raise MotionkitError(f"unknown preset {a.preset!r}; the presets are {', '.join(PRESETS)}")
     cfg = resolve_config(a.preset, RetargetOptions(backend=a.backend, config_file=a.config, overrides=tuple(a.set or ())))
     print(f"# RetargetConfig (preset {a.preset})\n" + to_toml(cfg), end="")
     return 0
@@ -141,8 +144,6 @@ def cmd_config(a: argparse.Namespace) -> int:
 def checked_source(meta: dict, given: str | None, any_source: bool = False) -> str | None:
     """The source take to score against: ``given`` if it is the take the motion records it was retargeted from
     (or ``any_source``), else the recorded take when it exists; None when there is neither."""
-    from pathlib import Path
-
     from motionkit.io_utils import sha256_file
 
     recorded, sha = str(meta.get("source", "")), str(meta.get("source_sha256", ""))

@@ -12,6 +12,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from motionkit.robot.h1 import H1_NOMINAL_POSE
+
 FrameHook = Callable[[int, int], None]
 """Called by the IK after each frame with (frames done, frames in all): progress display at the edges."""
 
@@ -140,16 +142,10 @@ class RetargetConfig:
     first_frame_iterations: int = 30
     """IK iterations on the first frame (from the default pose)."""
     posture_weight: float = 0.02
-    """Cost pulling joints towards zero (regularisation)."""
-    neutral_pose: tuple[tuple[str, float], ...] = (
-        ("left_hip_pitch", -0.1),
-        ("left_knee", 0.3),
-        ("left_ankle", -0.2),
-        ("right_hip_pitch", -0.1),
-        ("right_knee", 0.3),
-        ("right_ankle", -0.2),
-    )
-    """Posture target (other joints 0): slightly bent knees keep the IK away from the straight-knee limit."""
+    """Cost pulling joints towards ``neutral_pose`` (regularisation)."""
+    neutral_pose: tuple[tuple[str, float], ...] = tuple(H1_NOMINAL_POSE.items())
+    """Posture target (other joints 0; the H1's nominal pose): slightly bent knees keep the IK away from the
+    straight-knee limit."""
     posture_overrides: tuple[tuple[str, float], ...] = (("left_shoulder_yaw", 0.3), ("right_shoulder_yaw", 0.3))
     """Per-joint posture costs: the arm twist is not fixed by elbow/hand positions, so it is held near zero."""
     damping: float = 1e-3

@@ -219,7 +219,7 @@ def load_h1(path: str | None = None) -> H1Model:
         raise RobotModelError(f"{p}: joints {hinge} are not the H1's {list(H1_JOINTS)}")
     jids = [model.joint(n).id for n in H1_JOINTS]
     limits = np.array([model.jnt_range[j] for j in jids], dtype=np.float64)
-    vel = np.array([H1_VELOCITY_LIMITS[n.replace("left_", "").replace("right_", "")] for n in H1_JOINTS])
+    vel = np.array([H1_VELOCITY_LIMITS[joint_kind(n)] for n in H1_JOINTS])
     effort = np.zeros(len(H1_JOINTS))
     for a in range(model.nu):
         jn = model.joint(model.actuator_trnid[a, 0]).name

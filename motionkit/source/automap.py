@@ -247,7 +247,7 @@ def _arm_pair(t: _Tree, cands: list[int], head_leaf: int) -> tuple[int, int]:
 
 def _assign_sides(t: _Tree, legs, arms, lateral: Array, notes: list[str], path: str) -> dict[str, tuple[int, int]]:
     """Which leg / arm is left: from the names, checked against the geometry (forward from the toes)."""
-    fwd = sum(t.pos[ch[-1]] - t.pos[ch[-2]] for ch in legs)  # ankle -> toe points forward
+    fwd = np.sum([t.pos[ch[-1]] - t.pos[ch[-2]] for ch in legs], axis=0)  # ankle -> toe points forward
     fwd[2] = 0.0
     left_axis = np.cross([0.0, 0.0, 1.0], fwd / max(np.linalg.norm(fwd), 1e-9))  # heading frame +y
     geo_leg0_left = float((t.pos[legs[0][0]] - t.pos[legs[1][0]]) @ left_axis) > 0

@@ -71,6 +71,8 @@ class GaitConfig:
     def __post_init__(self) -> None:
         if self.style not in GAIT_STYLES:
             raise ValueError(f"gait style {self.style!r} is not one of {GAIT_STYLES}")
+        if not (self.fps > 0 and self.duration * self.fps >= 2):
+            raise ValueError(f"a synthetic walk needs at least 2 frames: duration {self.duration} s at {self.fps} fps")
 
 
 GAIT_STYLES = ("normal", "limp", "arms_high")

@@ -63,7 +63,13 @@ def iter_frames(
     qpos = motion.qpos()
     heading = np.angle(np.exp(1j * yaw_of(motion.root_quat_w)).mean())
     cam.azimuth = 115.0 + float(np.rad2deg(heading))
-    with mujoco.Renderer(model, height, width) as r:
+    try:
+        renderer = mujoco.Renderer(model, height, width)
+    except Exception as e:  # noqa: BLE001 - whatever the GL backend raises when there is no offscreen context
+        raise MotionkitError(
+            f"cannot render offscreen ({type(e).__name__}: {e}); MUJOCO_GL=egl or MUJOCO_GL=osmesa selects a headless backend"
+        ) from None
+    with renderer as r:
         for f in frames:
             data.qpos[:] = qpos[f]
             mujoco.mj_forward(model, data)

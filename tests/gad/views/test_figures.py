@@ -161,3 +161,25 @@ def test_tradeoff_points_average_the_evaluations_and_leave_the_teacher_out(tmp_p
     seen = _labels_of_last_figure(monkeypatch)
     assert _png_size(tradeoff_plot(pts, tmp_path / "t.png"))[0] > 100
     assert all(x and y for x, y in seen[-1])
+
+
+def test_tradeoff_tracking_relative_to_the_teacher_and_seeds_averaged_per_weight(tmp_path):
+    from gad.views.figures import _by_weight, tradeoff_points
+
+    def ev(name, lin):
+        (tmp_path / name).write_text(json.dumps({"x": {"lin_track": lin}}))
+        return str(tmp_path / name)
+
+    def style(name, g):
+        (tmp_path / name).write_text(json.dumps({"rows": [{"policy": "gad:0", "style": "slow", "g": g}]}))
+        return str(tmp_path / name)
+
+    teacher = f"{ev('t1.json', 4.0)},{ev('t2.json', 6.0)}"  # mean 5.0
+    specs = [f"1.5:{ev('a.json', 4.0)}:{style('sa.json', 0.6)}", f"1.5:{ev('b.json', 3.0)}:{style('sb.json', 0.4)}"]
+    specs.append(f"0:{ev('c.json', 5.0)}:{style('sc.json', 0.2)}")
+    pts = tradeoff_points(specs, teacher)
+    assert [p["lin_track"] for p in pts] == pytest.approx([1.0, 0.8, 0.6]) and all(p["relative"] for p in pts)
+    mean = _by_weight(pts)
+    assert [m["w_dataset"] for m in mean] == [0.0, 1.5] and [m["n"] for m in mean] == [1, 2]
+    assert mean[1]["lin_track"] == pytest.approx(0.7) and mean[1]["g"]["slow"] == pytest.approx(0.5)
+    assert tradeoff_points(specs[2:])[0]["lin_track"] == pytest.approx(5.0)  # without a teacher: absolute

@@ -172,3 +172,20 @@ def test_view_without_a_display_says_how_to_open_the_recording(tmp_path, capsys,
     monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")  # with a display the viewer is started
     assert main(["view", str(rrd)]) == 0
     assert calls and calls[0][-1] == str(rrd)
+
+
+def test_render_without_offscreen_gl_is_one_line(tmp_path, capsys, monkeypatch):
+    from motionkit.cli import main
+
+    assert main(["synth", str(tmp_path / "g.bvh"), "--duration", "1.0"]) == 0
+    assert main(["retarget", str(tmp_path / "g.bvh"), "--out", str(tmp_path / "out")]) == 0
+    capsys.readouterr()
+
+    def no_gl(*args, **kwargs):
+        raise RuntimeError("gladLoadGL error")
+
+    monkeypatch.setattr(mujoco, "Renderer", no_gl)
+    assert main(["render", str(tmp_path / "out" / "g.npz"), "--out", str(tmp_path / "g.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot render offscreen (RuntimeError: gladLoadGL error)" in err and "MUJOCO_GL" in err
+    assert not (tmp_path / "g.png").exists()
