@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import tempfile
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from motionkit.errors import MotionkitError
 
@@ -63,10 +67,6 @@ def sha256_bytes(data: bytes) -> str:
 
 def npz_bytes(arrays: dict) -> bytes:
     """Deterministic .npz content: same arrays, same bytes (fixed zip timestamps, sorted names)."""
-    import io
-    import zipfile
-
-    import numpy as np
 
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_STORED) as zf:

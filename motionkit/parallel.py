@@ -6,10 +6,12 @@ The batch retarget and the dataset build share it. Pool workers end with their p
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import sys
 from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import TypeVar
 
 from motionkit.errors import MotionkitError
@@ -27,8 +29,6 @@ def _die_with_parent() -> None:
     (several workers would draw over each other)."""
     os.environ[NO_PROGRESS_ENV] = "1"
     if sys.platform.startswith("linux"):
-        import ctypes
-
         try:
             ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
         except OSError:
@@ -54,8 +54,6 @@ def parallel_map(
             yield fn(it)
         return
     if executor == "process":
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
         with ProcessPoolExecutor(min(workers, len(items)), initializer=_die_with_parent) as ex:
             futs = {ex.submit(fn, it): it for it in items}
             for f in as_completed(futs):

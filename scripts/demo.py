@@ -116,7 +116,7 @@ def train_demo_student(teacher: Path, ds, out: Path, minutes: float, envs: int) 
 
     from gad.distill.student import StudentConfig, train_student
     from gad.distill.teacher_data import TeacherDataConfig
-    from gad.rl.runner import RunConfig
+    from gad.rl.run_config import RunConfig
 
     base = StudentConfig()
     scfg = StudentConfig(

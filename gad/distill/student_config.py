@@ -11,7 +11,7 @@ from gad.distill.teacher_data import TeacherDataConfig
 from gad.env import EnvConfig
 from gad.env.commands import CommandCurriculum
 from gad.rl.ppo import PPOConfig
-from gad.rl.runner import RunConfig
+from gad.rl.run_config import RunConfig
 from motionkit.robot.h1 import H1_JOINTS
 
 

@@ -33,7 +33,7 @@ class DomainRandomization:
 @dataclass(frozen=True)
 class AssistConfig:
     """A training aid: roll/pitch torques and an upward harness force on the pelvis that hold the robot up while it learns to step,
-    faded to zero by the runner (:attr:`gad.rl.runner.RunConfig.assist_iterations`). Like training wheels:
+    faded to zero by the runner (:attr:`gad.rl.run_config.RunConfig.assist_iterations`). Like training wheels:
     the policy never observes it, and every evaluation runs without it."""
 
     kp: float = 800.0

@@ -5,6 +5,8 @@ reported values (:data:`PAPER_RESULTS`), and the style columns the paper does no
 
 from __future__ import annotations
 
+import numpy as np
+
 from gad.checkpoint import PRETRAINED_TEACHER, resolve_teacher
 from gad.metrics.style_report import report_rows, style_reports
 from gad.policy import load_policy
@@ -38,7 +40,6 @@ def style_columns(
 ) -> dict[str, dict[str, float]]:
     """Method -> mean style FD and mean G over ``clips``, the smallest G of any style (``g_min``) and how many styles'
     rollouts are nearest their own clips (``own``); 3 seeds x ``envs`` envs x ``steps`` steps per style."""
-    import numpy as np
 
     pols = dict(paths)
     if "teacher" not in pols:

@@ -1,7 +1,7 @@
 """The curricula a run moves after every iteration: command ranges, reward stage, balance aid.
 
 A :class:`Curricula` is handed to :class:`gad.rl.runner.OnPolicyRunner` (built from its
-:class:`~gad.rl.runner.RunConfig` by default). After each collection it reads what the finished episodes
+:class:`~gad.rl.run_config.RunConfig` by default). After each collection it reads what the finished episodes
 measured (tracking as a fraction of its maximum, episode length, falls) and
 
 - lowers the balance aid (``RunConfig.assist``: ``linear`` over ``assist_iterations``; ``adaptive`` by
@@ -18,7 +18,6 @@ Its state (the stage switch iteration, the clock's start iteration) goes into th
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,9 +25,7 @@ from gad.env.commands import CurriculumSampler
 from gad.env.gait import rate_between
 from gad.env.h1_env import H1Env
 from gad.rl import distributed
-
-if TYPE_CHECKING:  # the runner imports this module
-    from gad.rl.runner import IterationStats, RunConfig
+from gad.rl.run_config import IterationStats, RunConfig
 
 
 def tracking_weights(env: H1Env) -> tuple[float, float]:

@@ -26,12 +26,13 @@ from typing import TYPE_CHECKING
 import torch
 
 from gad.rl.logger import RunLogger
+from gad.rl.run_config import IterationStats
 
 if TYPE_CHECKING:
     from gad.env.records import Transition
     from gad.rl.networks import ActorCritic
     from gad.rl.ppo import Storage
-    from gad.rl.runner import IterationStats, OnPolicyRunner
+    from gad.rl.runner import OnPolicyRunner  # the runner imports this module
 
 Collected = tuple["Storage", torch.Tensor, "IterationStats", "list[Transition]", float]
 """A collection's storage, last values, statistics, AMP transitions and its own wall time (s)."""

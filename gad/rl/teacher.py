@@ -13,7 +13,8 @@ from gad.policy import TEACHER_HIDDEN, teacher_network
 from gad.rl.method import Method
 from gad.rl.networks import ActorCritic
 from gad.rl.ppo import PPOConfig
-from gad.rl.runner import OnPolicyRunner, RunConfig
+from gad.rl.run_config import RunConfig
+from gad.rl.runner import OnPolicyRunner
 from motionkit.robot.h1 import per_joint
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import bisect
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -114,7 +114,6 @@ class Played:
 def play(policy: Policy, schedule: Schedule, steps: int = 500, seed: int = 7, env_cfg: EnvConfig | None = None) -> Played:
     """Run ``policy`` in one push-free env following ``schedule`` (the command is re-read every step); ``env_cfg``:
     the env config to start from (default :class:`EnvConfig`), the run's own settings on top."""
-    from dataclasses import replace
 
     base = env_cfg or EnvConfig()
     cfg = policy.env_config(

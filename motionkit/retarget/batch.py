@@ -10,12 +10,14 @@ Jobs run through :func:`motionkit.parallel.parallel_map`.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
+import tempfile
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from motionkit import __version__
@@ -44,7 +46,6 @@ class RetargetOptions:
     allow_pickle: bool = False
 
     def to_json(self) -> str:
-        from dataclasses import asdict
 
         d = asdict(self)
         if self.config_file:  # the content decides the output, not the path
@@ -100,7 +101,6 @@ def is_up_to_date(out: Path, key: str) -> bool:
 def resolve_config(source_name: str | None, options: RetargetOptions, fps: float | None = None):
     """The RetargetConfig for a source skeleton (and frame rate, for inferred mappings): preset, then the
     config file, then overrides, then flags."""
-    import dataclasses
 
     cfg = preset_for(source_name, fps)
     if options.config_file:
@@ -182,7 +182,6 @@ def plan_jobs(srcs: list[Path], out_dir: Path, options: RetargetOptions, force: 
 
 def check_writable(out_dir: Path) -> None:
     """Raise MotionkitError unless files can be created in ``out_dir`` (a per-run unique probe)."""
-    import tempfile
 
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,7 @@ the output stays flat in the take's length, and the result is the same for any w
 from __future__ import annotations
 
 import hashlib
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -242,7 +243,6 @@ def _final(raw: Array, raw_start: int, flips: Array, start: int, end: int, sigma
 
 
 def _source_hash(path: str) -> str:
-    from pathlib import Path
 
     p = Path(path)
     return sha256_file(p) if p.is_file() else ""

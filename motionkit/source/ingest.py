@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +41,6 @@ def choose_mapping(data: BvhData, mapping: str | Path | SkeletonMapping | None =
     """The mapping of a parsed file: the one given (name, file or object); else a shipped one whose
     joints are all present (its unit re-inferred when it would not give a human height); else one
     inferred from names and topology. Raises SkeletonMappingError (listing candidates) when none holds."""
-    import dataclasses
 
     names = [j.name for j in data.joints]
     if mapping is not None:

@@ -23,7 +23,7 @@ def _train_tiny(root: Path, dataset: Path, teacher: Path, **kw) -> Path:
     from gad.distill.student import StudentConfig, train_student
     from gad.distill.teacher_data import TeacherDataConfig
     from gad.env import EnvConfig
-    from gad.rl.runner import RunConfig
+    from gad.rl.run_config import RunConfig
 
     cfg = StudentConfig(
         env=EnvConfig(num_envs=4),

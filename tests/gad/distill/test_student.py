@@ -82,7 +82,7 @@ def test_each_method_runs_a_smoke_iteration(method, tiny_assets, tmp_path):
     from gad.distill.teacher_data import TeacherDataConfig
     from gad.env import EnvConfig
     from gad.policy import load_student
-    from gad.rl.runner import RunConfig
+    from gad.rl.run_config import RunConfig
 
     teacher, ds = tiny_assets
     cfg = StudentConfig(
@@ -135,7 +135,7 @@ def _tiny_gad(tmp_path, iterations: int, **kw):
     from gad.distill.student import StudentConfig
     from gad.distill.teacher_data import TeacherDataConfig
     from gad.env import EnvConfig
-    from gad.rl.runner import RunConfig
+    from gad.rl.run_config import RunConfig
 
     return StudentConfig(
         method="gad",

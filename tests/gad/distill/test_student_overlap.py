@@ -13,7 +13,8 @@ from gad.distill.teacher_data import TeacherDataConfig
 from gad.env import EnvConfig
 from gad.env.records import Transition
 from gad.rl.ppo import PPO
-from gad.rl.runner import OnPolicyRunner, RunConfig
+from gad.rl.run_config import RunConfig
+from gad.rl.runner import OnPolicyRunner
 
 
 @pytest.fixture(scope="module")

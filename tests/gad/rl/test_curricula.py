@@ -7,8 +7,10 @@ import pytest
 from gad.env import EnvConfig, H1Env
 from gad.env.observations import PRIVILEGED_DIM
 from gad.rl.curricula import Curricula
+from gad.rl.method import Method
 from gad.rl.networks import mlp_actor_critic
-from gad.rl.runner import IterationStats, Method, OnPolicyRunner, RunConfig
+from gad.rl.run_config import IterationStats, RunConfig
+from gad.rl.runner import OnPolicyRunner
 
 
 def test_adaptive_balance_aid_fades_while_falls_are_rare_and_gates_the_curricula(tmp_path):

@@ -14,7 +14,8 @@ from gad.errors import TrainingError
 from gad.rl.method import Method
 from gad.rl.networks import mlp_actor_critic
 from gad.rl.ppo import PPO
-from gad.rl.runner import OnPolicyRunner, RunConfig
+from gad.rl.run_config import RunConfig
+from gad.rl.runner import OnPolicyRunner
 from gad.rl.teacher import smoke_config, train_teacher
 
 
