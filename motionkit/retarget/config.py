@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from motionkit.robot.h1 import H1_NOMINAL_POSE
+from motionkit.robot.h1 import H1_NOMINAL_POSE, PELVIS_FROM_HIP_CENTER_B
 
 FrameHook = Callable[[int, int], None]
 """Called by the IK after each frame with (frames done, frames in all): progress display at the edges."""
@@ -65,11 +65,8 @@ class BodyTarget:
     floor, the others with the body scale from the hip centre (:func:`motionkit.retarget.targets.build_targets`)."""
 
 
-# The pelvis origin seen from the hip-pitch joints' midpoint, in the pelvis frame (zero pose).
-_H1_PELVIS_FROM_HIP_CENTER = (-0.039468, 0.0, 0.1742)
-
 H1_TARGETS: tuple[BodyTarget, ...] = (
-    BodyTarget("pelvis", "body", "hip_center", 4.0, 2.0, "pelvis", _H1_PELVIS_FROM_HIP_CENTER, "trunk"),
+    BodyTarget("pelvis", "body", "hip_center", 4.0, 2.0, "pelvis", PELVIS_FROM_HIP_CENTER_B, "trunk"),
     BodyTarget("torso_link", "body", "hip_center", 0.0, 2.0, "torso", (0.0, 0.0, 0.0), "trunk"),
     BodyTarget("left_knee_link", "body", "left_knee", 3.0, 0.0, group="legs"),
     BodyTarget("right_knee_link", "body", "right_knee", 3.0, 0.0, group="legs"),

@@ -19,9 +19,6 @@ from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]
 
-H1_LEG_LENGTH = 0.8
-"""H1 geometry used for the leg scale: hip-pitch joint to ankle joint (thigh + shank), m."""
-
 CANONICAL_SMOOTHING_TRUNCATE = 4.0
 """Gaussian kernels reach this many sigmas (scipy's default): a window's frames that far from its ends are exact."""
 

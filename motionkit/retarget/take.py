@@ -17,7 +17,6 @@ from motionkit.errors import RetargetError
 from motionkit.retarget.config import BodyTarget, RetargetConfig
 from motionkit.retarget.contacts import detect_stance, lock_feet, swing_ceiling, swing_floor
 from motionkit.retarget.keypoints import (
-    H1_LEG_LENGTH,
     ankle_floor,
     corrected,
     foot_frame,
@@ -29,7 +28,7 @@ from motionkit.retarget.keypoints import (
     smoothed,
     trunk_frames,
 )
-from motionkit.robot.h1 import FOOT_SOLE_DEPTH, FootGeometry, H1Model, arm_geometry
+from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1_LEG_LENGTH, FootGeometry, H1Model, arm_geometry
 from motionkit.rotations import matrix_from_quat, quat_rotate
 from motionkit.source.measure import human_height
 from motionkit.source.motion import Motion

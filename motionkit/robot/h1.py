@@ -65,13 +65,16 @@ H1_VELOCITY_LIMITS: dict[str, float] = {
 }
 """Joint speed limits in rad/s from Unitree's H1 URDF (not in the Menagerie MJCF)."""
 
+FOOT_SOLE_DEPTH = 0.07
+"""Vertical distance from the ankle joint to the sole (capsules at -0.056, radius 0.014)."""
+
 # Extra sites: name -> (body, position in the body frame). Soles are at the foot
 # capsules' lowest point under the ankle; hands at the end of the forearm capsule.
 H1_SITES: dict[str, tuple[str, tuple[float, float, float]]] = {
     "left_hand": ("left_elbow_link", (0.28, 0.0, -0.015)),
     "right_hand": ("right_elbow_link", (0.28, 0.0, -0.015)),
-    "left_sole": ("left_ankle_link", (0.04, 0.0, -0.07)),
-    "right_sole": ("right_ankle_link", (0.04, 0.0, -0.07)),
+    "left_sole": ("left_ankle_link", (0.04, 0.0, -FOOT_SOLE_DEPTH)),
+    "right_sole": ("right_ankle_link", (0.04, 0.0, -FOOT_SOLE_DEPTH)),
     "head": ("torso_link", (0.05, 0.0, 0.68)),
 }
 
@@ -82,8 +85,10 @@ FOOT_BODIES = ("left_ankle_link", "right_ankle_link")
 """The two foot bodies (the H1's ankle links carry the foot geometry), left first."""
 SOLE_SITES = ("left_sole", "right_sole")
 """Sites at the lowest point of each foot (under the ankle), left first."""
-FOOT_SOLE_DEPTH = 0.07
-"""Vertical distance from the ankle joint to the sole (capsules at -0.056, radius 0.014)."""
+H1_LEG_LENGTH = 0.8
+"""Hip-pitch joint to ankle joint (thigh 0.4 + shank 0.4 m): what the retarget's leg scale divides by (tested against FK)."""
+PELVIS_FROM_HIP_CENTER_B = (-0.039468, 0.0, 0.1742)
+"""The pelvis origin seen from the hip-pitch joints' midpoint, pelvis frame, zero pose (m; tested against FK)."""
 
 H1_NOMINAL_POSE: dict[str, float] = {
     "left_hip_pitch": -0.1,

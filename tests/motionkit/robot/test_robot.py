@@ -103,3 +103,18 @@ def test_joint_span_is_the_slice_of_adjacent_joints_only():
     assert list(range(len(H1_JOINTS)))[span] == list(joint_ids("left_hip_pitch", "left_knee", "left_ankle"))
     with pytest.raises(KeyError, match="not adjacent"):
         joint_span("left_ankle", "right_hip_yaw", "left_knee")
+
+
+def test_the_leg_length_and_pelvis_offset_constants_are_the_models():
+    from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1_LEG_LENGTH, PELVIS_FROM_HIP_CENTER_B, default_qpos, h1_tree, load_h1
+
+    tree = h1_tree()
+    poses = forward_kinematics(tree, default_qpos(load_h1())[None])  # zero joints, identity base
+    pos = lambda b: poses.pos_w[0, tree.body_id(b)]
+    for side in ("left", "right"):
+        thigh = np.linalg.norm(pos(f"{side}_knee_link") - pos(f"{side}_hip_pitch_link"))
+        shank = np.linalg.norm(pos(f"{side}_ankle_link") - pos(f"{side}_knee_link"))
+        assert thigh + shank == pytest.approx(H1_LEG_LENGTH, abs=1e-4)
+    hip_c = 0.5 * (pos("left_hip_pitch_link") + pos("right_hip_pitch_link"))
+    np.testing.assert_allclose(pos("pelvis") - hip_c, PELVIS_FROM_HIP_CENTER_B, atol=1e-4)  # zero pose: pelvis frame = world
+    assert 0.05 < FOOT_SOLE_DEPTH < 0.09
