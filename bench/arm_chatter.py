@@ -90,7 +90,7 @@ def untrained_variants(dataset: str) -> None:
     for label, sim in (("as it is", simulate), ("shoulder yaws held", held), ("arm targets low-passed", low_passed)):
         H1Env._simulate = sim  # type: ignore[method-assign]
         try:
-            reports, _, _ = style_reports({"teacher": str(PRETRAINED_TEACHER)}, dataset, CLIPS, (12345,), 8, 200, 50, True)
+            reports = style_reports({"teacher": str(PRETRAINED_TEACHER)}, dataset, CLIPS, (12345,), 8, 200, 50, True).reports
         finally:
             H1Env._simulate = simulate  # type: ignore[method-assign]
         rows = report_rows(reports, None)

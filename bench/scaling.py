@@ -84,12 +84,12 @@ def train_case(envs: int, iterations: int, update_threads: int = 1) -> dict:
 
 
 def dataset_case(frames: int) -> dict:
-    from motionkit.data.dataset import build_dataset
+    from motionkit.data.dataset import Input, build_dataset
     from motionkit.data.segment import SegmentConfig
     from motionkit.io_utils import sha256_bytes
 
     m = walking_motion(frames)
-    inputs = [("walk", m, sha256_bytes(np.ascontiguousarray(m.joint_pos).tobytes()))]
+    inputs = [Input("walk", m, sha256_bytes(np.ascontiguousarray(m.joint_pos).tobytes()))]
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         r = build_dataset(inputs, SegmentConfig(), root=d)

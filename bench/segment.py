@@ -39,7 +39,7 @@ def main() -> None:
             outs = list(ex.map(_retarget, jobs))
         print(f"retargeted {len(outs)} files in {time.perf_counter() - t0:.1f} s ({a.workers} workers)")
         inputs = [input_entry(o) for o in outs]
-        frames = sum(m.num_frames for _, m, _ in inputs)
+        frames = sum(i.motion.num_frames for i in inputs)
         t0 = time.perf_counter()
         res = build_dataset(inputs, SegmentConfig(), root=Path(d) / "ds")
         el = time.perf_counter() - t0

@@ -130,9 +130,10 @@ def main(argv: list[str] | None = None) -> int:
             pols = {"teacher": resolve_teacher(teacher), **pols}
             baseline = "teacher"
         named = {("teacher+posture" if a.clip_posture and n == baseline else n): c for n, c in pols.items()}
-        reports, frames, _ = style_reports(named, a.dataset, clips, seeds, a.envs, a.steps, a.skip, a.clip_posture)
+        run = style_reports(named, a.dataset, clips, seeds, a.envs, a.steps, a.skip, a.clip_posture)
+        reports, frames = run.reports, run.frames
         if a.clip_posture and baseline is not None:  # G against the plain teacher
-            reports += style_reports({baseline: pols[baseline]}, a.dataset, clips, seeds, a.envs, a.steps, a.skip)[0]
+            reports += style_reports({baseline: pols[baseline]}, a.dataset, clips, seeds, a.envs, a.steps, a.skip).reports
         rates = clip_step_rates(load_dataset(a.dataset), clips)
         out: dict = {"rows": report_rows(reports, baseline), "clip_steps_per_s": rates}
         print_rows(out["rows"], frames, rates)

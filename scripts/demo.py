@@ -180,7 +180,7 @@ def policy_readings(key: str, path: Path, ds_path: Path, baseline=None) -> Views
     with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
         r, _ = evaluate_policy(load_policy(str(path)), episodes=8, max_steps=500)
         styles = tuple(load_dataset(ds_path).styles)
-        reports, _, _ = style_reports({key: str(path)}, str(ds_path), styles, (12345,), 3, 150, 50)
+        reports = style_reports({key: str(path)}, str(ds_path), styles, (12345,), 3, 150, 50).reports
     rows = report_rows([baseline or reports[0], reports[0]] if key != "teacher" else reports, "teacher")
     notes = {r_["style"]: style_note(r_) for r_ in rows if r_["policy"] == key}
     return Views(r.row("Teacher" if key == "teacher" else "GAD student"), reports[0], notes, [], [])
@@ -261,9 +261,9 @@ def limp_figure(out: Path) -> list[str]:
     with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
         ds_path = make_dataset(out / "limp")
         r = measure(str(LIMP_STUDENT), str(ds_path), str(TEACHER))
-        reports, _, _ = style_reports(
+        reports = style_reports(
             {"teacher": str(TEACHER), "limp student": str(LIMP_STUDENT)}, str(ds_path), ("slow",), (12345,), 2, 150, 50
-        )
+        ).reports
         sh = style_showcase(load_policy(str(LIMP_STUDENT)), load_dataset(ds_path), "slow", out / "limp" / "showcase", steps=300)
     lines = [f"at vx {r.command_vx:+.2f} m/s      stance ratio L/R   knee range ratio L/R"]
     for name, x in (("limp clips", r.clips), ("teacher", r.teacher), ("limp student", r.student)):

@@ -124,7 +124,8 @@ def rollout_asymmetry(policy: Policy, vx: float, steps: int = 500, seeds: tuple[
     out and the frames pooled; mean survival in steps)."""
     q, c, alive = [], [], []
     for seed in seeds:
-        motion, _, survival = rollout_motion(policy, (vx, 0.0, 0.0), steps, seed)
+        played = rollout_motion(policy, (vx, 0.0, 0.0), steps, seed)
+        motion, survival = played.motion, float(played.survived)
         alive.append(survival)
         if motion.contacts is not None and motion.num_frames > 52:
             q.append(motion.joint_pos[50:])
@@ -157,5 +158,5 @@ def figure(student: str, dataset: str, out: str | Path, teacher: str | None = No
     s_pol = load_policy(student)
     t_pol = load_policy(resolve_teacher(teacher or s_pol.meta.get("teacher", str(TEACHER))))
     rows = [("limping clips (synthetic, retargeted)", ds.clip(entry))]
-    rows += [(f"{name} at {vx:+.2f} m/s", rollout_motion(pol, (vx, 0.0, 0.0), 300)[0]) for name, pol in (("walking teacher", t_pol), ("limp student", s_pol))]  # fmt: skip
+    rows += [(f"{name} at {vx:+.2f} m/s", rollout_motion(pol, (vx, 0.0, 0.0), 300).motion) for name, pol in (("walking teacher", t_pol), ("limp student", s_pol))]  # fmt: skip
     return labelled_filmstrips(rows, out, frames)

@@ -45,7 +45,7 @@ def style_columns(
     if "teacher" not in pols:
         first = next(iter(pols.values()))
         pols["teacher"] = resolve_teacher(load_policy(first).meta.get("teacher", str(PRETRAINED_TEACHER)))
-    reports, _, _ = style_reports(pols, dataset, clips, (12345, 1, 2), envs, steps, min(50, steps // 2))
+    reports = style_reports(pols, dataset, clips, (12345, 1, 2), envs, steps, min(50, steps // 2)).reports
     rows = report_rows(reports, "teacher")
     out = {}
     for k in paths:

@@ -184,6 +184,18 @@ class StyleReport:
     scores: tuple[StyleScore, ...]
 
 
+@dataclass(frozen=True)
+class StyleRun:
+    """What :func:`style_reports` measured: each policy's report, and what the policies were scored against."""
+
+    reports: list[StyleReport]
+    """One per policy, in the order given."""
+    frames: dict[str, Array]
+    """Style -> (M, 41) descriptor frames of its clips."""
+    commands: dict[str, float]
+    """Style -> the forward command (m/s) its rollouts ran at."""
+
+
 def clip_frames(dataset, clips: tuple[str, ...]) -> dict[str, Array]:
     """Style -> (M, 41) descriptor frames of the dataset's transitions of that style."""
     fps = float(dataset.info.feature_fps)
@@ -192,8 +204,8 @@ def clip_frames(dataset, clips: tuple[str, ...]) -> dict[str, Array]:
 
 def style_reports(
     policies: dict[str, str], dataset: str, clips: tuple[str, ...], seeds, envs, steps, skip, clip_posture: bool = False
-) -> tuple:
-    """(reports, clip frames, commands) of every named policy checkpoint on ``dataset``'s ``clips``. With
+) -> StyleRun:
+    """The reports of every named policy checkpoint on ``dataset``'s ``clips``. With
     ``clip_posture``, policies without a style posture of their own are rolled with the clips' upper-body posture
     (posture by construction, untrained)."""
     ds = load_dataset(dataset)
@@ -216,7 +228,7 @@ def style_reports(
             rate = step_rate([leg_sweep(q) for q in r.joint_pos], 1.0 / EnvConfig().dt)
             scores.append(score_style(c, commands[c], descriptor(r.s, r.s_next, fps), frames, std, rate))
         reports.append(StyleReport(name, tuple(scores)))
-    return reports, frames, commands
+    return StyleRun(reports, frames, commands)
 
 
 def report_rows(reports: list[StyleReport], baseline: str | None) -> list[dict]:

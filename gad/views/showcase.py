@@ -16,8 +16,7 @@ import numpy as np
 from gad.env.commands import LOCO_COMMANDS
 from gad.errors import GadError
 from gad.policy import Policy
-from gad.views.playback import Schedule, mean_forward_speed, play
-from motionkit.robot.motion import RobotMotion
+from gad.views.playback import Played, Schedule, mean_forward_speed, play
 from motionkit.views import viz
 from motionkit.views.plots import labelled_filmstrips
 
@@ -32,12 +31,9 @@ class Showcase:
     png: Path
 
 
-def rollout_motion(
-    policy: Policy, command: tuple[float, float, float], steps: int = 500, seed: int = 7
-) -> tuple[RobotMotion, np.ndarray, float]:
-    """(the H1's motion at 50 Hz, commands (T, 3), survival steps) of one episode at a fixed command, no pushes."""
-    played = play(policy, Schedule.constant(command), steps, seed)
-    return played.motion, played.commands, float(played.survived)
+def rollout_motion(policy: Policy, command: tuple[float, float, float], steps: int = 500, seed: int = 7) -> Played:
+    """One episode at a fixed command, no pushes: the H1's motion at 50 Hz, the commands, the steps survived."""
+    return play(policy, Schedule.constant(command), steps, seed)
 
 
 def style_showcase(
@@ -50,7 +46,8 @@ def style_showcase(
     entry = clip_style(dataset, style)
     clip = dataset.clip(entry)
     vx = float(np.clip(np.mean(entry["vx_range"]), *LOCO_COMMANDS.vx))
-    roll, cmd, survival = rollout_motion(policy, (vx, 0.0, 0.0), steps)
+    played = rollout_motion(policy, (vx, 0.0, 0.0), steps)
+    roll, cmd, survival = played.motion, played.commands, float(played.survived)
     out = Path(out_dir)
     rrd = out / f"{policy.name}_{style}.rrd"
     human = source(entry) if source is not None else None

@@ -39,7 +39,7 @@ def cmd_segment(a: argparse.Namespace) -> int:
         raise MotionkitError(f"none of the {len(files)} input file(s) could be read")
     res = build_dataset(inputs, cfg, root=a.root, feature_fps=a.fps, out=a.out)
     el = time.perf_counter() - t0
-    frames = sum(m.num_frames for _, m, _ in inputs)
+    frames = sum(i.motion.num_frames for i in inputs)
     print(res.summary_text)
     dropped = {n: r for n, r in res.manifest.get("non_locomotion", {}).items() if r["dropped_s"] > 0}
     for name, r in dropped.items():

@@ -18,6 +18,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -50,8 +51,16 @@ STYLE_ALIASES = {
     "backward": "back",
 }
 
-Input = tuple[str, RobotMotion, str]
-"""(name, motion, sha256 of the file) as :func:`input_entry` makes them."""
+
+class Input(NamedTuple):
+    """One motion a dataset is built from, as :func:`input_entry` makes it."""
+
+    name: str
+    """The file's name (what the manifest and the clips cite)."""
+    motion: RobotMotion
+    """The retargeted motion."""
+    sha256: str
+    """SHA-256 of the file (the content the dataset id covers)."""
 
 
 @dataclass(frozen=True)
@@ -75,10 +84,10 @@ class BuildResult:
 
 
 def _segments(inputs: list[Input], cfg: SegmentConfig) -> list[tuple[Segment, RobotMotion, str]]:
-    for name, m, _ in inputs:
-        if not (np.isfinite(m.root_pos_w).all() and np.isfinite(m.joint_pos).all()):
-            raise DatasetError(f"{name}: motion contains NaN")
-    segs = [(s, m, sha) for name, m, sha in inputs for s in segment_motion(m, cfg, name)]
+    for i in inputs:
+        if not (np.isfinite(i.motion.root_pos_w).all() and np.isfinite(i.motion.joint_pos).all()):
+            raise DatasetError(f"{i.name}: motion contains NaN")
+    segs = [(s, i.motion, i.sha256) for i in inputs for s in segment_motion(i.motion, cfg, i.name)]
     if not segs:
         raise DatasetError(
             f"no clip of at least {cfg.min_duration_s} s falls in any style bin ({', '.join(b.name for b in cfg.styles)})"
@@ -146,9 +155,9 @@ def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 5
     on the order they were listed in. Raises DatasetError when no clip is found.
     """
 
-    inputs = sorted(inputs, key=lambda x: (x[2], x[0]))
+    inputs = sorted(inputs, key=lambda i: (i.sha256, i.name))
     segs = _segments(inputs, cfg)
-    summary = summarize([s for s, _, _ in segs], {name: m.fps for name, m, _ in inputs}, cfg)
+    summary = summarize([s for s, _, _ in segs], {i.name: i.motion.fps for i in inputs}, cfg)
     files, clips_meta, per_style = _clip_files(segs)
     amp, amp_counts = _amp_arrays(per_style, feature_fps)
     files["amp.npz"] = npz_bytes(amp)
@@ -181,9 +190,9 @@ def plan_dataset(inputs: list[Input], cfg: SegmentConfig, feature_fps: float = 5
         files={name: sha256_bytes(data) for name, data in sorted(files.items())},
         config=json.loads(cfg.to_json()),
         config_sha256=sha256_bytes(cfg.to_json().encode()),
-        inputs=tuple(InputInfo(name, sha, m.fps, m.num_frames) for name, m, sha in inputs),
+        inputs=tuple(InputInfo(i.name, i.sha256, i.motion.fps, i.motion.num_frames) for i in inputs),
         overlaps=tuple((a, b) for a, b in overlap),
-        non_locomotion=non_locomotion_report(inputs, cfg),
+        non_locomotion=non_locomotion_report({i.name: i.motion for i in inputs}, cfg),
         clips=tuple(clips_meta),
     )
     manifest = info.to_manifest()
@@ -307,9 +316,9 @@ def load_dataset(ref: str | Path, root: str | Path | None = None, verify: bool =
 
 
 def input_entry(path: str | Path, allow_pickle: bool = False) -> Input:
-    """(name, motion, sha256) for a motion file, as :func:`build_dataset` takes them."""
+    """The :class:`Input` of a motion file, as :func:`build_dataset` takes them."""
     p = Path(path)
-    return p.name, read_motion(p, allow_pickle=allow_pickle), sha256_file(p)
+    return Input(p.name, read_motion(p, allow_pickle=allow_pickle), sha256_file(p))
 
 
 @dataclass(frozen=True)

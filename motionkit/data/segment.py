@@ -203,13 +203,13 @@ def dropped_frames(motion: RobotMotion, cfg: SegmentConfig) -> NDArray[np.bool_]
     return _dilate(bad, int(round(cfg.exclusion_margin_s * motion.fps)))
 
 
-def non_locomotion_report(inputs: list[tuple[str, RobotMotion, str]], cfg: SegmentConfig) -> dict[str, dict[str, float]]:
+def non_locomotion_report(motions: dict[str, RobotMotion], cfg: SegmentConfig) -> dict[str, dict[str, float]]:
     """Per input, seconds of frames left out as non-locomotion by reason (a frame may have several) and in total
     with the margins (``dropped_s``); empty when ``cfg.locomotion_only`` is off."""
     if not cfg.locomotion_only:
         return {}
     out = {}
-    for name, m, _ in inputs:
+    for name, m in motions.items():
         reasons = {k: round(float(v.sum()) / m.fps, 6) for k, v in non_locomotion(m, cfg).items()}
         out[name] = {**reasons, "dropped_s": round(float(dropped_frames(m, cfg).sum()) / m.fps, 6)}
     return out

@@ -56,14 +56,28 @@ def is_foot_target(tgt: BodyTarget) -> bool:
     return tgt.source.endswith("_ankle")
 
 
-def measures(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> tuple[float, float, float, float]:
-    """(height, body scale, leg scale, arm ratio) of a smoothed take; :class:`RetargetError` when implausible."""
+@dataclass(frozen=True)
+class TakeMeasures:
+    """How a take's human compares with the H1."""
+
+    human_height: float
+    """Measured standing height, m."""
+    scale: float
+    """Body scale: the H1's height over the human's."""
+    leg_scale: float
+    """Leg scale: the H1's leg length over the human's."""
+    arm_ratio: float
+    """The H1's arm length over the human's."""
+
+
+def measures(motion: Motion, cfg: RetargetConfig, h1: H1Model) -> TakeMeasures:
+    """The :class:`TakeMeasures` of a smoothed take; :class:`RetargetError` when implausible."""
     height = human_height(motion)
     scale = cfg.scale if cfg.scale is not None else h1.height / height
     leg_scale = cfg.leg_scale if cfg.leg_scale is not None else H1_LEG_LENGTH / human_leg_length(motion)
     if not (0.2 < scale < 5.0 and 0.2 < leg_scale < 5.0):
         raise RetargetError(f"{motion.source}: implausible scales body={scale:.3f} leg={leg_scale:.3f} (check unit_scale)")
-    return height, scale, leg_scale, arm_geometry().arm_length / human_arm_length(motion)
+    return TakeMeasures(height, scale, leg_scale, arm_geometry().arm_length / human_arm_length(motion))
 
 
 def stance_masks(motion: Motion, cfg: RetargetConfig) -> NDArray[np.bool_]:
@@ -109,11 +123,11 @@ def take_stats(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dict[s
     if motion.num_frames < 2:
         raise RetargetError(f"{motion.source}: clip has {motion.num_frames} frame(s); at least 2 are needed")
     m = smoothed(motion, cfg.target_smoothing_sigma, mapped_joints(motion))
-    height, scale, leg_scale, arm_ratio = measures(m, cfg, h1)
+    ms = measures(m, cfg, h1)
     stance = stance_masks(m, cfg)
     floor_z = ankle_floor(m)
     frames = _trunk_frames_for_feet(m, cfg)
-    human_low = human_foot_heights(m, leg_scale)  # (T, 2), for the swing ceiling
+    human_low = human_foot_heights(m, ms.leg_scale)  # (T, 2), for the swing ceiling
     t = m.num_frames
     tracks = {f"{s}_{j}": m.canonical(f"{s}_{j}").copy() for s in ("left", "right") for j in ("ankle", "toe")}
     del m  # the rest reads the feet's own tracks only
@@ -126,9 +140,11 @@ def take_stats(motion: Motion, cfg: RetargetConfig, h1: H1Model, neutral: dict[s
         if not is_foot_target(tgt):
             continue
         q = frames[tgt.orientation] if tgt.orientation != "none" else np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
-        p = leg_keypoint(tracks[tgt.source], leg_scale, floor_z) + quat_rotate(q, np.broadcast_to(np.array(tgt.offset_b), (t, 3)))
+        p = leg_keypoint(tracks[tgt.source], ms.leg_scale, floor_z) + quat_rotate(
+            q, np.broadcast_to(np.array(tgt.offset_b), (t, 3))
+        )
         side = 0 if tgt.source.startswith("left") else 1
         feet[k] = foot_target(p, q, side, stance[:, side], human_low[:, side], geo, cfg)
     used = {tgt.orientation for tgt in cfg.targets if not is_foot_target(tgt)}
     foot_frames: dict[str, Array] = {n: frames[n] for n in ("left_foot", "right_foot") if n in used}
-    return TakeStats(scale, leg_scale, height, arm_ratio, floor_z, stance, feet, foot_frames, neutral)
+    return TakeStats(ms.scale, ms.leg_scale, ms.human_height, ms.arm_ratio, floor_z, stance, feet, foot_frames, neutral)
