@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -68,15 +68,25 @@ H1_VELOCITY_LIMITS: dict[str, float] = {
 FOOT_SOLE_DEPTH = 0.07
 """Vertical distance from the ankle joint to the sole (capsules at -0.056, radius 0.014)."""
 
-# Extra sites: name -> (body, position in the body frame). Soles are at the foot
-# capsules' lowest point under the ankle; hands at the end of the forearm capsule.
-H1_SITES: dict[str, tuple[str, tuple[float, float, float]]] = {
-    "left_hand": ("left_elbow_link", (0.28, 0.0, -0.015)),
-    "right_hand": ("right_elbow_link", (0.28, 0.0, -0.015)),
-    "left_sole": ("left_ankle_link", (0.04, 0.0, -FOOT_SOLE_DEPTH)),
-    "right_sole": ("right_ankle_link", (0.04, 0.0, -FOOT_SOLE_DEPTH)),
-    "head": ("torso_link", (0.05, 0.0, 0.68)),
+
+class SiteSpec(NamedTuple):
+    """A site motionkit adds to the MJCF."""
+
+    body: str
+    """The body it is fixed to."""
+    pos_b: tuple[float, float, float]
+    """Its position in that body's frame (m)."""
+
+
+H1_SITES: dict[str, SiteSpec] = {
+    "left_hand": SiteSpec("left_elbow_link", (0.28, 0.0, -0.015)),
+    "right_hand": SiteSpec("right_elbow_link", (0.28, 0.0, -0.015)),
+    "left_sole": SiteSpec("left_ankle_link", (0.04, 0.0, -FOOT_SOLE_DEPTH)),
+    "right_sole": SiteSpec("right_ankle_link", (0.04, 0.0, -FOOT_SOLE_DEPTH)),
+    "head": SiteSpec("torso_link", (0.05, 0.0, 0.68)),
 }
+"""Sites motionkit adds: soles at the foot capsules' lowest point under the ankle, hands at the end of the forearm
+capsule, the head above the torso."""
 
 NUM_JOINTS = len(H1_JOINTS)
 """19 actuated hinges."""
@@ -184,11 +194,11 @@ def h1_spec(path: str | Path | None = None, *, floor: bool = False) -> mujoco.Mj
     import mujoco
 
     spec = mujoco.MjSpec.from_file(str(resolve_h1_mjcf(path)))
-    for name, (body, pos) in H1_SITES.items():
-        b = spec.body(body)
+    for name, site in H1_SITES.items():
+        b = spec.body(site.body)
         if b is None:
-            raise RobotModelError(f"H1 MJCF has no body {body!r}")
-        b.add_site(name=name, pos=list(pos), size=[0.01, 0.01, 0.01])
+            raise RobotModelError(f"H1 MJCF has no body {site.body!r}")
+        b.add_site(name=name, pos=list(site.pos_b), size=[0.01, 0.01, 0.01])
     if floor:
         spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.3, 0.3, 0.35, 1])
     return spec
