@@ -30,6 +30,7 @@ class StudentConfig:
     """PPO of the RL methods. A lower rate floor than the teacher's: a student's small action std makes a
     step of the teacher's floor rate several times the target KL (measured: 0.06-0.07 at 1e-4, std 0.2)."""
     run: RunConfig = field(default_factory=lambda: RunConfig(log_dir="runs/gad", stage2="never"))
+    """Length, logging and checkpoints of the run (no reward-stage switch)."""
     disc: DiscConfig = field(default_factory=DiscConfig)
     """The teacher discriminator (and SD-Full's single one): the paper's least-squares form."""
     dataset_disc: DiscConfig = field(default_factory=lambda: DiscConfig(form="wasserstein", grad_penalty=10.0, lr=1e-4, eta=0.1))

@@ -23,8 +23,11 @@ class TeacherConfig:
     """Teacher training: env, PPO, run, network."""
 
     env: EnvConfig = field(default_factory=lambda: EnvConfig(action_reference=True))
+    """The task; the teacher acts around the gait reference pose (``action_reference``)."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    """The PPO update."""
     run: RunConfig = field(default_factory=lambda: RunConfig(assist="adaptive"))
+    """Length, curricula and checkpoints; the balance aid fades as the teacher learns to stand (``adaptive``)."""
     hidden: tuple[int, ...] = TEACHER_HIDDEN
     """Actor and critic hidden sizes."""
     init_std: dict[str, float] = field(

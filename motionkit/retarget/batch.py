@@ -38,12 +38,19 @@ class RetargetOptions:
     """What the user chose for a batch (the per-file preset is resolved from the source skeleton)."""
 
     fmt: str = "npz"
+    """Output format: npz, unitree-csv, gmr-pkl or mjlab-npz (:data:`motionkit.data.formats.FORMATS`)."""
     backend: str = "mink"
+    """IK solver: mink or placo."""
     mapping: str | None = None
+    """A skeleton mapping TOML (None: shipped or inferred from the file)."""
     scale: float | None = None
-    config_file: str | None = None  # a TOML of RetargetConfig fields
-    overrides: tuple[str, ...] = ()  # key=value, nested keys with dots
+    """Body scale robot/human (None: measured per take)."""
+    config_file: str | None = None
+    """A TOML of RetargetConfig fields, applied over the preset."""
+    overrides: tuple[str, ...] = ()
+    """``key=value`` overrides, nested keys with dots, applied last."""
     allow_pickle: bool = False
+    """Read pickle inputs (GMR) the user trusts."""
 
     def to_json(self) -> str:
 
