@@ -240,3 +240,9 @@ def frame_from_y_z(y_hint: Array, z_axis: Array) -> Array:
     y = y / np.maximum(np.linalg.norm(y, axis=-1, keepdims=True), 1e-12)
     x = np.cross(y, z)
     return quat_from_matrix(np.stack([x, y, z], -1))
+
+
+def heading_from_hips(left: Array, right: Array) -> Array:
+    """(T, 4) yaw-only quaternions whose +y is the horizontal right->left hip direction (``left``, ``right``: (T, 3))."""
+    d = left - right
+    return yaw_quat(np.arctan2(d[:, 1], d[:, 0]) - np.pi / 2)

@@ -27,11 +27,8 @@ def _mapping_summary(m) -> str:
 
 
 def cmd_info(a: argparse.Namespace) -> int:
-    import numpy as np
-
-    from motionkit.rotations import quat_rotate_inv, yaw_quat
     from motionkit.source.ingest import load_bvh
-    from motionkit.source.measure import human_height, is_tpose
+    from motionkit.source.measure import human_height, is_tpose, root_speeds
 
     m = load_bvh(a.file, mapping=a.mapping)
     info: dict = {
@@ -50,19 +47,9 @@ def cmd_info(a: argparse.Namespace) -> int:
     if m.mapping:
         info["height_m"] = round(human_height(m), 4)
     if m.mapping and m.num_frames >= 2:
-        pel = m.canonical("pelvis")
-        hips = m.canonical("left_hip") - m.canonical("right_hip")
-        yaw = np.arctan2(-hips[:, 0], hips[:, 1])  # heading: forward is the left-hip axis turned -90 deg about z
-        v = np.gradient(pel, 1.0 / m.fps, axis=0)
-        v_h = quat_rotate_inv(yaw_quat(yaw), v)
-        speed = np.linalg.norm(v[:, :2], axis=1)
-        info["root_speed_mps"] = {
-            "mean": round(float(speed.mean()), 4),
-            "median": round(float(np.median(speed)), 4),
-            "p95": round(float(np.percentile(speed, 95)), 4),
-            "max": round(float(speed.max()), 4),
-        }
-        info["forward_speed_median_mps"] = round(float(np.median(v_h[:, 0])), 4)
+        sp = root_speeds(m)
+        info["root_speed_mps"] = {k: round(getattr(sp, k), 4) for k in ("mean", "median", "p95", "max")}
+        info["forward_speed_median_mps"] = round(sp.forward_median, 4)
     elif m.num_frames < 2:
         info["root_speed_mps"] = "n/a (a single pose: speeds need at least 2 frames)"
     if a.json:

@@ -50,24 +50,6 @@ def mapped_joints(motion: Motion) -> list[int]:
     return [j for j, n in enumerate(motion.joint_names) if n in names]
 
 
-def _median_distance(motion: Motion, a: str, b: str) -> float:
-    return float(np.median(np.linalg.norm(motion.canonical(a) - motion.canonical(b), axis=-1)))
-
-
-def human_leg_length(motion: Motion) -> float:
-    """Median hip-knee plus knee-ankle distance of both legs (m). A measure."""
-    d = lambda a, b: _median_distance(motion, a, b)
-    return 0.5 * (
-        d("left_hip", "left_knee") + d("left_knee", "left_ankle") + d("right_hip", "right_knee") + d("right_knee", "right_ankle")
-    )
-
-
-def human_arm_length(motion: Motion) -> float:
-    """Median shoulder-elbow plus elbow-wrist distance of both arms (m). A measure."""
-    d = lambda a, b: _median_distance(motion, a, b)
-    return 0.5 * sum(d(f"{s}_shoulder", f"{s}_elbow") + d(f"{s}_elbow", f"{s}_wrist") for s in ("left", "right"))
-
-
 def ankle_floor(motion: Motion) -> float:
     """The source ankles' mean floor level (m): the height the scaled legs are measured from. A measure."""
     c = motion.canonical
@@ -130,7 +112,7 @@ def corrected(frames: dict[str, Array], neutral: dict[str, Array] | None) -> dic
 def rerooted_arms(motion: Motion, hip_t: Array, torso_q: Array, arm_ratio: float) -> dict[str, Array]:
     """Shoulder, elbow and wrist targets (T, 3) of both arms: the H1's shoulders on the human trunk frame,
     the human's shoulder-to-elbow and shoulder-to-wrist vectors scaled by ``arm_ratio`` (H1 arm length over
-    :func:`human_arm_length`)."""
+    :func:`motionkit.source.measure.human_arm_length`)."""
 
     geo = arm_geometry()
     c = motion.canonical

@@ -40,7 +40,7 @@ from motionkit.retarget.targets import build_targets
 from motionkit.robot.h1 import FOOT_BODIES, FootGeometry, H1Model, h1_tree, load_h1
 from motionkit.robot.kinematics import forward_kinematics
 from motionkit.robot.motion import RobotMotion
-from motionkit.rotations import quat_rotate_inv, yaw_quat
+from motionkit.rotations import heading_from_hips, quat_rotate_inv
 from motionkit.source.measure import is_tpose
 from motionkit.source.motion import Motion
 
@@ -101,12 +101,6 @@ def robot_kinematics(motion: RobotMotion, h1: H1Model | None = None) -> RobotKin
 
 
 # ----------------------------------------------------------------------------- heading frames and tilts
-
-
-def heading_from_hips(left: Array, right: Array) -> Array:
-    """(T, 4) yaw-only quaternions whose +y is the horizontal right->left hip direction."""
-    d = left - right
-    return yaw_quat(np.arctan2(d[:, 1], d[:, 0]) - np.pi / 2)
 
 
 def pitch_roll_deg(up: Array, heading: Array) -> Array:

@@ -20,9 +20,7 @@ from motionkit.retarget.keypoints import (
     ankle_floor,
     corrected,
     foot_frame,
-    human_arm_length,
     human_foot_heights,
-    human_leg_length,
     leg_keypoint,
     mapped_joints,
     smoothed,
@@ -30,7 +28,7 @@ from motionkit.retarget.keypoints import (
 )
 from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1_LEG_LENGTH, FootGeometry, H1Model, arm_geometry
 from motionkit.rotations import matrix_from_quat, quat_rotate
-from motionkit.source.measure import human_height
+from motionkit.source.measure import human_arm_length, human_height, human_leg_length
 from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]

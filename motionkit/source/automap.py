@@ -28,6 +28,7 @@ from motionkit.source.bvh import BvhData
 from motionkit.source.fk import pose_bvh
 from motionkit.source.joint_names import NUB, kind_score, normalise
 from motionkit.source.mapping import CANONICAL_JOINTS, SkeletonMapping
+from motionkit.source.measure import HEAD_TOP
 
 Array = NDArray[np.float64]
 
@@ -36,8 +37,6 @@ HUMAN_HEIGHT = (1.4, 2.1)
 """Plausible standing heights (m)."""
 UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "foot": 0.3048, "cmu": 0.0564}
 """Unit scales tried, metres per file unit (CMU's cgspeed conversions use 0.0564 m)."""
-HEAD_TOP = 0.10
-"""Head joint to the top of the head (m), added to the joint extent for the height."""
 
 
 @dataclass(frozen=True)

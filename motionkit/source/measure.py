@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import SkeletonMappingError
+from motionkit.rotations import heading_from_hips, quat_rotate_inv
 from motionkit.source.mapping import CANONICAL_JOINTS
 from motionkit.source.motion import Motion
+
+HEAD_TOP = 0.10
+"""Head joint to the top of the head (m), added to the joint extent for a standing height."""
 
 Array = NDArray[np.float64]
 
@@ -21,6 +27,24 @@ def bone_lengths(motion: Motion) -> Array:
     return d
 
 
+def _median_distance(motion: Motion, a: str, b: str) -> float:
+    return float(np.median(np.linalg.norm(motion.canonical(a) - motion.canonical(b), axis=-1)))
+
+
+def human_leg_length(motion: Motion) -> float:
+    """Median hip-knee plus knee-ankle distance of both legs (m). A measure."""
+    d = lambda a, b: _median_distance(motion, a, b)
+    return 0.5 * (
+        d("left_hip", "left_knee") + d("left_knee", "left_ankle") + d("right_hip", "right_knee") + d("right_knee", "right_ankle")
+    )
+
+
+def human_arm_length(motion: Motion) -> float:
+    """Median shoulder-elbow plus elbow-wrist distance of both arms (m). A measure."""
+    d = lambda a, b: _median_distance(motion, a, b)
+    return 0.5 * sum(d(f"{s}_shoulder", f"{s}_elbow") + d(f"{s}_elbow", f"{s}_wrist") for s in ("left", "right"))
+
+
 def human_height(motion: Motion) -> float:
     """Standing height (m) of the mapped skeleton: T-pose frame or bone lengths.
 
@@ -30,7 +54,6 @@ def human_height(motion: Motion) -> float:
     """
     if motion.mapping is None:
         raise SkeletonMappingError(f"{motion.source}: height needs a skeleton mapping")
-    head_top = 0.10
     tpose = motion.mapping.tpose_frame
     if tpose is not None and motion.meta.get("has_tpose", True) and tpose < motion.num_frames:
         f = tpose
@@ -38,8 +61,8 @@ def human_height(motion: Motion) -> float:
         foot = min(z[motion.index(motion.mapping.joints[n]), 2] for n in ("left_toe", "right_toe", "left_ankle", "right_ankle"))
         head = z[motion.index(motion.mapping.joints["head"]), 2]
         if is_tpose(motion, f):
-            return float(head - foot + head_top)
-    return float(chain_height(motion) + head_top)
+            return float(head - foot + HEAD_TOP)
+    return float(chain_height(motion) + HEAD_TOP)
 
 
 def chain_height(motion: Motion) -> float:
@@ -47,14 +70,9 @@ def chain_height(motion: Motion) -> float:
     c = {n: motion.canonical(n) for n in CANONICAL_JOINTS}
 
     def seg(a: str, b: str) -> float:
-        return float(np.median(np.linalg.norm(c[a] - c[b], axis=-1)))
+        return _median_distance(motion, a, b)
 
-    leg = 0.5 * (
-        seg("left_hip", "left_knee")
-        + seg("left_knee", "left_ankle")
-        + seg("right_hip", "right_knee")
-        + seg("right_knee", "right_ankle")
-    )
+    leg = human_leg_length(motion)
     # ankle height above the floor: median over frames of the lower ankle
     ankle = float(np.median(np.minimum(c["left_ankle"][:, 2], c["right_ankle"][:, 2])))
     hip_to_pelvis = 0.5 * float(
@@ -79,3 +97,26 @@ def is_tpose(motion: Motion, frame: int) -> bool:
     arm_flat = abs(arm[2]) < 0.25 * np.linalg.norm(arm)
     leg_down = -leg[2] > 0.9 * np.linalg.norm(leg)
     return bool(arm_flat and leg_down)
+
+
+@dataclass(frozen=True)
+class RootSpeeds:
+    """How fast a take's pelvis moves (m/s): horizontal speed statistics and the median forward speed."""
+
+    mean: float
+    median: float
+    p95: float
+    max: float
+    forward_median: float
+    """Median speed along the heading from the hips (negative: walking backwards)."""
+
+
+def root_speeds(motion: Motion) -> RootSpeeds:
+    """The :class:`RootSpeeds` of a mapped take of at least 2 frames (central differences at the take's rate)."""
+    if motion.mapping is None or motion.num_frames < 2:
+        raise SkeletonMappingError(f"{motion.source}: speeds need a skeleton mapping and at least 2 frames")
+    v = np.gradient(motion.canonical("pelvis"), 1.0 / motion.fps, axis=0)
+    v_h = quat_rotate_inv(heading_from_hips(motion.canonical("left_hip"), motion.canonical("right_hip")), v)
+    speed = np.linalg.norm(v[:, :2], axis=1)
+    stats = (speed.mean(), np.median(speed), np.percentile(speed, 95), speed.max(), np.median(v_h[:, 0]))
+    return RootSpeeds(*(float(x) for x in stats))

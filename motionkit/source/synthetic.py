@@ -162,11 +162,12 @@ def gait_channels(cfg: GaitConfig) -> tuple[np.ndarray, np.ndarray]:
         root_cm = _planted_root(eul, yaw, cfg.fps)
         dist = root_cm[-1, [0, 2]] - root_cm[0, [0, 2]]
         heading = np.array([np.sin(yaw).mean(), np.cos(yaw).mean()])
-        achieved = (
-            float(dist @ heading) / 100.0 / max(t[-1], 1e-9)
-            if cfg.yaw_rate == 0
-            else float(np.linalg.norm(dist)) / 100.0 / max(t[-1], 1e-9) * np.sign(cfg.speed)
-        )
+        if cfg.yaw_rate == 0:
+            along = float(dist @ heading)
+        else:  # each frame's step along that frame's heading: the sign says forwards or backwards
+            steps = np.diff(root_cm[:, [0, 2]], axis=0)
+            along = float(np.sum(steps[:, 0] * np.sin(yaw[:-1]) + steps[:, 1] * np.cos(yaw[:-1])))
+        achieved = along / 100.0 / max(t[-1], 1e-9)
         if abs(achieved) < 1e-6 or cfg.speed == 0:
             break
         amp = float(np.clip(amp * cfg.speed / achieved, -0.8, 0.8))
