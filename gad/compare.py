@@ -48,20 +48,20 @@ def run(a: argparse.Namespace) -> None:
     from gad.metrics.evaluation import HEADER, evaluate_policy
     from gad.policy import load_policy
 
-    results = {}
-    paths = {}
+    results: dict = {}
+    paths: dict[str, str] = {}
+    method: dict[str, str] = {}  # row key -> its method (several checkpoints of one method get one row each)
     for c in a.checkpoints:
         pol = load_policy(c)
-        key = pol.name
+        key = row_key(pol.name, c, results)
         r, _ = evaluate_policy(pol, a.episodes, a.seed, LOCO_COMMANDS)
-        results[key] = r
-        paths[key] = c
+        results[key], paths[key], method[key] = r, c, pol.name
     style = style_columns(paths, a.dataset, tuple(a.clips.split(",")), a.style_envs, a.style_steps) if a.dataset else {}
     for title, rows in (
         ("Distillation (paper Table distill)", DISTILL_ROWS),
         ("Comparison (paper Table comparison)", COMPARE_ROWS),
     ):
-        have = [k for k in rows if k in results]
+        have = [k for m in rows for k in results if method[k] == m]
         if not have:
             continue
         print(f"\n{title}: {a.episodes} episodes, seed {a.seed}")
@@ -70,9 +70,19 @@ def run(a: argparse.Namespace) -> None:
         for k in have:
             s = style.get(k)
             extra = f" {s['fd']:8.2f} {s['g']:+7.2f} {s['g_min']:+6.2f} {s['own']:>3d}/{n}" if s else ""
-            print(results[k].row(NAMES[k]) + extra)
+            label = NAMES[method[k]] + (f" {k.split('@', 1)[1]}" if "@" in k else "")
+            print(results[k].row(label) + extra)
     if a.json:
         atomic_write_text(Path(a.json), json.dumps({k: {**r.__dict__, **style.get(k, {})} for k, r in results.items()}, indent=1))
+
+
+def row_key(name: str, path: str, taken: dict) -> str:
+    """The table key of a checkpoint of method ``name``: the method itself, or ``name@<file stem>`` (then with its
+    folder) when a checkpoint of that method is already in ``taken``."""
+    if name not in taken:
+        return name
+    key = f"{name}@{Path(path).stem}"
+    return key if key not in taken else f"{name}@{Path(path).parent.name}/{Path(path).stem}"
 
 
 if __name__ == "__main__":

@@ -33,6 +33,10 @@ ENERGY_W = abs(_W["energy_square"])
 """|weight| of Energy Square (5e-6, Table teacher_reward)."""
 
 
+NAME_WIDTH = 22
+"""Characters of the name column of :data:`HEADER` and :meth:`EvalResult.row` (a method and a checkpoint's stem)."""
+
+
 @dataclass(frozen=True)
 class EvalResult:
     lin_track: float
@@ -42,7 +46,7 @@ class EvalResult:
     episodes: int
 
     def row(self, name: str) -> str:
-        return f"{name:16s} {self.lin_track:8.3f} {self.ang_track:8.3f} {self.survival:9.1f} {self.energy:9.4f}"
+        return f"{name:{NAME_WIDTH}s} {self.lin_track:8.3f} {self.ang_track:8.3f} {self.survival:9.1f} {self.energy:9.4f}"
 
 
 def evaluate_policy(
@@ -98,4 +102,4 @@ def evaluate_policy(
     return result, ({k: np.array(v) for k, v in rec.items()} if rec else None)
 
 
-HEADER = f"{'Method':16s} {'LinTrack':>8s} {'AngTrack':>8s} {'Survival':>9s} {'Energy':>9s}"
+HEADER = f"{'Method':{NAME_WIDTH}s} {'LinTrack':>8s} {'AngTrack':>8s} {'Survival':>9s} {'Energy':>9s}"

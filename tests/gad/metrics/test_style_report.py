@@ -108,3 +108,18 @@ def test_rollouts_keep_each_envs_joints_in_time_beside_the_pooled_transitions():
     # the pooled rows are step-major: (seed, step, env); each env's track is the same rows in time order
     first_seed = np.stack([r.joint_pos[0], r.joint_pos[1]], axis=1).reshape(-1, 19)  # no falls in 40 steps at 1 m/s
     np.testing.assert_array_equal(first_seed, r.s[: len(first_seed), joints])
+
+
+def test_compare_keeps_several_checkpoints_of_one_method(tmp_path, capsys):
+    import shutil
+
+    from gad.compare import main as compare
+    from gad.compare import row_key
+
+    shutil.copy("checkpoints/teacher_h1.pt", tmp_path / "model_750.pt")
+    out = tmp_path / "table.json"
+    assert compare(["checkpoints/teacher_h1.pt", str(tmp_path / "model_750.pt"), "--episodes", "1", "--json", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any(line.startswith("Teacher ") for line in lines) and any(line.startswith("Teacher model_750") for line in lines)
+    assert set(json.loads(out.read_text())) == {"teacher", "teacher@model_750"}
+    assert row_key("gad", "a/model_750.pt", {"gad": 1, "gad@model_750": 2}) == "gad@a/model_750"
