@@ -29,12 +29,15 @@ def actor_input(obs: Observation, clock: bool = False) -> torch.Tensor:
     return torch.cat([*parts, obs.clock] if clock else parts, dim=-1)
 
 
-def student_network(history: int, init_std: float | tuple[float, ...] = 1.0, clock: bool = False) -> ActorCritic:
+def student_network(
+    history: int, init_std: float | tuple[float, ...] = 1.0, clock: bool = False, value_heads: int = 1
+) -> ActorCritic:
     """The student: history encoder + actor on deployable observations (and the gait clock if ``clock``), critic on
-    privileged ones."""
+    privileged ones (``value_heads`` values: one per reward source with ``StudentConfig.multi_critic``)."""
     extra = 3 + (CLOCK_DIM if clock else 0)  # the command, and the clock
     actor = StudentActor(STUDENT_DIM, history, NUM_JOINTS, extra=extra)
-    return ActorCritic(actor, STUDENT_DIM * (history + 1) + extra, PRIVILEGED_DIM, NUM_JOINTS, init_std=init_std)
+    dim = STUDENT_DIM * (history + 1) + extra
+    return ActorCritic(actor, dim, PRIVILEGED_DIM, NUM_JOINTS, init_std=init_std, value_heads=value_heads)
 
 
 def teacher_network(hidden: tuple[int, ...] = TEACHER_HIDDEN, init_std: float | tuple[float, ...] = 1.0) -> ActorCritic:
@@ -48,7 +51,8 @@ def _load_weights(path: str, kind: str) -> tuple[ActorCritic, dict]:
         raise CheckpointError(f"{path}: a {ck['meta'].get('kind')} checkpoint, not a {kind}")
     meta = ck["meta"]
     if kind == "student":
-        ac = student_network(int(meta.get("history", 5)), clock=bool(meta.get("clock_obs", False)))
+        heads = int(meta.get("value_heads", 1))
+        ac = student_network(int(meta.get("history", 5)), clock=bool(meta.get("clock_obs", False)), value_heads=heads)
     else:
         ac = teacher_network(tuple(int(h) for h in meta.get("hidden", TEACHER_HIDDEN)))
     try:

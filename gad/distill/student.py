@@ -25,12 +25,12 @@ from gad.distill.discriminator import LEG_POSE_GROUPS, DiscConfig, Discriminator
 from gad.distill.methods import SPECS
 from gad.distill.posture import StylePosture, joint_indices
 from gad.distill.student_config import StudentConfig
-from gad.distill.styles import StyleSampler, StyleTable, check_dataset, mocap_set
+from gad.distill.student_data import StyleData, style_data
+from gad.distill.styles import StyleSampler, StyleTable
 from gad.distill.teacher_data import TeacherStream
 from gad.env import H1Env
 from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import StepResult, Transition
-from gad.env.reference_init import ReferenceStates
 from gad.env.rewards import track_exp, velocity_errors
 from gad.errors import GadError
 from gad.policy import actor_input, load_policy, student_network
@@ -38,8 +38,7 @@ from gad.rl.method import Method
 from gad.rl.networks import ActorCritic
 from gad.rl.ppo import PPOConfig, load_optimizer_state
 from gad.rl.runner import OnPolicyRunner
-from motionkit.data.dataset import load_dataset
-from motionkit.robot.h1 import H1_JOINTS, LEG_JOINTS, NUM_JOINTS, per_joint
+from motionkit.robot.h1 import LEG_JOINTS, NUM_JOINTS, per_joint
 
 DISC_LOGS = ("total", "lsq", "gp", "d_real", "d_fake")
 
@@ -153,15 +152,23 @@ class StudentMethod(Method):
         return torch.stack(rows), sums
 
     def _add_style(self, r: torch.Tensor, tr: Transition, logs: dict[str, float]) -> tuple[torch.Tensor, dict[str, float]]:
-        """``r`` plus each discriminator's weighted reward of transition ``tr`` (whose states join its fake replay)."""
+        """``r`` plus each discriminator's weighted reward of transition ``tr`` (whose states join its fake replay);
+        with several value heads, (N, 1 + slots): ``r`` and each discriminator's own reward, one column each."""
+        heads = [r]
         for sl in self.slots:
             cond = self.styles.one_hot(tr.command).to(tr.amp_s.device) if sl.conditioned and self.styles else None
             rd = sl.disc.reward(tr.amp_s, tr.amp_s_next, cond)
             sl.fake.add(tr.amp_s, tr.amp_s_next, cond)
             if self.spec.rl:  # no RL signal otherwise: pure imitation (the critic is unused)
                 r = r + sl.weight * rd
+                heads.append(rd)
             logs[f"r_{sl.name}"] = float(rd.mean())
-        return r, logs
+        return (torch.stack(heads, -1) if self.student.value_heads > 1 else r), logs
+
+    @property
+    def advantage_weights(self) -> tuple[float, ...]:
+        """The weight of each value head's advantage: ``w_task``, then each discriminator's weight."""
+        return (self.cfg.w_task, *(sl.weight for sl in self.slots))
 
     def imitating(self, it: int) -> bool:
         """Inside the DAgger warm start of a non-DAgger method."""
@@ -298,35 +305,6 @@ class _Unconditioned:
         return s, s2, c[:, :0]
 
 
-@dataclass(frozen=True)
-class StyleData:
-    """What a student takes from a motionkit dataset: its styles, mocap transitions and their statistics,
-    the style posture and the reference states (None where the config turns them off)."""
-
-    dataset_id: str
-    styles: StyleTable
-    mocap: ExpertSet
-    stats: tuple[np.ndarray, np.ndarray]
-    posture: StylePosture | None
-    reference: ReferenceStates | None
-
-
-def style_data(cfg: StudentConfig, dataset: str) -> StyleData:
-    """Load and check ``dataset`` for ``cfg`` (its clips, the env's rate and layout)."""
-
-    ds = load_dataset(dataset)
-    clips = tuple(ds.select(list(cfg.clips)))
-    check_dataset(ds.info, cfg.env.dt, clips)
-    styles = StyleTable.from_info(ds.info, clips)
-    q = {c: ds.amp[f"{c}/s"][:, :NUM_JOINTS] for c in clips}
-    default = np.asarray(cfg.env.default_pose)
-    posture = StylePosture.from_clips(styles, q, default, cfg.style_posture, cfg.style_swing) if cfg.style_posture else None
-    frames = tuple(ds.amp[f"{c}/s"] for c in clips)
-    reference = ReferenceStates(styles, frames, cfg.reference_init) if cfg.reference_init > 0 else None
-    mocap = mocap_set(ds.amp, styles).to(cfg.run.device)
-    return StyleData(ds.info.dataset_id, styles, mocap, (ds.amp["mean"], ds.amp["std"]), posture, reference)
-
-
 def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None) -> dict:
     posture = data.posture if data is not None else None
     return {
@@ -350,12 +328,9 @@ def _meta(cfg: StudentConfig, teacher: str, data: StyleData | None) -> dict:
 
 def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, resume: str | None = None) -> OnPolicyRunner:
     """Train a student of ``cfg.method`` from a teacher checkpoint (and a motionkit dataset)."""
-    if cfg.method not in SPECS:
-        raise GadError(f"unknown method {cfg.method!r}; choose from {', '.join(SPECS)}")
-    spec = SPECS[cfg.method]
-    unknown = sorted({n for n in (*cfg.style_posture, *cfg.hold_joints) if n not in H1_JOINTS})
-    if unknown:
-        raise GadError(f"style_posture / hold_joints: unknown H1 joint(s) {unknown}; the joints are {', '.join(H1_JOINTS)}")
+    spec = SPECS[cfg.method]  # the method and the joint names were checked by StudentConfig
+    if cfg.multi_critic and cfg.run.overlap:
+        raise GadError("multi_critic needs the discriminators' rewards in the collection: run it without --overlap")
     if cfg.w_gait > 0 and not cfg.clock_obs:
         raise GadError("w_gait pays a student to step on the gait clock: it needs clock_obs=true to read the clock")
     if spec.mocap and dataset is None:
@@ -376,14 +351,19 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
     posture = data.posture if data else None
     env = H1Env(cfg.env, commands, posture=posture, reference_states=data.reference if data else None)
     stream = TeacherStream(teacher_ac, cfg.env, commands, cfg.teacher_data, cfg.run.device) if spec.teacher_data else None
-    ac = student_network(cfg.env.history, cfg.dagger_std if not spec.rl else per_joint(cfg.init_std), cfg.clock_obs)
+    heads = 1 + int(spec.teacher_d) + int(spec.dataset_d) + int(spec.full_d) if cfg.multi_critic and spec.rl else 1
+    ac = student_network(cfg.env.history, cfg.dagger_std if not spec.rl else per_joint(cfg.init_std), cfg.clock_obs, heads)
     ppo = cfg.ppo
     if not spec.rl:
         ac.log_std.requires_grad_(False)
         ppo = replace(ppo, policy_coef=0.0, entropy_coef=0.0, value_coef=0.0, adaptive_lr=False, lr=1e-3)
     mocap, styles, stats = (data.mocap, data.styles, data.stats) if data else (None, None, None)
     method = StudentMethod(cfg, env, ac, teacher_ac, stream, mocap, styles, stats, teacher_policy.action_reference, posture)
-    runner = OnPolicyRunner(env, ac, method, cfg.run, ppo, meta=_meta(cfg, teacher, data), config=cfg)
+    if heads > 1:
+        ppo = replace(ppo, advantage_weights=method.advantage_weights)
+    runner = OnPolicyRunner(
+        env, ac, method, cfg.run, ppo, meta={**_meta(cfg, teacher, data), "value_heads": ac.value_heads}, config=cfg
+    )
     if resume:
         runner.load(resume)
     runner.learn()

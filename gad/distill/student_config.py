@@ -72,6 +72,10 @@ class StudentConfig:
     """Dataset styles used by the dataset discriminator."""
     w_task: float = 1.0
     """Weight of r_task."""
+    multi_critic: bool = False
+    """One value head per reward source (the task, each discriminator): each source's advantage is standardised,
+    then weighted by ``w_task``, ``w_teacher``, ``w_dataset`` (RL methods; not with ``run.overlap``); off, the
+    weighted rewards are summed into one value."""
     w_gait: float = 0.0
     """Weight of the stance-match reward, w_gait * match * r_task (match: the teacher's ``feet_contact_number`` reading
     against the gait clock, +1 .. -1; RL phase only): a clocked student (``clock_obs``) paid to step on its clock as

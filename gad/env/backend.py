@@ -25,7 +25,8 @@ from numpy.typing import NDArray
 from gad.env.config import BACKENDS, EnvConfig
 from gad.env.model import SensorLayout
 from gad.errors import GadError
-from motionkit.robot.h1 import FOOT_BODIES, foot_geoms
+from motionkit.robot.feet import foot_geoms
+from motionkit.robot.h1 import FOOT_BODIES
 
 Array = NDArray[np.float64]
 

@@ -30,7 +30,8 @@ from gad.env.records import EpisodeStats, Kinematics, PostureSource, StepInfo, S
 from gad.env.reference_init import ReferenceStates, state_from_amp
 from gad.env.rewards import StepData, compute_rewards, feet_contact_number
 from motionkit.data.features import amp_features_from_body
-from motionkit.robot.h1 import NUM_JOINTS, SOLE_SITES, FootGeometry, load_h1, standing_base_height
+from motionkit.robot.feet import FootGeometry, standing_base_height
+from motionkit.robot.h1 import NUM_JOINTS, SOLE_SITES, load_h1
 from motionkit.robot.kinematics import KinematicTree
 from motionkit.rotations import yaw_quat
 

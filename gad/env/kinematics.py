@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from gad.env.model import SensorLayout
 from gad.env.records import Kinematics
-from motionkit.robot.h1 import FootGeometry
+from motionkit.robot.feet import FootGeometry
 from motionkit.robot.kinematics import KinematicTree, body_velocities, forward_kinematics, site_positions, site_velocities
 from motionkit.rotations import heading_cos_sin, matrix_from_quat, roll_pitch_of, world_z_in_body
 

@@ -91,10 +91,13 @@ class ActorCritic(nn.Module):
         act_dim: int,
         critic_hidden: tuple[int, ...] = (256, 128, 64),
         init_std: float | tuple[float, ...] = 1.0,
+        value_heads: int = 1,
     ) -> None:
+        """``value_heads`` > 1: the critic has one value output per reward source (see :func:`gad.rl.ppo.combine_advantages`)."""
         super().__init__()
         self.actor = actor
-        self.critic = mlp([critic_dim, *critic_hidden, 1])
+        self.value_heads = value_heads
+        self.critic = mlp([critic_dim, *critic_hidden, value_heads])
         std = torch.as_tensor(init_std, dtype=torch.float32).expand(act_dim).clone()
         self.log_std = nn.Parameter(torch.log(std))
         self.actor_norm = RunningNorm(actor_dim)
@@ -108,7 +111,9 @@ class ActorCritic(nn.Module):
         return self.actor(self.actor_norm(actor_obs))
 
     def value(self, critic_obs: torch.Tensor) -> torch.Tensor:
-        return self.critic(self.critic_norm(critic_obs)).squeeze(-1)
+        """(B,) values, or (B, value_heads) with several heads."""
+        v = self.critic(self.critic_norm(critic_obs))
+        return v.squeeze(-1) if self.value_heads == 1 else v
 
 
 def mlp_actor_critic(

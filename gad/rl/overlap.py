@@ -54,7 +54,7 @@ def start_from_learner(st: Storage, ac: ActorCritic) -> None:
     """Set the batch's reference means ``mu`` (what the update's KL, and so its adaptive rate, is measured from with
     the learner's std) to the learner's own on the batch's observations, as in a serial run, where the two are the
     same. The collecting policy's log-probabilities stay: PPO's ratio is to them."""
-    t, n = st.rewards.shape
+    t, n = st.rewards.shape[:2]
     with torch.no_grad():
         st.mu = ac.distribution(st.actor_obs.reshape(t * n, -1)).mean.reshape(t, n, -1)
 
@@ -94,7 +94,7 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
             t_update = time.perf_counter() - t0
             r.it += 1
             row = r._row(st, stats, logs, t_collect, t_update, 0.0)
-            row["steps_per_s"] = round(st.rewards.numel() / (time.perf_counter() - t_begin), 1)
+            row["steps_per_s"] = round(st.rewards.shape[0] * st.rewards.shape[1] / (time.perf_counter() - t_begin), 1)
             row["before_s"] = round(t_wait, 3)  # the wait for the collection in flight
             row.update(curricula_row)
             r.log_row(logger, row, t_start, it0)

@@ -48,6 +48,9 @@ class PPOConfig:
     """Clip the value update around the old values (off: returns move by far more than the clip range)."""
     policy_coef: float = 1.0
     """Weight of the surrogate loss (0 for pure supervised distillation such as DAgger)."""
+    advantage_weights: tuple[float, ...] = ()
+    """With a critic of several value heads (one per reward source): the weight of each head's standardised
+    advantage (:func:`combine_advantages`); () for one head."""
 
 
 def compute_gae(
@@ -63,11 +66,21 @@ def compute_gae(
     gae = torch.zeros_like(last_values)
     for t in reversed(range(t_len)):
         next_v = last_values if t == t_len - 1 else values[t + 1]
-        nonterminal = 1.0 - dones[t].float()
+        nonterminal = (1.0 - dones[t].float()).reshape(-1, *([1] * (values.dim() - 2)))  # (N,), or (N, 1) for heads
         delta = rewards[t] + gamma * next_v * nonterminal - values[t]
         gae = delta + gamma * lam * nonterminal * gae
         adv[t] = gae
     return adv, adv + values
+
+
+def combine_advantages(adv: torch.Tensor, weights: tuple[float, ...]) -> torch.Tensor:
+    """(T, N) advantage of (T, N, K) per-source advantages: each standardised over the batch, then weighted by
+    ``weights`` (K,) and summed, so each reward source moves the policy by its weight whatever its scale."""
+    if adv.shape[-1] != len(weights):
+        raise ValueError(f"{adv.shape[-1]} value heads but {len(weights)} advantage weights")
+    flat = adv.reshape(-1, adv.shape[-1])
+    z = (adv - flat.mean(0)) / (flat.std(0) + 1e-8)
+    return (z * torch.as_tensor(weights, dtype=adv.dtype, device=adv.device)).sum(-1)
 
 
 def ppo_losses(
@@ -94,17 +107,23 @@ def ppo_losses(
 class Storage:
     """One rollout of T steps for N envs."""
 
-    def __init__(self, t: int, n: int, actor_dim: int, critic_dim: int, act_dim: int, device: torch.device | str = "cpu") -> None:
+    def __init__(
+        self, t: int, n: int, actor_dim: int, critic_dim: int, act_dim: int, device: torch.device | str = "cpu", heads: int = 1
+    ) -> None:
+        """``heads`` > 1: rewards and values (t, n, heads), one column per reward source."""
+
         def z(*shape: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
             return torch.zeros(*shape, device=device, dtype=dtype)
+
+        per = (heads,) if heads > 1 else ()
 
         self.actor_obs = z(t, n, actor_dim)
         self.critic_obs = z(t, n, critic_dim)
         self.actions = z(t, n, act_dim)
         self.mu = z(t, n, act_dim)
         self.logp = z(t, n)
-        self.values = z(t, n)
-        self.rewards = z(t, n)
+        self.values = z(t, n, *per)
+        self.rewards = z(t, n, *per)
         self.dones = z(t, n, dtype=torch.bool)
         self.aux = z(t, n, act_dim)  # e.g. teacher actions for DAgger losses
         self.t = 0
@@ -171,7 +190,9 @@ class PPO:
             self._set_lr(c.lr)
         self._fixed_last = not c.adaptive_lr
         adv, ret = compute_gae(st.rewards, st.values, st.dones, last_values, c.gamma, c.lam)
-        t, n = st.rewards.shape
+        if adv.dim() == 3:  # one column per reward source
+            adv = combine_advantages(adv, c.advantage_weights)
+        t, n = st.rewards.shape[:2]
         flat = lambda x: x.reshape(t * n, *x.shape[2:])
         a_obs, c_obs, acts, logp0, v0 = flat(st.actor_obs), flat(st.critic_obs), flat(st.actions), flat(st.logp), flat(st.values)
         mu0, aux = flat(st.mu), flat(st.aux)

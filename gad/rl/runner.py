@@ -122,7 +122,8 @@ class OnPolicyRunner:
         ac = ac if ac is not None else self.ac
         t_len, n = self.run.steps_per_env, env.n
         obs = env.obs.to(self.device)
-        st = Storage(t_len, n, m.actor_obs(obs).shape[1], m.critic_obs(obs).shape[1], NUM_JOINTS, device=self.device)
+        dims = (m.actor_obs(obs).shape[1], m.critic_obs(obs).shape[1])
+        st = Storage(t_len, n, *dims, NUM_JOINTS, device=self.device, heads=ac.value_heads)
         stats = IterationStats()
         for _ in range(t_len):
             a_obs, c_obs = m.actor_obs(obs), m.critic_obs(obs)
@@ -146,7 +147,8 @@ class OnPolicyRunner:
                 deferred.append(Transition(res.amp_s, res.amp_s_next, inf.command))
             for k, mean in sh.items():
                 stats.shaping[k] = stats.shaping.get(k, 0.0) + mean / t_len
-            r = r.to(self.device) + self.ppo_cfg.gamma * v * res.timeout.to(self.device).float()
+            timeout = res.timeout.to(self.device).float().reshape(-1, *([1] * (v.dim() - 1)))  # (N,), (N, 1) for heads
+            r = r.to(self.device) + self.ppo_cfg.gamma * v * timeout
             st.add(
                 actor_obs=a_obs,
                 critic_obs=c_obs,
@@ -286,7 +288,7 @@ class OnPolicyRunner:
     def _row(
         self, st: Storage, stats: IterationStats, logs: dict[str, float], t_collect: float, t_update: float, t_before: float
     ) -> dict:
-        steps = st.rewards.numel()
+        steps = st.rewards.shape[0] * st.rewards.shape[1]  # (T, N), or (T, N, heads)
         row = {
             "iteration": self.it,
             "steps": self.it * steps,
@@ -295,7 +297,7 @@ class OnPolicyRunner:
             "update_s": round(t_update, 3),
             "steps_per_s": round(steps / (t_before + t_collect + t_update), 1),
             "collect_steps_per_s": round(steps / t_collect, 1),
-            "mean_reward": float(st.rewards.mean()),
+            "mean_reward": float((st.rewards if st.rewards.dim() == 2 else st.rewards[..., 0]).mean()),  # heads: the task's
             "lin_vel_err": round(stats.lin_vel_err, 4),
             "ang_vel_err": round(stats.ang_vel_err, 4),
             "reward_negative_frac": round(stats.negative_fraction, 4),

@@ -23,7 +23,8 @@ from motionkit.retarget.mink_ik import MinkSolver
 from motionkit.retarget.placo_ik import PlacoSolver
 from motionkit.retarget.take import TakeStats, take_stats
 from motionkit.retarget.targets import Targets, window_targets
-from motionkit.robot.h1 import FootGeometry, H1Model, h1_tree, load_h1
+from motionkit.robot.feet import FootGeometry
+from motionkit.robot.h1 import H1Model, h1_tree, load_h1
 from motionkit.robot.kinematics import KinematicTree, forward_kinematics, site_positions
 from motionkit.robot.motion import RobotMotion
 from motionkit.source.measure import is_tpose

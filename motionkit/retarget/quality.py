@@ -37,7 +37,8 @@ from motionkit.retarget.config import RetargetConfig, preset_for
 from motionkit.retarget.contacts import clean_mask
 from motionkit.retarget.keypoints import human_foot_heights
 from motionkit.retarget.targets import build_targets
-from motionkit.robot.h1 import FOOT_BODIES, FootGeometry, H1Model, h1_tree, load_h1
+from motionkit.robot.feet import FootGeometry
+from motionkit.robot.h1 import FOOT_BODIES, H1Model, h1_tree, load_h1
 from motionkit.robot.kinematics import forward_kinematics
 from motionkit.robot.motion import RobotMotion
 from motionkit.rotations import heading_from_hips, quat_rotate_inv

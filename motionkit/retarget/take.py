@@ -26,7 +26,8 @@ from motionkit.retarget.keypoints import (
     smoothed,
     trunk_frames,
 )
-from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1_LEG_LENGTH, FootGeometry, H1Model, arm_geometry
+from motionkit.robot.feet import FootGeometry
+from motionkit.robot.h1 import FOOT_SOLE_DEPTH, H1_LEG_LENGTH, H1Model, arm_geometry
 from motionkit.rotations import matrix_from_quat, quat_rotate
 from motionkit.source.measure import human_arm_length, human_height, human_leg_length
 from motionkit.source.motion import Motion

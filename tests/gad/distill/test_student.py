@@ -236,16 +236,12 @@ def test_style_posture_lr_and_imitation_mask_after_the_warm_start(tiny_assets, t
     assert load_policy(str(tmp_path / "plain" / "last.pt")).posture is None
 
 
-def test_unknown_posture_or_held_joints_are_one_clear_error(tiny_assets, tmp_path):
+def test_unknown_posture_or_held_joints_are_one_clear_error(tmp_path):
     import dataclasses
 
-    from gad.distill.student import train_student
-    from gad.errors import GadError
-
-    teacher, ds = tiny_assets
-    cfg = dataclasses.replace(_tiny_gad(tmp_path, 1), hold_joints=("left_shoulder_yawn",))
-    with pytest.raises(GadError, match="left_shoulder_yawn"):
-        train_student(cfg, teacher=str(teacher), dataset=str(ds))
+    for field in ("hold_joints", "style_posture"):  # the config refuses them; the command says so in one line
+        with pytest.raises(ValueError, match=f"{field}: unknown H1 joint.*left_shoulder_yawn"):
+            dataclasses.replace(_tiny_gad(tmp_path, 1), **{field: ("left_shoulder_yawn",)})
 
 
 def test_posture_anchor_loss_by_hand():

@@ -88,3 +88,27 @@ def test_overlapped_students_keep_the_warm_start_schedule(teacher, two_style_dat
     assert [p for p, _ in schedules[1]] == [0.0, 0.0, 1.0, 1.0, 1.0, 1.0]  # imitation only during the warm start
     assert bc[0] == bc[1] and bc[1][0] > 0 and bc[1][-1] == 0.0  # the fade, then the anchor
     assert stds[1][:3] == pytest.approx(stds[0][:3])  # the warm start's collections act with its std from the first
+
+
+def test_a_multi_critic_student_keeps_each_reward_source_in_its_own_value_head(teacher, two_style_dataset, tmp_path):
+    from gad.policy import load_student
+
+    runner = train_student(_cfg(tmp_path, "gad", multi_critic=True), teacher=teacher, dataset=str(two_style_dataset))
+    m, env, ac = runner.method, runner.env, runner.ac
+    assert ac.value_heads == 3 and runner.ppo_cfg.advantage_weights == (1.0, m.cfg.w_teacher, m.cfg.w_dataset)
+    res = env.step(np.random.default_rng(0).uniform(-1, 1, (env.n, 19)))
+    heads, logs = m.reward(res)
+    assert heads.shape == (env.n, 3)
+    task, _ = m.collection_reward(res)
+    torch.testing.assert_close(heads[:, 0], task)  # the task's column, then each discriminator's own reward
+    assert float(heads[:, 1].mean()) == pytest.approx(logs["r_teacher"]) and float(heads[:, 2].mean()) == pytest.approx(
+        logs["r_dataset"]
+    )
+    obs = env.obs
+    assert ac.value(m.critic_obs(obs)).shape == (env.n, 3)
+    loaded, meta = load_student(str(tmp_path / "last.pt"))
+    assert loaded.value_heads == 3 and meta["value_heads"] == 3
+    with pytest.raises(Exception, match="without --overlap"):
+        train_student(
+            _cfg(tmp_path / "o", "gad", overlap=True, multi_critic=True), teacher=teacher, dataset=str(two_style_dataset)
+        )

@@ -14,7 +14,7 @@ from gad.env.observations import PRIVILEGED_DIM, PRIVILEGED_LAYOUT, STUDENT_DIM,
 from gad.env.rewards import TERMS, StepData, active_weights, combine, compute_rewards
 from gad.rl.logger import TIMING_COLUMNS
 from motionkit.data.features import AMP_DIM
-from motionkit.robot.h1 import standing_base_height
+from motionkit.robot.feet import standing_base_height
 
 
 def _data(n=3, **kw) -> StepData:

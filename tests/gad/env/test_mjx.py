@@ -37,7 +37,7 @@ def backends():
 def _states(models, cfg, lift: float, seed: int = 0):
     import mujoco
 
-    from motionkit.robot.h1 import standing_base_height
+    from motionkit.robot.feet import standing_base_height
 
     m = models[0]
     rng = np.random.default_rng(seed)

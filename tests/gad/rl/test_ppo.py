@@ -82,3 +82,60 @@ def test_optimiser_state_of_an_unfused_optimiser_loads_fused():
         p.grad = torch.ones_like(p)
     new.opt.step()  # the fused kernel on the loaded moments
     assert float(new.opt.state[new.actor_params[0]]["step"]) == 2.0
+
+
+def test_gae_per_value_head_is_the_one_head_gae_of_each_column():
+    from gad.rl.ppo import compute_gae
+
+    g = torch.Generator().manual_seed(0)
+    r, v = torch.randn(6, 4, 3, generator=g), torch.randn(6, 4, 3, generator=g)
+    dones = torch.zeros(6, 4, dtype=torch.bool)
+    dones[2, 1] = dones[4, 3] = True
+    last = torch.randn(4, 3, generator=g)
+    adv, ret = compute_gae(r, v, dones, last, 0.9, 0.8)
+    for k in range(3):
+        a1, r1 = compute_gae(r[..., k], v[..., k], dones, last[:, k], 0.9, 0.8)
+        torch.testing.assert_close(adv[..., k], a1)
+        torch.testing.assert_close(ret[..., k], r1)
+
+
+def test_combined_advantages_weigh_each_source_whatever_its_scale():
+    from gad.rl.ppo import combine_advantages
+
+    g = torch.Generator().manual_seed(1)
+    a = torch.randn(50, 8, generator=g)
+    adv = torch.stack([a, 100.0 * a + 3.0, torch.randn(50, 8, generator=g)], -1)  # a large-scale copy of the first source
+    z = (a - a.mean()) / (a.std() + 1e-8)
+    out = combine_advantages(adv, (0.5, 0.5, 0.0))
+    torch.testing.assert_close(out, z, atol=1e-4, rtol=1e-4)  # the copy counts as much as the source, not 100 times
+    try:
+        combine_advantages(adv, (1.0, 1.0))
+    except ValueError as e:
+        assert "3 value heads but 2" in str(e)
+    else:
+        raise AssertionError("a weight per head is required")
+
+
+def test_ppo_updates_a_critic_of_several_heads():
+    from dataclasses import replace
+
+    from gad.rl.ppo import PPOConfig, Storage
+
+    ac = mlp_actor_critic(5, 5, 2, hidden=(16,))
+    ac2 = type(ac)(ac.actor, 5, 5, 2, (16,), 1.0, value_heads=2)
+    st = Storage(8, 4, 5, 5, 2, heads=2)
+    g = torch.Generator().manual_seed(2)
+    st.actor_obs, st.critic_obs = torch.randn(8, 4, 5, generator=g), torch.randn(8, 4, 5, generator=g)
+    st.actions = torch.randn(8, 4, 2, generator=g)
+    with torch.no_grad():
+        d = ac2.distribution(st.actor_obs.reshape(32, 5))
+        st.logp = d.log_prob(st.actions.reshape(32, 2)).sum(-1).reshape(8, 4)
+        st.mu = d.mean.reshape(8, 4, 2)
+        st.values = ac2.value(st.critic_obs.reshape(32, 5)).reshape(8, 4, 2)
+    st.rewards = torch.stack([torch.ones(8, 4), 5.0 * torch.ones(8, 4)], -1)
+    before = ac2.value(st.critic_obs.reshape(32, 5)).detach()
+    ppo = PPO(ac2, replace(PPOConfig(), advantage_weights=(0.5, 0.5), epochs=20, critic_lr=1e-2))
+    logs = ppo.update(st, torch.zeros(4, 2))
+    after = ac2.value(st.critic_obs.reshape(32, 5)).detach()
+    assert math.isfinite(logs["value"]) and after.shape == (32, 2)
+    assert float(after[:, 1].mean() - after[:, 0].mean()) > float(before[:, 1].mean() - before[:, 0].mean()) + 1.0  # heads apart

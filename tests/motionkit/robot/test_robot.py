@@ -7,17 +7,16 @@ import numpy as np
 import pytest
 
 from motionkit.errors import RobotModelError
+from motionkit.robot.feet import FootGeometry, standing_base_height
 from motionkit.robot.h1 import (
     FOOT_SOLE_DEPTH,
     H1_JOINTS,
     H1_SITES,
-    FootGeometry,
     h1_tree,
     joint_ids,
     joint_span,
     load_h1,
     resolve_h1_mjcf,
-    standing_base_height,
 )
 from motionkit.robot.kinematics import forward_kinematics
 from motionkit.robot.urdf import cached_urdf_path
