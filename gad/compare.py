@@ -51,11 +51,13 @@ def run(a: argparse.Namespace) -> None:
     results: dict = {}
     paths: dict[str, str] = {}
     method: dict[str, str] = {}  # row key -> its method (several checkpoints of one method get one row each)
+    label: dict[str, str] = {}  # row key -> the name printed
     for c in a.checkpoints:
         pol = load_policy(c)
         key = row_key(pol.name, c, results)
         r, _ = evaluate_policy(pol, a.episodes, a.seed, LOCO_COMMANDS)
         results[key], paths[key], method[key] = r, c, pol.name
+        label[key] = NAMES[pol.name] + ("" if key == pol.name else f" {key.split('@', 1)[1]}")
     style = style_columns(paths, a.dataset, tuple(a.clips.split(",")), a.style_envs, a.style_steps) if a.dataset else {}
     for title, rows in (
         ("Distillation (paper Table distill)", DISTILL_ROWS),
@@ -70,8 +72,7 @@ def run(a: argparse.Namespace) -> None:
         for k in have:
             s = style.get(k)
             extra = f" {s['fd']:8.2f} {s['g']:+7.2f} {s['g_min']:+6.2f} {s['own']:>3d}/{n}" if s else ""
-            label = NAMES[method[k]] + (f" {k.split('@', 1)[1]}" if "@" in k else "")
-            print(results[k].row(label) + extra)
+            print(results[k].row(label[k]) + extra)
     if a.json:
         atomic_write_text(Path(a.json), json.dumps({k: {**r.__dict__, **style.get(k, {})} for k, r in results.items()}, indent=1))
 

@@ -31,6 +31,11 @@ class MethodSpec:
         return self.teacher_d or self.full_d
 
     @property
+    def discriminators(self) -> int:
+        """How many discriminators the method trains (each a reward source of its own)."""
+        return int(self.teacher_d) + int(self.dataset_d) + int(self.full_d)
+
+    @property
     def mocap(self) -> bool:
         """Needs a dataset."""
         return self.dataset_d or self.full_d

@@ -351,7 +351,7 @@ def train_student(cfg: StudentConfig, teacher: str, dataset: str | None = None, 
     posture = data.posture if data else None
     env = H1Env(cfg.env, commands, posture=posture, reference_states=data.reference if data else None)
     stream = TeacherStream(teacher_ac, cfg.env, commands, cfg.teacher_data, cfg.run.device) if spec.teacher_data else None
-    heads = 1 + int(spec.teacher_d) + int(spec.dataset_d) + int(spec.full_d) if cfg.multi_critic and spec.rl else 1
+    heads = 1 + spec.discriminators if cfg.multi_critic and spec.rl else 1
     ac = student_network(cfg.env.history, cfg.dagger_std if not spec.rl else per_joint(cfg.init_std), cfg.clock_obs, heads)
     ppo = cfg.ppo
     if not spec.rl:
