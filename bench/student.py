@@ -27,6 +27,9 @@ VARIANTS: dict[str, list[str]] = {
     "overlap": ["--overlap"],
     "overlap1": ["--overlap", "--threads", "1"],
     "overlap1u2": ["--overlap", "--threads", "1", "--update-threads", "2"],
+    "process": ["--overlap", "--collector", "process"],
+    "process1": ["--overlap", "--collector", "process", "--threads", "1"],
+    "process1u2": ["--overlap", "--collector", "process", "--threads", "1", "--update-threads", "2"],
 }
 """Variant name -> extra ``gad.train`` arguments (``base`` is the default recipe)."""
 

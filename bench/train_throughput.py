@@ -1,4 +1,5 @@
-"""Teacher training throughput with the update: serial, a second update thread, and collection beside the update.
+"""Teacher training throughput with the update: serial, a second update thread, and collection beside the update
+(on a thread or in a process).
 
     python bench/train_throughput.py [--envs 256] [--iterations 15] [--rounds 2] [--variants serial,overlap,...]
 
@@ -24,6 +25,9 @@ VARIANTS: dict[str, list[str]] = {
     "overlap": ["--threads", "2", "--overlap"],
     "overlap-1-sim-thread": ["--threads", "1", "--overlap"],
     "overlap-1-sim-2-torch": ["--threads", "1", "--update-threads", "2", "--overlap"],
+    "process": ["--threads", "2", "--overlap", "--collector", "process"],
+    "process-1-sim-thread": ["--threads", "1", "--overlap", "--collector", "process"],
+    "process-1-sim-2-torch": ["--threads", "1", "--update-threads", "2", "--overlap", "--collector", "process"],
 }
 """Variant name -> its ``gad.train teacher`` flags (the first one given is the baseline of the ratios)."""
 

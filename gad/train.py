@@ -20,6 +20,7 @@ from gad.argtypes import add_version, non_negative_int, positive_int
 from gad.checkpoint import PRETRAINED_TEACHER
 from gad.distill.methods import METHODS
 from gad.errors import GadError
+from gad.rl.run_config import COLLECTORS
 
 FLAG_FIELDS: dict[str, str] = {
     "envs": "env.num_envs",
@@ -32,6 +33,7 @@ FLAG_FIELDS: dict[str, str] = {
     "torch_threads": "run.torch_threads",
     "update_threads": "run.update_threads",
     "overlap": "run.overlap",
+    "collector": "run.collector",
     "log_dir": "run.log_dir",
     "stage2": "run.stage2",
     "stage2_iter": "run.stage2_iter",
@@ -75,6 +77,7 @@ def build_parser(kind: str = "student") -> argparse.ArgumentParser:
     field_flag("--keep-every", "also keep model_<iteration>.pt every this many iterations", type=non_negative_int, default=None)
     field_flag("--torch-threads", "torch threads while collecting", type=positive, default=None)
     field_flag("--overlap", "collect the next iteration beside the update", action="store_const", const=True, default=None)
+    field_flag("--collector", "with --overlap: collect on a thread or in a forked process", default=None, choices=COLLECTORS)
     field_flag("--update-threads", "torch threads of the updates (0 = --torch-threads)", type=non_negative_int, default=None)
     p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device (sets run.device)")
     p.add_argument("--seed", type=int, default=0, help="training seed (sets run.seed and env.seed; default %(default)s)")

@@ -263,6 +263,12 @@ class StudentMethod(Method):
             cols += [f"shape_r_{sl.name}"] + [f"d_{sl.name}_{k}" for k in DISC_LOGS]
         return tuple(cols)
 
+    def collector_state(self):
+        return {"it": self.it}  # the imitation schedule that aux_target follows
+
+    def load_collector_state(self, d):
+        self.it = int(d["it"])
+
     def state_dict(self):
         return {sl.name: {"model": sl.disc.state_dict(), "opt": sl.disc.opt.state_dict()} for sl in self.slots}
 

@@ -46,7 +46,8 @@ class CPUBackend:
     def __init__(self, models: list[mujoco.MjModel], nthread: int, decimation: int) -> None:
         from mujoco import rollout
 
-        self.models = models
+        self.models, self.nthread = models, nthread
+        self._stale_pools: list = []
         m0 = models[0]
         self.nstate = mujoco.mj_stateSize(m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self.datas = [mujoco.MjData(m0) for _ in range(nthread)]
@@ -55,6 +56,14 @@ class CPUBackend:
         self._state_out = np.zeros((n, decimation, self.nstate))
         self._sens_out = np.zeros((n, decimation, m0.nsensordata))
         self._warmstart = np.zeros((n, m0.nv))
+
+    def restart_threads(self) -> None:
+        """A new pool of simulator threads, in a forked child (whose copy of the old pool has no threads); the old
+        pool is kept, never destroyed there, since its destructor would join threads the child does not have."""
+        from mujoco import rollout
+
+        self._stale_pools.append(self.pool)
+        self.pool = rollout.Rollout(nthread=self.nthread)
 
     def rollout(self, state: Array, ctrl: Array) -> tuple[Array, Array]:
         self.pool.rollout(

@@ -18,6 +18,7 @@ Its state (the stage switch iteration, the clock's start iteration) goes into th
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,6 +27,35 @@ from gad.env.gait import rate_between
 from gad.env.h1_env import H1Env
 from gad.rl import distributed
 from gad.rl.run_config import IterationStats, RunConfig
+
+
+@dataclass(frozen=True)
+class CurriculumSettings:
+    """What the curricula move in an env: a collector process's copy of the env is given these before each
+    collection (:mod:`gad.rl.collector`)."""
+
+    stage: int  # reward stage, 1 or 2
+    stage2_scale: float  # the stage-2 weights' ramp, 0..1
+    assist: float  # the balance aid's strength
+    step_rate: tuple[float, float]  # the gait clock's rate (a, b)
+    commands: dict | None  # a CurriculumSampler's state (None for another command source)
+
+
+def settings_of(env: H1Env) -> CurriculumSettings:
+    """``env``'s curriculum settings now."""
+    src = env.command_source
+    commands = src.state_dict() if isinstance(src, CurriculumSampler) else None
+    a, b = env.clock.step_rate
+    return CurriculumSettings(env.stage, env.stage2_scale, env.assist_scale, (float(a), float(b)), commands)
+
+
+def apply_settings(env: H1Env, s: CurriculumSettings) -> None:
+    """Give ``env`` the curriculum settings ``s``."""
+    env.set_stage(s.stage, s.stage2_scale)
+    env.set_assist(s.assist)
+    env.clock.step_rate = s.step_rate
+    if s.commands is not None and isinstance(env.command_source, CurriculumSampler):
+        env.command_source.load_state_dict(s.commands)
 
 
 def tracking_weights(env: H1Env) -> tuple[float, float]:

@@ -57,6 +57,14 @@ class Method:
         """Names of the shaping (``shape_*``) and update logs this method writes, for the CSV header."""
         return ()
 
+    def collector_state(self) -> dict:
+        """What ``collection_reward`` and ``aux_target`` read of this method that its learner side moves (a collector
+        process is given it before each collection); plain values."""
+        return {}
+
+    def load_collector_state(self, d: dict) -> None:
+        """Take a :meth:`collector_state`."""
+
     def state_dict(self) -> dict:
         return {}
 

@@ -7,8 +7,9 @@ starts the next collection, and updates on the batch it waited for. The batch an
 collected by the weights of one update before: one iteration of policy lag, which PPO's ratio to the stored
 log-probabilities (and its clip) accounts for. The KL that sets the adaptive learning rate is measured from the
 weights the update starts from, as in a serial run (:func:`start_from_learner`), so the lag does not lower the rate.
-The collector draws its actions from its own generator (seeded from the run's seed), so a run is reproducible. MuJoCo's rollout and torch's kernels release the GIL, so on two
-cores the update's time hides behind the simulation's; the env's own numpy work still takes the GIL.
+The collector draws its actions from its own generator (seeded from the run's seed), so a run is reproducible. The
+collector is a worker thread or a forked process (``RunConfig.collector``, :mod:`gad.rl.collector`); the two
+train the same weights.
 
 In the log, ``collect_s`` is a collection's own time, ``before_s`` the wait for it, and ``steps_per_s`` counts
 an iteration's steps over its whole wall time. A checkpoint holds the weights after ``iteration`` updates and the env's state at the start of the next
@@ -18,36 +19,18 @@ iteration that switched the stage).
 
 from __future__ import annotations
 
-import copy
 import time
-from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
 
 import torch
 
+from gad.rl.collector import Collector, make_collector, request_of
 from gad.rl.logger import RunLogger
-from gad.rl.run_config import IterationStats
 
 if TYPE_CHECKING:
-    from gad.env.records import Transition
     from gad.rl.networks import ActorCritic
     from gad.rl.ppo import Storage
     from gad.rl.runner import OnPolicyRunner  # the runner imports this module
-
-Collected = tuple["Storage", torch.Tensor, "IterationStats", "list[Transition]", float]
-"""A collection's storage, last values, statistics, AMP transitions and its own wall time (s)."""
-
-
-def _collect(runner: OnPolicyRunner, behaviour: ActorCritic, gen: torch.Generator) -> Collected:
-    t0 = time.perf_counter()
-    deferred: list[Transition] = []
-    st, last_v, stats = runner.collect(behaviour, deferred, gen)
-    return st, last_v, stats, deferred, time.perf_counter() - t0
-
-
-def behaviour_copy(ac: ActorCritic) -> ActorCritic:
-    """A gradient-free copy of ``ac`` to act with while ``ac`` trains."""
-    return copy.deepcopy(ac).requires_grad_(False)
 
 
 def start_from_learner(st: Storage, ac: ActorCritic) -> None:
@@ -65,42 +48,50 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
     if r.it >= r.run.iterations or r._stop_signal is not None:
         return
     gen = torch.Generator().manual_seed(r.run.seed + 1 + r.it)  # the collector's own: draws in a fixed order
-    r.method.before_collect(r.it)  # e.g. the students' warm-start std, before the behaviour copy takes it
-    behaviour = behaviour_copy(r.ac)
+    r.method.before_collect(r.it)  # e.g. the students' warm-start std, before the collector copies the weights
+    collector: Collector = make_collector(r, gen)
     torch.set_num_threads(r.run.update_threads or r.run.torch_threads)  # one pool for both threads: it is process-wide
-    with ThreadPoolExecutor(1, thread_name_prefix="collect") as pool:
-        pending = pool.submit(_collect, r, behaviour, gen)
-        while True:
-            t_begin = time.perf_counter()
-            st, last_v, stats, deferred, t_collect = pending.result()
-            t_wait = time.perf_counter() - t_begin
-            # the env is idle: checkpoints of the updates so far, the curricula of what was collected, the next start
-            if r.it > it0:
-                r.periodic_saves()
-            curricula_row = r.curricula.update(r.env, r.it + 1, stats, lambda: r.save("stage1_last.pt"))
-            timed_out = r.time_up(t_start, say=False)
-            stop = r.it + 1 >= r.run.iterations or r._stop_signal is not None or timed_out
-            t0 = time.perf_counter()
-            if not stop:
-                r.method.before_collect(r.it + 1)  # e.g. the students' teacher stream and their std handover
-                behaviour.load_state_dict(r.ac.state_dict())
-                pending = pool.submit(_collect, r, behaviour, gen)
-            extra, shaping = r.method.learner_reward(deferred)
-            if extra is not None:
-                st.rewards += extra.to(st.rewards.device)
-                stats.shaping.update(shaping)
-            start_from_learner(st, r.ac)
-            logs = r.update(st, last_v)
-            t_update = time.perf_counter() - t0
-            r.it += 1
-            row = r._row(st, stats, logs, t_collect, t_update, 0.0)
-            row["steps_per_s"] = round(st.rewards.shape[0] * st.rewards.shape[1] / (time.perf_counter() - t_begin), 1)
-            row["before_s"] = round(t_wait, 3)  # the wait for the collection in flight
-            row.update(curricula_row)
-            r.log_row(logger, row, t_start, it0)
-            if stop:
-                r.periodic_saves()  # the last iteration's, as a serial run writes them
-                if timed_out:
-                    print(f"time limit reached at iteration {r.it}", flush=True)
-                break
-    torch.set_num_threads(r.run.torch_threads)
+    try:
+        collector.submit(request_of(r))
+        _loop(r, collector, logger, t_start, it0)
+    finally:
+        collector.close()
+        torch.set_num_threads(r.run.torch_threads)
+
+
+def _loop(r: OnPolicyRunner, collector: Collector, logger: RunLogger | None, t_start: float, it0: int) -> None:
+    while True:
+        t_begin = time.perf_counter()
+        got = collector.result()
+        st, stats = got.storage, got.stats
+        t_wait = time.perf_counter() - t_begin
+        if got.env_rng is not None:  # a collector process's env: the checkpoints keep its random state
+            r.env.rng.bit_generator.state = got.env_rng
+        # the env is idle: checkpoints of the updates so far, the curricula of what was collected, the next start
+        if r.it > it0:
+            r.periodic_saves()
+        curricula_row = r.curricula.update(r.env, r.it + 1, stats, lambda: r.save("stage1_last.pt"))
+        timed_out = r.time_up(t_start, say=False)
+        stop = r.it + 1 >= r.run.iterations or r._stop_signal is not None or timed_out
+        t0 = time.perf_counter()
+        if not stop:
+            r.method.before_collect(r.it + 1)  # e.g. the students' teacher stream and their std handover
+            collector.submit(request_of(r))
+        extra, shaping = r.method.learner_reward(got.transitions)
+        if extra is not None:
+            st.rewards += extra.to(st.rewards.device)
+            stats.shaping.update(shaping)
+        start_from_learner(st, r.ac)
+        logs = r.update(st, got.last_values)
+        t_update = time.perf_counter() - t0
+        r.it += 1
+        row = r._row(st, stats, logs, got.seconds, t_update, 0.0)
+        row["steps_per_s"] = round(st.rewards.shape[0] * st.rewards.shape[1] / (time.perf_counter() - t_begin), 1)
+        row["before_s"] = round(t_wait, 3)  # the wait for the collection in flight
+        row.update(curricula_row)
+        r.log_row(logger, row, t_start, it0)
+        if stop:
+            r.periodic_saves()  # the last iteration's, as a serial run writes them
+            if timed_out:
+                print(f"time limit reached at iteration {r.it}", flush=True)
+            break

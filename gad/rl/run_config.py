@@ -9,6 +9,8 @@ STAGE2_MODES = ("auto", "iteration", "never")
 """Values of :attr:`RunConfig.stage2`."""
 ASSIST_MODES = ("off", "linear", "adaptive")
 """Values of :attr:`RunConfig.assist`."""
+COLLECTORS = ("thread", "process")
+"""Values of :attr:`RunConfig.collector`."""
 
 
 @dataclass(frozen=True)
@@ -69,10 +71,15 @@ class RunConfig:
     overlap: bool = False
     """Collect the next iteration on a worker thread while PPO updates on the last one (one iteration of policy
     lag, :mod:`gad.rl.overlap`); methods whose rewards read what the update trains refuse it."""
+    collector: str = "thread"
+    """With ``overlap``, where the collection runs: ``thread`` (a worker thread) or ``process`` (a forked process
+    with its own interpreter, CPU backend; :mod:`gad.rl.collector`)."""
 
     def __post_init__(self) -> None:
         if self.stage2 not in STAGE2_MODES:
             raise ValueError(f"run.stage2 must be one of {STAGE2_MODES}, not {self.stage2!r}")
+        if self.collector not in COLLECTORS:
+            raise ValueError(f"run.collector must be one of {COLLECTORS}, not {self.collector!r}")
         if self.assist not in ASSIST_MODES:
             raise ValueError(f"run.assist must be one of {ASSIST_MODES}, not {self.assist!r}")
 

@@ -111,19 +111,29 @@ class OnPolicyRunner:
         self.env.rng.bit_generator.state = json.loads(ck["env_rng"])
 
     # -------------------------------------------------------------- loop
+    def new_storage(self) -> Storage:
+        """An empty :class:`Storage` of one collection of this run."""
+        obs = self.env.obs.to(self.device)
+        dims = (self.method.actor_obs(obs).shape[1], self.method.critic_obs(obs).shape[1])
+        return Storage(self.run.steps_per_env, self.env.n, *dims, NUM_JOINTS, device=self.device, heads=self.ac.value_heads)
+
     def collect(
-        self, ac: ActorCritic | None = None, deferred: list[Transition] | None = None, gen: torch.Generator | None = None
+        self,
+        ac: ActorCritic | None = None,
+        deferred: list[Transition] | None = None,
+        gen: torch.Generator | None = None,
+        storage: Storage | None = None,
     ) -> tuple[Storage, torch.Tensor, IterationStats]:
         """One iteration of ``steps_per_env`` steps of every env, acting with ``ac`` (default: the trained network).
         With ``deferred`` (a list to fill) the rewards are the method's ``collection_reward`` and each step's AMP
         transition is appended for its ``learner_reward``; actions are drawn from ``gen`` if given (else torch's
-        global generator)."""
+        global generator); the steps are written into ``storage`` if given (else a :meth:`new_storage`)."""
         env, m = self.env, self.method
         ac = ac if ac is not None else self.ac
-        t_len, n = self.run.steps_per_env, env.n
+        t_len = self.run.steps_per_env
         obs = env.obs.to(self.device)
-        dims = (m.actor_obs(obs).shape[1], m.critic_obs(obs).shape[1])
-        st = Storage(t_len, n, *dims, NUM_JOINTS, device=self.device, heads=ac.value_heads)
+        st = storage if storage is not None else self.new_storage()
+        st.t = 0
         stats = IterationStats()
         for _ in range(t_len):
             a_obs, c_obs = m.actor_obs(obs), m.critic_obs(obs)

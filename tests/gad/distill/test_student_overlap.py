@@ -112,3 +112,13 @@ def test_a_multi_critic_student_keeps_each_reward_source_in_its_own_value_head(t
         train_student(
             _cfg(tmp_path / "o", "gad", overlap=True, multi_critic=True), teacher=teacher, dataset=str(two_style_dataset)
         )
+
+
+def test_a_student_collected_in_a_process_trains_as_one_collected_on_a_thread(teacher, two_style_dataset, tmp_path):
+    """Through the warm start and the fade (the collector process follows the imitation schedule it is sent)."""
+    weights = []
+    for collector in ("thread", "process"):
+        cfg = _cfg(tmp_path / collector, overlap=True, warmstart_iters=2, warmstart_fade=2, iterations=5)
+        cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, collector=collector))
+        weights.append(train_student(cfg, teacher=teacher, dataset=str(two_style_dataset)).ac.state_dict())
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])

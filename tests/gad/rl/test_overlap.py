@@ -27,9 +27,9 @@ def test_overlapped_collections_act_with_the_weights_of_one_update_before(tmp_pa
     acted, trained, reference = [], [], []
     collect, update = OnPolicyRunner.collect, PPO.update
 
-    def recording_collect(self, ac=None, deferred=None, gen=None):
+    def recording_collect(self, ac=None, deferred=None, gen=None, storage=None):
         acted.append(_fingerprint(ac if ac is not None else self.ac))
-        return collect(self, ac, deferred, gen)
+        return collect(self, ac, deferred, gen, storage)
 
     def recording_update(self, st, *a, **k):
         trained.append(_fingerprint(self.ac))  # the learner's weights before update j

@@ -1,0 +1,251 @@
+"""Where an overlapped run's next collection runs: a worker thread, or a forked worker process.
+
+Both collectors take the same requests (the behaviour weights, the env's curriculum settings, the method's
+collector state) and give the same :data:`Collected` record; :func:`make_collector` picks one by
+``RunConfig.collector``.
+
+- :class:`ThreadCollector`: a thread of this process. MuJoCo's rollout and torch's kernels release the GIL,
+  but the env's numpy work and the update's Python code take turns holding it.
+- :class:`ProcessCollector`: a child forked from the runner once, with its own interpreter, so neither waits
+  for the other's Python. The child owns the env from the fork on: every request carries what the learner's
+  side moves (the weights, :class:`~gad.rl.curricula.CurriculumSettings`, ``Method.collector_state``), and
+  every result carries the env's random state back for the checkpoints. The rollout's threads are started again
+  in the child (a fork copies only the forking thread). CPU backend only; the child runs torch on one thread.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import multiprocessing as mp
+import os
+import signal
+import time
+import traceback
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import torch
+
+from gad.env.backend import CPUBackend
+from gad.env.records import Transition
+from gad.errors import TrainingError
+from gad.rl.curricula import CurriculumSettings, apply_settings, settings_of
+from gad.rl.run_config import COLLECTORS, IterationStats
+
+if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
+
+    from gad.rl.networks import ActorCritic
+    from gad.rl.ppo import Storage
+    from gad.rl.runner import OnPolicyRunner  # the runner imports the overlapped loop, which imports this module
+
+
+@dataclass
+class Collected:
+    """What one collection gives the learner."""
+
+    storage: Storage
+    last_values: torch.Tensor  # (N,) or (N, heads): the critic's values of the state after the last step
+    stats: IterationStats
+    transitions: list[Transition]  # each step's AMP transition, for the method's learner_reward
+    seconds: float  # the collection's own wall time
+    env_rng: dict | None  # a process collector's env random state after it (None: the runner's own env)
+
+
+@dataclass(frozen=True)
+class Request:
+    """What a collection is to act with: the learner's side of the state it reads."""
+
+    weights: dict[str, torch.Tensor]  # the behaviour network's state dict
+    settings: CurriculumSettings  # the env's curriculum settings
+    method_state: dict  # ``Method.collector_state()``
+
+
+class Collector(Protocol):
+    def submit(self, request: Request) -> None:
+        """Start the next collection."""
+        ...
+
+    def result(self) -> Collected:
+        """Wait for the collection in flight."""
+        ...
+
+    def close(self) -> None: ...
+
+
+def behaviour_copy(ac: ActorCritic) -> ActorCritic:
+    """A gradient-free copy of ``ac`` to act with while ``ac`` trains."""
+    return copy.deepcopy(ac).requires_grad_(False)
+
+
+def request_of(runner: OnPolicyRunner) -> Request:
+    """The request for a collection by ``runner``'s current weights (copied: the update goes on changing them), env
+    settings and method."""
+    weights = {k: v.detach().clone() for k, v in runner.ac.state_dict().items()}
+    return Request(weights, settings_of(runner.env), runner.method.collector_state())
+
+
+def _collect(
+    runner: OnPolicyRunner, behaviour: ActorCritic, gen: torch.Generator, request: Request, storage: Storage | None = None
+) -> Collected:
+    behaviour.load_state_dict(request.weights)
+    apply_settings(runner.env, request.settings)
+    runner.method.load_collector_state(request.method_state)
+    t0 = time.perf_counter()
+    deferred: list[Transition] = []
+    st, last_v, stats = runner.collect(behaviour, deferred, gen, storage)
+    return Collected(st, last_v, stats, deferred, time.perf_counter() - t0, None)
+
+
+class ThreadCollector:
+    """Collections on one worker thread of this process (see the module doc)."""
+
+    def __init__(self, runner: OnPolicyRunner, gen: torch.Generator) -> None:
+        self.runner, self.gen = runner, gen
+        self.behaviour = behaviour_copy(runner.ac)
+        self.pool = ThreadPoolExecutor(1, thread_name_prefix="collect")
+        self.pending: Future[Collected] | None = None
+
+    def submit(self, request: Request) -> None:
+        self.pending = self.pool.submit(_collect, self.runner, self.behaviour, self.gen, request)
+
+    def result(self) -> Collected:
+        assert self.pending is not None, "result() before submit()"
+        return self.pending.result()
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True)
+
+
+@dataclass(frozen=True)
+class Reply:
+    """A collector process's answer beside the shared buffers it wrote."""
+
+    last_values: torch.Tensor
+    stats: IterationStats
+    transitions: int  # how many transitions it wrote
+    seconds: float
+    env_rng: dict
+
+
+@dataclass
+class SharedBuffers:
+    """A collection's storage and AMP transitions in shared memory, written by the child in place (two of them
+    alternate: the child fills one while the learner reads the other)."""
+
+    storage: Storage
+    amp_s: torch.Tensor  # (T, N, 47)
+    amp_s_next: torch.Tensor  # (T, N, 47)
+    command: torch.Tensor  # (T, N, 3) float64
+
+    @staticmethod
+    def of(runner: OnPolicyRunner) -> SharedBuffers:
+        st = runner.new_storage()
+        for value in vars(st).values():
+            if isinstance(value, torch.Tensor):
+                value.share_memory_()
+        t, n = st.rewards.shape[:2]
+        amp = runner.env.amp_features().shape[1]
+        z = lambda *shape, dtype=torch.float32: torch.zeros(*shape, dtype=dtype).share_memory_()
+        return SharedBuffers(st, z(t, n, amp), z(t, n, amp), z(t, n, 3, dtype=torch.float64))
+
+    def put(self, transitions: list[Transition]) -> None:
+        """Write a collection's transitions (child)."""
+        for k, tr in enumerate(transitions):
+            self.amp_s[k], self.amp_s_next[k] = tr.amp_s, tr.amp_s_next
+            self.command[k] = torch.as_tensor(tr.command)
+
+    def taken(self, count: int) -> tuple[Storage, list[Transition]]:
+        """The learner's view: a storage record of its own over the shared tensors (the learner may replace its
+        fields), and copies of the first ``count`` transitions (a replay may keep them)."""
+        st = copy.copy(self.storage)
+        trs = [
+            Transition(self.amp_s[k].clone(), self.amp_s_next[k].clone(), self.command[k].numpy().copy()) for k in range(count)
+        ]
+        return st, trs
+
+
+def _serve(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffers: tuple[SharedBuffers, ...]) -> None:
+    """The child's loop: a collection per request until ``None``, into the buffers in turn; an error goes back as
+    its traceback."""
+    for sig in (signal.SIGINT, signal.SIGTERM):  # the learner stops the child: a Ctrl-C reaches the process group
+        signal.signal(sig, signal.SIG_IGN)
+    torch.set_num_threads(1)
+    backend = runner.env.backend
+    if isinstance(backend, CPUBackend):
+        backend.restart_threads()
+    behaviour = behaviour_copy(runner.ac)
+    for k in itertools.count():
+        request = conn.recv()
+        if request is None:
+            return
+        try:
+            buf = buffers[k % len(buffers)]
+            out = _collect(runner, behaviour, gen, request, buf.storage)
+            buf.put(out.transitions)
+            rng = dict(runner.env.rng.bit_generator.state)
+            conn.send(("ok", Reply(out.last_values, out.stats, len(out.transitions), out.seconds, rng)))
+        except BaseException:
+            conn.send(("error", traceback.format_exc(limit=8)))
+            return
+
+
+class ProcessCollector:
+    """Collections in a child forked from ``runner`` now (see the module doc)."""
+
+    def __init__(self, runner: OnPolicyRunner, gen: torch.Generator) -> None:
+        if not isinstance(runner.env.backend, CPUBackend):
+            raise TrainingError("run.collector=process needs the CPU backend (JAX does not survive a fork)")
+        self.buffers = (SharedBuffers.of(runner), SharedBuffers.of(runner))
+        self.k = 0
+        ctx = mp.get_context("fork")
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=self._child, args=(runner, gen, child, self.buffers), daemon=True, name="gad-collector")
+        self.proc.start()
+        child.close()
+
+    @staticmethod
+    def _child(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffers: tuple[SharedBuffers, ...]) -> None:
+        try:
+            _serve(runner, gen, conn, buffers)
+        finally:
+            conn.close()
+            os._exit(0)  # no destructors: the parent's simulator threads and loggers were copied, not started
+
+    def submit(self, request: Request) -> None:
+        self.conn.send(request)
+
+    def result(self) -> Collected:
+        try:
+            status, out = self.conn.recv()
+        except EOFError:
+            raise TrainingError(f"the collector process ended (exit code {self.proc.exitcode})") from None
+        if status != "ok":
+            raise TrainingError(f"the collector process failed:\n{out}")
+        buf = self.buffers[self.k % len(self.buffers)]
+        self.k += 1
+        st, transitions = buf.taken(out.transitions)
+        return Collected(st, out.last_values, out.stats, transitions, out.seconds, out.env_rng)
+
+    def close(self) -> None:
+        if self.proc.is_alive():
+            try:
+                self.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            self.proc.join(timeout=10)
+            if self.proc.is_alive():
+                self.proc.terminate()
+        self.conn.close()
+
+
+def make_collector(runner: OnPolicyRunner, gen: torch.Generator) -> Collector:
+    """The collector ``runner.run.collector`` names."""
+    kind = runner.run.collector
+    if kind == "thread":
+        return ThreadCollector(runner, gen)
+    if kind == "process":
+        return ProcessCollector(runner, gen)
+    raise TrainingError(f"run.collector must be one of {COLLECTORS}, not {kind!r}")
