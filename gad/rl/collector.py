@@ -199,7 +199,7 @@ class ProcessCollector:
         if not isinstance(runner.env.backend, CPUBackend):
             raise TrainingError("run.collector=process needs the CPU backend (JAX does not survive a fork)")
         self.buffers = (SharedBuffers.of(runner), SharedBuffers.of(runner))
-        self.k = 0
+        self.k = self.in_flight = 0
         ctx = mp.get_context("fork")
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=self._child, args=(runner, gen, child, self.buffers), daemon=True, name="gad-collector")
@@ -216,9 +216,11 @@ class ProcessCollector:
 
     def submit(self, request: Request) -> None:
         self.conn.send(request)
+        self.in_flight += 1
 
     def result(self) -> Collected:
         try:
+            self.in_flight -= 1
             status, out = self.conn.recv()
         except EOFError:
             raise TrainingError(f"the collector process ended (exit code {self.proc.exitcode})") from None
@@ -232,8 +234,10 @@ class ProcessCollector:
     def close(self) -> None:
         if self.proc.is_alive():
             try:
+                if self.in_flight and self.conn.poll(60):  # a collection the learner stopped waiting for
+                    self.conn.recv()
                 self.conn.send(None)
-            except (BrokenPipeError, OSError):
+            except (BrokenPipeError, EOFError, OSError):
                 pass
             self.proc.join(timeout=10)
             if self.proc.is_alive():

@@ -80,6 +80,8 @@ class RunConfig:
             raise ValueError(f"run.stage2 must be one of {STAGE2_MODES}, not {self.stage2!r}")
         if self.collector not in COLLECTORS:
             raise ValueError(f"run.collector must be one of {COLLECTORS}, not {self.collector!r}")
+        if self.collector != "thread" and not self.overlap:
+            raise ValueError(f"run.collector={self.collector} collects beside the update: set run.overlap (--overlap) too")
         if self.assist not in ASSIST_MODES:
             raise ValueError(f"run.assist must be one of {ASSIST_MODES}, not {self.assist!r}")
 

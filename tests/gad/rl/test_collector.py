@@ -60,6 +60,8 @@ def test_a_failure_in_the_collector_process_is_a_training_error(tmp_path):
         runner.learn()
 
 
-def test_an_unknown_collector_is_refused():
+def test_an_unknown_collector_or_one_without_overlap_is_refused():
     with pytest.raises(ValueError, match="collector"):
-        RunConfig(collector="cluster")
+        RunConfig(collector="cluster", overlap=True)
+    with pytest.raises(ValueError, match="overlap"):
+        RunConfig(collector="process")
