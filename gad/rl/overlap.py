@@ -1,15 +1,14 @@
 """Collection beside the update: the next iteration's steps are simulated while PPO updates on the last ones.
 
-With ``RunConfig.overlap`` the runner keeps a second copy of the actor-critic, the behaviour network, and a
-worker thread that collects with it. Each iteration waits for the collection in flight, moves the curricula and
-writes the due checkpoints (the env is idle then), copies the trained weights into the behaviour network,
-starts the next collection, and updates on the batch it waited for. The batch an update uses was therefore
+With ``RunConfig.overlap`` the runner keeps a collector (:mod:`gad.rl.collector`: a worker thread or a forked
+process) that acts with a second copy of the actor-critic, the behaviour network. Each iteration waits for the
+collection in flight, moves the curricula and writes the due checkpoints (the env is idle then), sends the trained
+weights to the behaviour network, starts the next collection, and updates on the batch it waited for. The batch an update uses was therefore
 collected by the weights of one update before: one iteration of policy lag, which PPO's ratio to the stored
 log-probabilities (and its clip) accounts for. The KL that sets the adaptive learning rate is measured from the
 weights the update starts from, as in a serial run (:func:`start_from_learner`), so the lag does not lower the rate.
-The collector draws its actions from its own generator (seeded from the run's seed), so a run is reproducible. The
-collector is a worker thread or a forked process (``RunConfig.collector``, :mod:`gad.rl.collector`); the two
-train the same weights.
+The collector draws its actions from its own generator (seeded from the run's seed), so a run is reproducible;
+a thread and a process (``RunConfig.collector``) train the same weights.
 
 In the log, ``collect_s`` is a collection's own time, ``before_s`` the wait for it, and ``steps_per_s`` counts
 an iteration's steps over its whole wall time. A checkpoint holds the weights after ``iteration`` updates and the env's state at the start of the next
