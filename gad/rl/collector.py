@@ -1,7 +1,7 @@
 """Where an overlapped run's next collection runs: a worker thread, or a forked worker process.
 
 Both collectors take the same requests (the behaviour weights, the env's curriculum settings, the method's
-collector state) and give the same :data:`Collected` record; :func:`make_collector` picks one by
+collector state) and give the same :class:`Collected` record; :func:`make_collector` picks one by
 ``RunConfig.collector``.
 
 - :class:`ThreadCollector`: a thread of this process. MuJoCo's rollout and torch's kernels release the GIL,
@@ -10,7 +10,8 @@ collector state) and give the same :data:`Collected` record; :func:`make_collect
   for the other's Python. The child owns the env from the fork on: every request carries what the learner's
   side moves (the weights, :class:`~gad.rl.curricula.CurriculumSettings`, ``Method.collector_state``), and
   every result carries the env's random state back for the checkpoints. The rollout's threads are started again
-  in the child (a fork copies only the forking thread). CPU backend only; the child runs torch on one thread.
+  in the child (a fork copies only the forking thread). CPU backend, platforms that fork (Linux); the child runs
+  torch on one thread.
 """
 
 from __future__ import annotations
@@ -198,6 +199,8 @@ class ProcessCollector:
     def __init__(self, runner: OnPolicyRunner, gen: torch.Generator) -> None:
         if not isinstance(runner.env.backend, CPUBackend):
             raise TrainingError("run.collector=process needs the CPU backend (JAX does not survive a fork)")
+        if "fork" not in mp.get_all_start_methods():
+            raise TrainingError("run.collector=process forks the runner, which this platform cannot: use run.collector=thread")
         self.buffers = (SharedBuffers.of(runner), SharedBuffers.of(runner))
         self.k = self.in_flight = 0
         ctx = mp.get_context("fork")
