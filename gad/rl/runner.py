@@ -22,7 +22,7 @@ import torch
 
 from gad.checkpoint import load_checkpoint
 from gad.env.commands import CurriculumSampler
-from gad.env.h1_env import H1Env, Transition
+from gad.env.h1_env import H1Env, StepResult, Transition
 from gad.errors import TrainingError
 from gad.rl import distributed
 from gad.rl.curricula import Curricula
@@ -33,6 +33,22 @@ from gad.rl.overlap import learn_overlapped
 from gad.rl.ppo import PPO, PPOConfig, Storage
 from gad.rl.run_config import IterationStats, RunConfig
 from motionkit.robot.h1 import NUM_JOINTS
+
+
+def _tally(stats: IterationStats, res: StepResult, t_len: int) -> None:
+    """Add one step of a ``t_len``-step collection to ``stats`` (means over the steps, the episodes it ended)."""
+    inf = res.info
+    stats.lin_vel_err += float(np.linalg.norm(inf.command[:, :2] - inf.lin_vel_h[:, :2], axis=1).mean()) / t_len
+    stats.ang_vel_err += float(np.abs(inf.command[:, 2] - inf.ang_vel_w[:, 2]).mean()) / t_len
+    stats.falls += int((res.done & ~res.timeout).sum())
+    stats.negative_fraction += inf.reward.negative_fraction / t_len
+    stats.saturated_fraction += inf.reward.saturated_fraction / t_len
+    if inf.episodes is not None:
+        e = inf.episodes
+        stats.episodes.setdefault("length", []).extend(e.length.tolist())
+        stats.episodes.setdefault("return", []).extend(e.ret.tolist())
+        for k, val in e.terms.items():
+            stats.episodes.setdefault(f"rew_{k}", []).extend(val.tolist())
 
 
 class OnPolicyRunner:
@@ -144,17 +160,12 @@ class OnPolicyRunner:
                 v = ac.value(c_obs)
                 aux = m.aux_target(obs)
             res = env.step(act.cpu().numpy())
-            inf = res.info
-            stats.lin_vel_err += float(np.linalg.norm(inf.command[:, :2] - inf.lin_vel_h[:, :2], axis=1).mean()) / t_len
-            stats.ang_vel_err += float(np.abs(inf.command[:, 2] - inf.ang_vel_w[:, 2]).mean()) / t_len
-            stats.falls += int((res.done & ~res.timeout).sum())
-            stats.negative_fraction += inf.reward.negative_fraction / t_len
-            stats.saturated_fraction += inf.reward.saturated_fraction / t_len
+            _tally(stats, res, t_len)
             if deferred is None:
                 r, sh = m.reward(res)
             else:
                 r, sh = m.collection_reward(res)
-                deferred.append(Transition(res.amp_s, res.amp_s_next, inf.command))
+                deferred.append(Transition(res.amp_s, res.amp_s_next, res.info.command))
             for k, mean in sh.items():
                 stats.shaping[k] = stats.shaping.get(k, 0.0) + mean / t_len
             timeout = res.timeout.to(self.device).float().reshape(-1, *([1] * (v.dim() - 1)))  # (N,), (N, 1) for heads
@@ -170,12 +181,6 @@ class OnPolicyRunner:
                 dones=res.done.to(self.device),
                 aux=aux if aux is not None else torch.zeros_like(act),
             )
-            if inf.episodes is not None:
-                e = inf.episodes
-                stats.episodes.setdefault("length", []).extend(e.length.tolist())
-                stats.episodes.setdefault("return", []).extend(e.ret.tolist())
-                for k, val in e.terms.items():
-                    stats.episodes.setdefault(f"rew_{k}", []).extend(val.tolist())
             obs = res.obs.to(self.device)
         with torch.no_grad():
             last_v = ac.value(m.critic_obs(obs))
