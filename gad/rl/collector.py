@@ -168,62 +168,89 @@ class SharedBuffers:
         return st, trs
 
 
+def _die_with_parent() -> None:
+    """Linux: the kernel ends this process when its parent dies (a learner killed by a signal or out of memory)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # elsewhere the closed pipe ends it at its next request
+
+
 def _serve(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffers: tuple[SharedBuffers, ...]) -> None:
-    """The child's loop: a collection per request until ``None``, into the buffers in turn; an error goes back as
-    its traceback."""
+    """The child's loop: a collection per request until ``None``, into the buffers in turn."""
     for sig in (signal.SIGINT, signal.SIGTERM):  # the learner stops the child: a Ctrl-C reaches the process group
         signal.signal(sig, signal.SIG_IGN)
+    _die_with_parent()
     torch.set_num_threads(1)
     backend = runner.env.backend
     if isinstance(backend, CPUBackend):
         backend.restart_threads()
     behaviour = behaviour_copy(runner.ac)
+    ships = runner.method.reads_transitions
     for k in itertools.count():
         request = conn.recv()
         if request is None:
             return
-        try:
-            buf = buffers[k % len(buffers)]
-            out = _collect(runner, behaviour, gen, request, buf.storage)
-            buf.put(out.transitions)
-            rng = dict(runner.env.rng.bit_generator.state)
-            conn.send(("ok", Reply(out.last_values, out.stats, len(out.transitions), out.seconds, rng)))
-        except BaseException:
-            conn.send(("error", traceback.format_exc(limit=8)))
-            return
+        buf = buffers[k % len(buffers)]
+        out = _collect(runner, behaviour, gen, request, buf.storage)
+        count = len(out.transitions) if ships else 0
+        buf.put(out.transitions[:count])
+        rng = dict(runner.env.rng.bit_generator.state)
+        conn.send(("ok", Reply(out.last_values, out.stats, count, out.seconds, rng)))
 
 
 class ProcessCollector:
-    """Collections in a child forked from ``runner`` now (see the module doc)."""
+    """Collections in a child forked from ``runner`` now (see the module doc). After the run, ``runner.env`` is the
+    env as it was at the fork (its settings and random state excepted): the child stepped its own copy."""
 
     def __init__(self, runner: OnPolicyRunner, gen: torch.Generator) -> None:
         if not isinstance(runner.env.backend, CPUBackend):
             raise TrainingError("run.collector=process needs the CPU backend (JAX does not survive a fork)")
+        if runner.device.type != "cpu":
+            raise TrainingError("run.collector=process needs the learner on the CPU (its batches are shared CPU memory)")
         if "fork" not in mp.get_all_start_methods():
             raise TrainingError("run.collector=process forks the runner, which this platform cannot: use run.collector=thread")
         self.buffers = (SharedBuffers.of(runner), SharedBuffers.of(runner))
         self.k = self.in_flight = 0
         ctx = mp.get_context("fork")
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=self._child, args=(runner, gen, child, self.buffers), daemon=True, name="gad-collector")
+        args = (runner, gen, child, self.conn, self.buffers)
+        self.proc = ctx.Process(target=self._child, args=args, daemon=True, name="gad-collector")
         self.proc.start()
         child.close()
 
     @staticmethod
-    def _child(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffers: tuple[SharedBuffers, ...]) -> None:
+    def _child(
+        runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, parent_end: Connection, buffers: tuple[SharedBuffers, ...]
+    ) -> None:
+        parent_end.close()  # the fork copied it: closed here, the pipe ends when the learner does
+        code = 0
         try:
             _serve(runner, gen, conn, buffers)
+        except EOFError:
+            code = 1  # the learner is gone
+        except BaseException:
+            code = 1
+            try:
+                conn.send(("error", traceback.format_exc(limit=8)))
+            except OSError:
+                pass
         finally:
             conn.close()
-            os._exit(0)  # no destructors: the parent's simulator threads and loggers were copied, not started
+            os._exit(code)  # no destructors: the parent's simulator threads and loggers were copied, not started
 
     def submit(self, request: Request) -> None:
         self.conn.send(request)
         self.in_flight += 1
 
     def result(self) -> Collected:
+        self.in_flight -= 1
+        while not self.conn.poll(1.0):  # not one blocking recv: a child that died is noticed
+            if not self.proc.is_alive():
+                raise TrainingError(f"the collector process ended (exit code {self.proc.exitcode})")
         try:
-            self.in_flight -= 1
             status, out = self.conn.recv()
         except EOFError:
             raise TrainingError(f"the collector process ended (exit code {self.proc.exitcode})") from None
@@ -244,7 +271,8 @@ class ProcessCollector:
                 pass
             self.proc.join(timeout=10)
             if self.proc.is_alive():
-                self.proc.terminate()
+                self.proc.kill()  # it ignores SIGTERM
+        self.proc.join()
         self.conn.close()
 
 

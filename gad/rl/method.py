@@ -31,6 +31,11 @@ class Method:
         """With ``RunConfig.overlap``: the part of ``reward`` the collector computes beside the update."""
         return self.reward(res)
 
+    @property
+    def reads_transitions(self) -> bool:
+        """``learner_reward`` reads the AMP transitions (a collector process sends them back only then)."""
+        return type(self).learner_reward is not Method.learner_reward
+
     def learner_reward(self, transitions: list[Transition]) -> tuple[torch.Tensor | None, dict[str, float]]:
         """With ``RunConfig.overlap``: the rest of ``reward`` (T, N) for a collection's AMP transitions, computed
         by the learner before its update (e.g. from the discriminators it trains), and its shaping means."""

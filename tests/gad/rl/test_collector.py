@@ -65,3 +65,24 @@ def test_an_unknown_collector_or_one_without_overlap_is_refused():
         RunConfig(collector="cluster", overlap=True)
     with pytest.raises(ValueError, match="overlap"):
         RunConfig(collector="process")
+
+
+def test_a_collector_process_ends_when_the_learner_is_gone(tmp_path):
+    """The child closes its copy of the learner's end of the pipe, so the learner's going ends the pipe."""
+    from gad.policy import teacher_network
+    from gad.rl.collector import ProcessCollector
+    from gad.rl.runner import OnPolicyRunner
+
+    run = RunConfig(iterations=2, steps_per_env=4, log_dir=str(tmp_path), overlap=True, collector="process")
+    runner = OnPolicyRunner(H1Env(EnvConfig(num_envs=2)), teacher_network((16,), 0.5), Method(), run)
+    collector = ProcessCollector(runner, torch.Generator().manual_seed(0))
+    collector.conn.close()  # as a learner that died would leave it
+    collector.proc.join(timeout=60)
+    assert collector.proc.exitcode == 1
+
+
+def test_only_a_method_that_reads_transitions_gets_them_back():
+    from gad.distill.student import StudentMethod
+
+    assert not Method().reads_transitions and not _Failing().reads_transitions
+    assert object.__new__(StudentMethod).reads_transitions  # its discriminators' rewards are the learner's
