@@ -33,7 +33,8 @@ from gad.env.backend import CPUBackend
 from gad.env.records import Transition
 from gad.errors import TrainingError
 from gad.rl.curricula import CurriculumSettings, apply_settings, settings_of
-from gad.rl.run_config import COLLECTORS, IterationStats
+from gad.rl.run_config import IterationStats
+from motionkit.data.features import AMP_DIM
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection
@@ -92,8 +93,6 @@ def _collect(
     runner: OnPolicyRunner, behaviour: ActorCritic, gen: torch.Generator, request: Request, storage: Storage | None = None
 ) -> Collected:
     behaviour.load_state_dict(request.weights)
-    apply_settings(runner.env, request.settings)
-    runner.method.load_collector_state(request.method_state)
     t0 = time.perf_counter()
     deferred: list[Transition] = []
     st, last_v, stats = runner.collect(behaviour, deferred, gen, storage)
@@ -148,9 +147,8 @@ class SharedBuffers:
             if isinstance(value, torch.Tensor):
                 value.share_memory_()
         t, n = st.rewards.shape[:2]
-        amp = runner.env.amp_features().shape[1]
         z = lambda *shape, dtype=torch.float32: torch.zeros(*shape, dtype=dtype).share_memory_()
-        return SharedBuffers(st, z(t, n, amp), z(t, n, amp), z(t, n, 3, dtype=torch.float64))
+        return SharedBuffers(st, z(t, n, AMP_DIM), z(t, n, AMP_DIM), z(t, n, 3, dtype=torch.float64))
 
     def put(self, transitions: list[Transition]) -> None:
         """Write a collection's transitions (child)."""
@@ -194,6 +192,8 @@ def _serve(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffe
         if request is None:
             return
         buf = buffers[k % len(buffers)]
+        apply_settings(runner.env, request.settings)  # a thread shares the learner's env and method; the child does not
+        runner.method.load_collector_state(request.method_state)
         out = _collect(runner, behaviour, gen, request, buf.storage)
         count = len(out.transitions) if ships else 0
         buf.put(out.transitions[:count])
@@ -277,10 +277,5 @@ class ProcessCollector:
 
 
 def make_collector(runner: OnPolicyRunner, gen: torch.Generator) -> Collector:
-    """The collector ``runner.run.collector`` names."""
-    kind = runner.run.collector
-    if kind == "thread":
-        return ThreadCollector(runner, gen)
-    if kind == "process":
-        return ProcessCollector(runner, gen)
-    raise TrainingError(f"run.collector must be one of {COLLECTORS}, not {kind!r}")
+    """The collector ``runner.run.collector`` names (``RunConfig`` checked the name)."""
+    return ProcessCollector(runner, gen) if runner.run.collector == "process" else ThreadCollector(runner, gen)

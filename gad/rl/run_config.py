@@ -69,8 +69,8 @@ class RunConfig:
     """Torch threads of the PPO and discriminator updates, when the simulator is idle (0 = ``torch_threads``); with
     ``overlap``, of the whole process (torch's pool is process-wide)."""
     overlap: bool = False
-    """Collect the next iteration on a worker thread while PPO updates on the last one (one iteration of policy
-    lag, :mod:`gad.rl.overlap`); methods whose rewards read what the update trains refuse it."""
+    """Collect the next iteration (on a thread or in a process, ``collector``) while PPO updates on the last one (one
+    iteration of policy lag, :mod:`gad.rl.overlap`); methods whose rewards read what the update trains refuse it."""
     collector: str = "thread"
     """With ``overlap``, where the collection runs: ``thread`` (a worker thread) or ``process`` (a forked process
     with its own interpreter, CPU backend; :mod:`gad.rl.collector`)."""
