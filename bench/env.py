@@ -1,12 +1,14 @@
 """Env throughput with a random policy vs the raw backend step of the same models, same run.
 
-python bench/env.py [--envs 256] [--steps 400] [--threads 2] [--backend cpu|mjx] [--fk] [--teacher CKPT] [--parts]
+python bench/env.py [--envs 256] [--steps 400] [--threads 2] [--backend cpu|mjx] [--fk] [--teacher CKPT] [--parts] [--numpy]
 
 ``--fk`` takes the foot kinematics from FK of the state (the path a backend without foot sensors uses)
 instead of the rollout's sensors. ``--teacher`` acts with a trained teacher's mean action instead of a
 random policy (the training case: episodes end rarely, so resets cost little); its inference is not timed,
 and the raw loop replays the same actions. ``--parts`` also prints the time per step of each part of the
 env's step (inclusive: a part's time contains the parts it calls, e.g. the resets their sensor pass).
+``--numpy`` runs the env's per-step code (rewards, observations, kinematics, gait) in numpy instead of the
+compiled loops of :mod:`gad.env.compiled` (the path taken where numba is not installed).
 """
 
 from __future__ import annotations
@@ -53,15 +55,17 @@ def main() -> None:
     p.add_argument("--fk", action="store_true", help="foot kinematics by FK of the state, not the sensors")
     p.add_argument("--teacher", default=None, help="act with this teacher checkpoint instead of a random policy")
     p.add_argument("--parts", action="store_true", help="also time each part of the env's step")
+    p.add_argument("--numpy", action="store_true", help="the env's per-step code in numpy, not compiled")
     a = p.parse_args()
     import torch
 
     from gad.env import EnvConfig, H1Env
+    from gad.env.compiled import compiled_path
     from gad.policy import load_teacher
 
     torch.set_num_threads(1)
     t0 = time.perf_counter()
-    env = H1Env(EnvConfig(num_envs=a.envs, nthread=a.threads, backend=a.backend))
+    env = H1Env(EnvConfig(num_envs=a.envs, nthread=a.threads, backend=a.backend, compiled=not a.numpy))
     if a.fk:
         env.kinematics_from_sensors = False
     rng = np.random.default_rng(0)
@@ -109,7 +113,8 @@ def main() -> None:
     print(
         f"{a.envs} envs x {a.steps} policy steps ({env.cfg.decimation} physics steps each), backend {a.backend}, "
         f"{a.threads} threads, foot kinematics from {'FK' if not env.kinematics_from_sensors else 'the sensors'}, "
-        f"{'teacher ' + a.teacher if teacher is not None else 'random policy'}"
+        f"{'teacher ' + a.teacher if teacher is not None else 'random policy'}, "
+        f"per-step code {'compiled' if compiled_path(env.cfg.compiled) else 'numpy'}"
     )
     print(f"  setup and warm-up (MJX compiles here): {t_setup:.1f} s")
     print(f"  env (obs, rewards, resets, torch I/O): {n / t_env:9.0f} policy steps/s")

@@ -1,5 +1,5 @@
 """Teacher training throughput with the update: serial, a second update thread, and collection beside the update
-(on a thread or in a process).
+(on a thread or in a process); the ``-numpy`` variants run the env's per-step code in numpy instead of compiled.
 
     python bench/train_throughput.py [--envs 256] [--iterations 15] [--rounds 2] [--variants serial,overlap,...] [--resume CKPT]
 
@@ -29,6 +29,8 @@ VARIANTS: dict[str, list[str]] = {
     "process": ["--threads", "2", "--overlap", "--collector", "process"],
     "process-1-sim-thread": ["--threads", "1", "--overlap", "--collector", "process"],
     "process-1-sim-2-torch": ["--threads", "1", "--update-threads", "2", "--overlap", "--collector", "process"],
+    "serial-numpy": ["--threads", "2", "--update-threads", "1", "--set", "env.compiled=false"],
+    "process-1-sim-thread-numpy": ["--threads", "1", "--overlap", "--collector", "process", "--set", "env.compiled=false"],
 }
 """Variant name -> its ``gad.train teacher`` flags (the first one given is the baseline of the ratios)."""
 

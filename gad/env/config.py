@@ -211,6 +211,9 @@ class EnvConfig:
     """Gains of the fading balance aid (its scale starts at 0 unless the runner raises it)."""
     nthread: int = 2
     """Simulator threads."""
+    compiled: bool = True
+    """Per-step rewards, observations and kinematics by compiled loops over the envs when numba is installed
+    (:mod:`gad.env.compiled`); numpy otherwise. Both give the same values."""
     seed: int = 0
     """Seed of commands, resets, randomisation."""
 

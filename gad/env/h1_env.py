@@ -22,6 +22,9 @@ import gad.env.observations as ob
 from gad.env.aids import assist_controls, push_kicks
 from gad.env.backend import make_backend
 from gad.env.commands import CommandSource, CurriculumSampler
+from gad.env.compiled import compiled_path
+from gad.env.compiled import gait as compiled_gait
+from gad.env.compiled import observations as compiled_obs
 from gad.env.config import EnvConfig
 from gad.env.gait import SWEEP_RMS_INIT, GaitClock, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
 from gad.env.kinematics import merge_rows, state_kinematics
@@ -147,7 +150,7 @@ class H1Env:
                 self.pose_swing[ids] = self.posture.swing_of(self.commands[ids])
 
     def _standing(self) -> NDArray[np.bool_]:
-        return np.linalg.norm(self.commands, axis=1) < self.cfg.rewards.stand_still_threshold
+        return np.sqrt(np.add.reduce(self.commands * self.commands, axis=1)) < self.cfg.rewards.stand_still_threshold
 
     @property
     def posture_now(self) -> Array:
@@ -243,7 +246,8 @@ class H1Env:
         rc = self.cfg.rewards
         vx = self.commands[:, 0]
         scale = self.clock.cycles(vx) / rc.cycle_time  # a longer cycle strides further
-        stance, ref = stance_and_reference(
+        gait_of = compiled_gait.stance_and_reference if compiled_path(self.cfg.compiled) else stance_and_reference
+        stance, ref = gait_of(
             self.clock.phase, self._standing(), self.q_default, rc.ref_joint_scale, vx, rc.ref_stride_gain, rc.ref_stride_max, scale
         )  # fmt: skip
         gait = stance, ref + self.posture_now
@@ -255,7 +259,7 @@ class H1Env:
         qpos, qvel = (self.qpos, self.qvel) if ids is None else (self.qpos[ids], self.qvel[ids])
         sens = self.sens if ids is None else self.sens[ids]
         fk = None if self.kinematics_from_sensors else (self.tree, self._soles)
-        return state_kinematics(qpos, qvel, sens, self.layout, self.feet, fk)
+        return state_kinematics(qpos, qvel, sens, self.layout, self.feet, fk, self.cfg.compiled)
 
     def amp_features(self, ids: NDArray[np.int64] | None = None, k: Kinematics | None = None) -> Array:
         """(N, 47) AMP features of the current state (motionkit's definition); of envs ``ids`` only if given
@@ -267,15 +271,14 @@ class H1Env:
     def _observe(self, k: Kinematics, gait: tuple[Array, Array] | None = None) -> ob.Observation:
         stance, ref = gait if gait is not None else self._gait()
         q = self.qpos[:, 7:]
-        clean = ob.student_obs(self.commands, q - self.q_base, self.qvel[:, 6:], self.actions, k.ang_vel_b, k.roll_pitch)
-        noisy = clean + ob.student_noise(self.rng, clean.shape, self.cfg.randomization.obs_noise)
-        self.history = np.concatenate([self.history[:, 1:], noisy[:, None]], axis=1)
-        clock = ob.clock_features(self.clock.phase)
-        priv = ob.privileged_obs(
-            clock, clean, q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force
-        )
-        f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
-        return ob.Observation(f32(noisy), f32(self.history.reshape(self.n, -1)), f32(priv), f32(self.commands), f32(clock))
+        x = ob.ObservationInputs(
+            self.commands, q - self.q_base, self.qvel[:, 6:], self.actions, k.ang_vel_b, k.roll_pitch, self.clock.phase,
+            q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force,
+        )  # fmt: skip
+        scale = self.cfg.randomization.obs_noise
+        observe = compiled_obs.observe if compiled_path(self.cfg.compiled) else ob.observe
+        obs, self.history = observe(x, ob.noise_draws(self.rng, (self.n, ob.STUDENT_DIM), scale), scale, self.history)
+        return obs
 
     # ------------------------------------------------------------------ step
     def reference_offset(self) -> Array:
@@ -313,36 +316,14 @@ class H1Env:
         self.contact_last = contact
         qd = self.qvel[:, 6:]
         return StepData(
-            command=self.commands,
-            lin_vel_b=k.lin_vel_b,
-            ang_vel_b=k.ang_vel_b,
-            lin_vel_h=k.lin_vel_h,
-            ang_vel_w=k.ang_vel_w,
-            projected_gravity=k.gravity_b,
-            roll_pitch=k.roll_pitch,
-            base_height=self.qpos[:, 2],
-            feet_z=k.feet_z,
-            feet_vel_xy=k.sole_vel_w[:, :, :2],
-            feet_y_h=k.feet_y_h,
-            contact=contact,
-            contact_force=k.contact_force,
-            first_contact=first,
-            air_time=air_at_contact,
-            stance_mask=gait[0],
-            q=self.qpos[:, 7:],
-            qd=qd,
-            qdd=(qd - self.qd_last) / self.dt,
-            q_default=self.q_default,
-            q_ref=gait[1],
-            q_limits=self.q_limits,
-            tau=k.tau,
-            tau_last=self.tau_last,
-            tau_last2=self.tau_last2,
-            action=self.actions,
-            action_last=self.actions_last,
-            action_last2=self.actions_last2,
-            fell=fell,
-        )
+            command=self.commands, lin_vel_b=k.lin_vel_b, ang_vel_b=k.ang_vel_b, lin_vel_h=k.lin_vel_h, ang_vel_w=k.ang_vel_w,
+            projected_gravity=k.gravity_b, roll_pitch=k.roll_pitch, base_height=self.qpos[:, 2], feet_z=k.feet_z,
+            feet_vel_xy=k.sole_vel_w[:, :, :2], feet_y_h=k.feet_y_h, contact=contact, contact_force=k.contact_force,
+            first_contact=first, air_time=air_at_contact, stance_mask=gait[0], q=self.qpos[:, 7:], qd=qd,
+            qdd=(qd - self.qd_last) / self.dt, q_default=self.q_default, q_ref=gait[1], q_limits=self.q_limits, tau=k.tau,
+            tau_last=self.tau_last, tau_last2=self.tau_last2, action=self.actions, action_last=self.actions_last,
+            action_last2=self.actions_last2, fell=fell,
+        )  # fmt: skip
 
     def _close_episodes(self, ids: NDArray[np.int64]) -> EpisodeStats | None:
         if len(ids) == 0:
@@ -366,7 +347,7 @@ class H1Env:
         fell = (self.qpos[:, 2] < cfg.fall_height) | (np.abs(k.roll_pitch) > cfg.fall_tilt).any(axis=1)
         timeout = (self.step_count >= cfg.episode_steps) & ~fell
         d = self._step_data(k, gait, fell)
-        reward, terms, diag = compute_rewards(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
+        reward, terms, diag = compute_rewards(d, cfg.rewards, self.stage, self.dt, self.stage2_scale, cfg.compiled)
         self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k.tau, d.qd.copy()
         names = tuple(terms)
         stacked = np.stack([terms[n] for n in names])  # (T, N)

@@ -13,6 +13,8 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
+from gad.env.compiled import compiled_path
+from gad.env.compiled.kinematics import sensor_kinematics
 from gad.env.model import SensorLayout
 from gad.env.records import Kinematics
 from motionkit.robot.feet import FootGeometry
@@ -29,10 +31,14 @@ def state_kinematics(
     layout: SensorLayout,
     feet: FootGeometry,
     fk: tuple[KinematicTree, list[int]] | None = None,
+    compiled: bool = False,
 ) -> Kinematics:
     """Kinematics of N states: ``qpos`` (N, nq), ``qvel`` (N, nv), ``sens`` (N, nsensordata).
 
-    ``fk`` = (tree, sole site ids) takes the foot quantities from FK of the state instead of the sensors."""
+    ``fk`` = (tree, sole site ids) takes the foot quantities from FK of the state instead of the sensors.
+    ``compiled``: the sensor path by :func:`gad.env.compiled.kinematics.sensor_kinematics` (the same values)."""
+    if fk is None and compiled_path(compiled):
+        return sensor_kinematics(qpos, qvel, sens, layout, feet)
     n = qpos.shape[0]
     quat = qpos[:, 3:7]
     lin_w, ang_b = qvel[:, 0:3], qvel[:, 3:6]

@@ -95,11 +95,11 @@ def student_obs(
     )
 
 
-def student_noise(rng: np.random.Generator, shape: tuple[int, ...], scale: float) -> Array:
-    """Uniform observation noise, per-channel magnitudes :data:`NOISE` times ``scale``."""
-    if scale <= 0:
-        return np.zeros(shape)
-    return rng.uniform(-1.0, 1.0, shape) * NOISE * scale
+def noise_draws(rng: np.random.Generator, shape: tuple[int, ...], scale: float) -> Array | None:
+    """The uniform (-1, 1) draws of the student's observation noise (``shape``), or None where ``scale`` <= 0 (none).
+
+    The noise is ``draws * NOISE * scale``: per-channel magnitudes :data:`NOISE` times ``scale``."""
+    return rng.uniform(-1.0, 1.0, shape) if scale > 0 else None
 
 
 def privileged_obs(
@@ -132,3 +132,36 @@ def privileged_obs(
         ],
         axis=1,
     )
+
+
+@dataclass(frozen=True)
+class ObservationInputs:
+    """What the observation groups read now, (N, ...) numpy."""
+
+    command: Array  # (N, 3)
+    joint_pos_rel: Array  # (N, 19) q minus the pose actions are taken around
+    joint_vel: Array  # (N, 19)
+    last_action: Array  # (N, 19)
+    ang_vel_b: Array  # (N, 3)
+    roll_pitch: Array  # (N, 2)
+    phase: Array  # (N,) gait clock
+    ref_diff: Array  # (N, 19) q minus the gait reference
+    lin_vel_b: Array  # (N, 3)
+    push: Array  # (N, 2)
+    friction: Array  # (N,)
+    added_mass: Array  # (N,)
+    stance: Array  # (N, 2)
+    contact_force: Array  # (N, 2)
+
+
+def observe(x: ObservationInputs, draws: Array | None, noise_scale: float, history: Array) -> tuple[Observation, Array]:
+    """The observation (torch, float32) and the new history (N, H, STUDENT_DIM), the current noisy frame last.
+
+    ``draws`` from :func:`noise_draws` (None: no noise), ``noise_scale`` its scale; ``history`` the previous frames."""
+    clean = student_obs(x.command, x.joint_pos_rel, x.joint_vel, x.last_action, x.ang_vel_b, x.roll_pitch)
+    noisy = clean if draws is None else clean + draws * NOISE * noise_scale
+    hist = np.concatenate([history[:, 1:], noisy[:, None]], axis=1)
+    clock = clock_features(x.phase)
+    priv = privileged_obs(clock, clean, x.ref_diff, x.lin_vel_b, x.push, x.friction, x.added_mass, x.stance, x.contact_force)
+    f32 = lambda a: torch.as_tensor(a, dtype=torch.float32)
+    return Observation(f32(noisy), f32(hist.reshape(len(hist), -1)), f32(priv), f32(x.command), f32(clock)), hist

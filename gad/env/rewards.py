@@ -17,6 +17,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from gad.env.compiled import compiled_path
+from gad.env.compiled.rewards import weighted_terms
 from gad.env.config import REWARD_FORMS, RewardConfig
 from gad.errors import TrainingError
 from motionkit.robot.h1 import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids, joint_span
@@ -322,6 +324,13 @@ def combine(terms: dict[str, Array], cfg: RewardConfig, dt: float) -> tuple[Arra
     stacked = np.stack(rest) if rest else np.zeros((1, n))
     pos = np.sum(np.maximum(stacked, 0.0), axis=0)
     neg = np.sum(np.minimum(stacked, 0.0), axis=0)
+    return combine_sums(pos, neg, terms.get("termination"), cfg, dt)
+
+
+def combine_sums(
+    pos: Array, neg: Array, termination: Array | None, cfg: RewardConfig, dt: float
+) -> tuple[Array, RewardDiagnostics]:
+    """:func:`combine` from the sums P (``pos``) and N (``neg``), (N,) each, and the weighted termination term (or None)."""
     b = cfg.penalty_budget * dt
     if cfg.form == "multiplicative":
         total = pos * np.exp(neg / b)
@@ -333,16 +342,24 @@ def combine(terms: dict[str, Array], cfg: RewardConfig, dt: float) -> tuple[Arra
         total = pos + neg
     else:
         raise ValueError(f"unknown reward form {cfg.form!r}; choose from {REWARD_FORMS}")
-    if "termination" in terms:
-        total = total + terms["termination"]
+    if termination is not None:
+        total = total + termination
+    n = len(pos)
     diag = RewardDiagnostics(float(np.mean(pos + neg < 0.0)) if n else 0.0, float(np.mean(neg < -b)) if n else 0.0)
     return total, diag
 
 
 def compute_rewards(
-    d: StepData, cfg: RewardConfig, stage: int, dt: float, stage2_scale: float = 1.0
+    d: StepData, cfg: RewardConfig, stage: int, dt: float, stage2_scale: float = 1.0, compiled: bool = False
 ) -> tuple[Array, dict[str, Array], RewardDiagnostics]:
-    """Total reward (N,), every weighted term w_i f_i dt by name, and the form's diagnostics."""
-    terms = {name: w * TERMS[name](d, cfg) * dt for name, w in active_weights(cfg, stage, stage2_scale).items()}
-    total, diag = combine(terms, cfg, dt)
+    """Total reward (N,), every weighted term w_i f_i dt by name, and the form's diagnostics.
+
+    ``compiled``: the terms by :func:`gad.env.compiled.rewards.weighted_terms` (the same values) when numba is installed."""
+    weights = active_weights(cfg, stage, stage2_scale)
+    if compiled_path(compiled):
+        terms, pos, neg = weighted_terms(d, cfg, weights, dt)
+        total, diag = combine_sums(pos, neg, terms.get("termination"), cfg, dt)
+    else:
+        terms = {name: w * TERMS[name](d, cfg) * dt for name, w in weights.items()}
+        total, diag = combine(terms, cfg, dt)
     return total, terms, diag

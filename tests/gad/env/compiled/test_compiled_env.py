@@ -1,0 +1,61 @@
+"""The env on the compiled path steps exactly as on the numpy path: gait, observations, rewards, resets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from gad.env import EnvConfig, H1Env
+from gad.env.compiled import HAVE_NUMBA
+from gad.env.compiled import gait as compiled_gait
+from gad.env.config import DomainRandomization
+from gad.env.gait import stance_and_reference
+
+pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
+
+
+@pytest.mark.parametrize("stride", [None, 0.3])
+def test_compiled_gait_equals_the_numpy_gait(stride):
+    rng = np.random.default_rng(0)
+    n = 300
+    phase = rng.random(n)
+    phase[:20] = [0.0, 0.25, 0.5, 0.75, 0.99] * 4  # on and around the stance edges
+    standing = rng.random(n) < 0.2
+    q0 = rng.uniform(-0.3, 0.3, 19)
+    vx = rng.uniform(-1, 3, n) if stride is not None else None
+    args = (phase, standing, q0, 0.17, vx, stride or 0.0, 0.5, rng.uniform(0.7, 1.3, n))
+    for got, want in zip(compiled_gait.stance_and_reference(*args), stance_and_reference(*args), strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def _pair(**kw) -> tuple[H1Env, H1Env]:
+    return H1Env(EnvConfig(compiled=True, **kw)), H1Env(EnvConfig(compiled=False, **kw))
+
+
+def _assert_same_obs(a, b):
+    for name in ("student", "student_history", "privileged", "command", "clock"):
+        np.testing.assert_allclose(getattr(a, name).numpy(), getattr(b, name).numpy(), rtol=1e-6, atol=1e-6, err_msg=name)
+
+
+@pytest.mark.parametrize(("stage", "noise"), [(2, 1.0), (1, 0.0)])
+def test_compiled_env_steps_as_the_numpy_env(stage, noise):
+    """Through falls, resets and command resamples: the same observations, rewards, terms, dones and states."""
+    rand = DomainRandomization(obs_noise=noise)
+    fast, ref = _pair(num_envs=24, nthread=1, command_resample_s=0.2, randomization=rand, stage=stage)
+    _assert_same_obs(fast.obs, ref.obs)
+    rng = np.random.default_rng(3)
+    resets = 0
+    for _ in range(40):
+        a = torch.as_tensor(rng.uniform(-1.5, 1.5, (24, 19)), dtype=torch.float32)
+        f, r = fast.step(a), ref.step(a)
+        resets += int(r.done.sum())
+        _assert_same_obs(f.obs, r.obs)
+        np.testing.assert_allclose(f.reward.numpy(), r.reward.numpy(), rtol=1e-5, atol=1e-6)
+        assert f.info.terms.keys() == r.info.terms.keys()
+        for name, v in r.info.terms.items():
+            assert f.info.terms[name] == pytest.approx(v, rel=1e-9, abs=1e-12), name
+        assert torch.equal(f.done, r.done)
+        np.testing.assert_allclose(fast.state, ref.state, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(fast.history, ref.history, rtol=1e-12, atol=1e-12)
+    assert resets > 0  # the reset paths ran
