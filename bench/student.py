@@ -29,6 +29,8 @@ VARIANTS: dict[str, list[str]] = {
     "overlap1u2": ["--overlap", "--threads", "1", "--update-threads", "2"],
     "process": ["--overlap", "--collector", "process"],
     "process1": ["--overlap", "--collector", "process", "--threads", "1"],
+    "base-numpy": ["--set", "env.compiled=false"],
+    "process1-numpy": ["--overlap", "--collector", "process", "--threads", "1", "--set", "env.compiled=false"],
     "process1u2": ["--overlap", "--collector", "process", "--threads", "1", "--update-threads", "2"],
 }
 """Variant name -> extra ``gad.train`` arguments (``base`` is the default recipe)."""

@@ -98,6 +98,7 @@ class CurriculumSampler:
     level_lin: int = 0
     level_ang: int = 0
     last_change: int = -(10**9)
+    _ranges: tuple[tuple, CommandRanges] | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.curriculum.enabled:
@@ -105,9 +106,15 @@ class CurriculumSampler:
 
     @property
     def ranges(self) -> CommandRanges:
-        """The ranges in force."""
+        """The ranges in force (kept while the levels stay: the env samples every step)."""
         if not self.curriculum.enabled or self.curriculum.levels <= 0:
             return self.final
+        key = (self.level_lin, self.level_ang, self.final, self.curriculum)
+        if self._ranges is None or self._ranges[0] != key:
+            self._ranges = key, self._ranges_at_levels()
+        return self._ranges[1]
+
+    def _ranges_at_levels(self) -> CommandRanges:
         start = self.curriculum.start.bounds()
         fin = self.final.bounds()
         start = np.clip(start, fin[:, :1], fin[:, 1:])
