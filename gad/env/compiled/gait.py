@@ -33,15 +33,9 @@ def _batch(phase, standing, q_default, amplitude, vx, stride_gain, stride_max, s
 
 
 def stance_and_reference(
-    phase: Array,
-    standing: NDArray[np.bool_],
-    q_default: Array,
-    amplitude: float,
-    vx: Array | None = None,
-    stride_gain: float = 0.0,
-    stride_max: float = 0.5,
-    stride_scale: Array | float = 1.0,
-) -> tuple[Array, Array]:
+    phase: Array, standing: NDArray[np.bool_], q_default: Array, amplitude: float, vx: Array | None = None,
+    stride_gain: float = 0.0, stride_max: float = 0.5, stride_scale: Array | float = 1.0,
+) -> tuple[Array, Array]:  # fmt: skip
     """:func:`gad.env.gait.stance_and_reference`, in one compiled pass."""
     n = len(phase)
     gain = stride_gain if vx is not None else 0.0
