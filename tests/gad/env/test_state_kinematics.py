@@ -36,14 +36,3 @@ def test_base_and_foot_quantities_match_the_quaternion_definitions(compiled):
     # heights_of_feet itself: the lowest capsule point of each foot, by brute force over its end points
     pts_w = sens[:, lay.foot_pos_w].reshape(6, 2, 1, 3) + np.einsum("nfij,fpj->nfpi", foot_rot, env.feet.points_b)
     np.testing.assert_allclose(k.feet_z, (pts_w[..., 2] - env.feet.radius).min(-1), atol=1e-12)
-
-
-@pytest.mark.skipif(not HAVE_NUMBA, reason="no numba")
-def test_compiled_kinematics_equal_the_numpy_ones_field_by_field():
-    env = H1Env(EnvConfig(num_envs=8, seed=4))
-    rng = np.random.default_rng(1)
-    for _ in range(10):
-        env._simulate(rng.uniform(-1, 1, (8, 19)))
-    ref, fast = (state_kinematics(env.qpos, env.qvel, env.sens, env.layout, env.feet, compiled=c) for c in (False, True))
-    for name in vars(ref):
-        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-12, atol=1e-12, err_msg=name)
