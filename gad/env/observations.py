@@ -96,10 +96,11 @@ def student_obs(
 
 
 def noise_draws(rng: np.random.Generator, shape: tuple[int, ...], scale: float) -> Array | None:
-    """The uniform (-1, 1) draws of the student's observation noise (``shape``), or None where ``scale`` <= 0 (none).
+    """The unit draws u in [0, 1) of the student's observation noise (``shape``), or None where ``scale`` <= 0 (none).
 
-    The noise is ``draws * NOISE * scale``: per-channel magnitudes :data:`NOISE` times ``scale``."""
-    return rng.uniform(-1.0, 1.0, shape) if scale > 0 else None
+    The noise is ``(2 u - 1) * NOISE * scale``: uniform in (-1, 1) times the per-channel magnitudes :data:`NOISE`
+    and ``scale``; 2 u - 1 is what ``rng.uniform(-1, 1)`` returns for the same draws, at half its cost."""
+    return rng.random(shape) if scale > 0 else None
 
 
 def privileged_obs(
@@ -159,7 +160,7 @@ def observe(x: ObservationInputs, draws: Array | None, noise_scale: float, histo
 
     ``draws`` from :func:`noise_draws` (None: no noise), ``noise_scale`` its scale; ``history`` the previous frames."""
     clean = student_obs(x.command, x.joint_pos_rel, x.joint_vel, x.last_action, x.ang_vel_b, x.roll_pitch)
-    noisy = clean if draws is None else clean + draws * NOISE * noise_scale
+    noisy = clean if draws is None else clean + (-1.0 + 2.0 * draws) * NOISE * noise_scale
     hist = np.concatenate([history[:, 1:], noisy[:, None]], axis=1)
     clock = clock_features(x.phase)
     priv = privileged_obs(clock, clean, x.ref_diff, x.lin_vel_b, x.push, x.friction, x.added_mass, x.stance, x.contact_force)

@@ -83,7 +83,7 @@ def _batch(cmd, jp, jv, act, ang, rp, draws, noise, scale, phase, ref_diff, lin_
                 hist[i, t, c] = history[i, t + 1, c]
                 hist32[i, t * d + c] = history[i, t + 1, c]
         for c in range(d):
-            v = x[c] + draws[i, c] * noise[c] * scale if draws.shape[0] else x[c]
+            v = x[c] + (-1.0 + 2.0 * draws[i, c]) * noise[c] * scale if draws.shape[0] else x[c]
             student[i, c] = hist[i, h - 1, c] = hist32[i, (h - 1) * d + c] = v
 
 

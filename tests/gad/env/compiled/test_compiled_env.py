@@ -11,6 +11,7 @@ from gad.env.compiled import HAVE_NUMBA
 from gad.env.compiled import gait as compiled_gait
 from gad.env.config import DomainRandomization
 from gad.env.gait import stance_and_reference
+from gad.env.observations import noise_draws
 
 pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 
@@ -59,3 +60,11 @@ def test_compiled_env_steps_as_the_numpy_env(stage, noise):
         np.testing.assert_allclose(fast.state, ref.state, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(fast.history, ref.history, rtol=1e-12, atol=1e-12)
     assert resets > 0  # the reset paths ran
+
+
+def test_noise_draws_give_the_uniform_noise_of_the_same_stream():
+    """2 u - 1 of the unit draws is what rng.uniform(-1, 1) returns from the same generator, bit for bit."""
+    u = noise_draws(np.random.default_rng(7), (64, 65), 1.0)
+    assert u is not None
+    np.testing.assert_array_equal(-1.0 + 2.0 * u, np.random.default_rng(7).uniform(-1.0, 1.0, (64, 65)))
+    assert noise_draws(np.random.default_rng(7), (64, 65), 0.0) is None
