@@ -25,6 +25,7 @@ from gad.env.commands import CommandSource, CurriculumSampler
 from gad.env.compiled import compiled_path
 from gad.env.compiled import gait as compiled_gait
 from gad.env.compiled import observations as compiled_obs
+from gad.env.compiled import rewards as compiled_rewards
 from gad.env.config import EnvConfig
 from gad.env.gait import SWEEP_RMS_INIT, GaitClock, leg_sweep, stance_and_reference, swing_signal, update_sweep_rms
 from gad.env.kinematics import merge_rows, state_kinematics
@@ -347,7 +348,8 @@ class H1Env:
         fell = (self.qpos[:, 2] < cfg.fall_height) | (np.abs(k.roll_pitch) > cfg.fall_tilt).any(axis=1)
         timeout = (self.step_count >= cfg.episode_steps) & ~fell
         d = self._step_data(k, gait, fell)
-        reward, terms, diag = compute_rewards(d, cfg.rewards, self.stage, self.dt, self.stage2_scale, cfg.compiled)
+        rewards_of = compiled_rewards.compute_rewards if compiled_path(cfg.compiled) else compute_rewards
+        reward, terms, diag = rewards_of(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
         self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k.tau, d.qd.copy()
         names = tuple(terms)
         stacked = np.stack([terms[n] for n in names])  # (T, N)

@@ -17,8 +17,6 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from gad.env.compiled import compiled_path
-from gad.env.compiled.rewards import weighted_terms
 from gad.env.config import REWARD_FORMS, RewardConfig
 from gad.errors import TrainingError
 from motionkit.robot.h1 import ANKLE_JOINTS, HIP_YAW_ROLL_JOINTS, LEG_JOINTS, joint_ids, joint_span
@@ -33,6 +31,8 @@ UPPER_CONSTRAINED = list(
     joint_ids("left_shoulder_roll", "left_shoulder_yaw", "right_shoulder_roll", "right_shoulder_yaw", "torso")
 )
 """Paper indices [12:14], [16:18] and 10: shoulder roll/yaw of both arms and the torso."""
+ANKLE_Y_NOMINAL = np.array([0.2, -0.2])
+"""Lateral position (m) of the left and right ankle relative to the pelvis that ``pelvis_ankle_y`` holds them to."""
 
 
 def track_exp(err_sq: Array, sigma: float) -> Array:
@@ -195,8 +195,7 @@ def ref_joint_pos(d: StepData, c: RewardConfig) -> Array:
 
 def pelvis_ankle_y(d: StepData, c: RewardConfig) -> Array:
     """Lateral ankle offset from the nominal hip width (0.2 m), when no lateral command."""
-    nominal = np.array([0.2, -0.2])
-    dev = np.sum(np.abs(d.feet_y_h - nominal), axis=1)
+    dev = np.sum(np.abs(d.feet_y_h - ANKLE_Y_NOMINAL), axis=1)
     return dev * (np.abs(d.command[:, 1]) < 0.1)
 
 
@@ -350,16 +349,10 @@ def combine_sums(
 
 
 def compute_rewards(
-    d: StepData, cfg: RewardConfig, stage: int, dt: float, stage2_scale: float = 1.0, compiled: bool = False
+    d: StepData, cfg: RewardConfig, stage: int, dt: float, stage2_scale: float = 1.0
 ) -> tuple[Array, dict[str, Array], RewardDiagnostics]:
-    """Total reward (N,), every weighted term w_i f_i dt by name, and the form's diagnostics.
-
-    ``compiled``: the terms by :func:`gad.env.compiled.rewards.weighted_terms` (the same values) when numba is installed."""
-    weights = active_weights(cfg, stage, stage2_scale)
-    if compiled_path(compiled):
-        terms, pos, neg = weighted_terms(d, cfg, weights, dt)
-        total, diag = combine_sums(pos, neg, terms.get("termination"), cfg, dt)
-    else:
-        terms = {name: w * TERMS[name](d, cfg) * dt for name, w in weights.items()}
-        total, diag = combine(terms, cfg, dt)
+    """Total reward (N,), every weighted term w_i f_i dt by name, and the form's diagnostics
+    (:func:`gad.env.compiled.rewards.compute_rewards`: the same, compiled)."""
+    terms = {name: w * TERMS[name](d, cfg) * dt for name, w in active_weights(cfg, stage, stage2_scale).items()}
+    total, diag = combine(terms, cfg, dt)
     return total, terms, diag

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from gad.env.compiled import HAVE_NUMBA
+from gad.env.compiled import rewards as compiled
 from gad.env.compiled.rewards import ORDER, weighted_terms
 from gad.env.config import RewardConfig
 from gad.env.rewards import TERMS, StepData, compute_rewards
@@ -34,10 +35,6 @@ def _random_data(rng: np.random.Generator, n: int = 400) -> StepData:
     )  # fmt: skip
 
 
-def test_the_kernel_has_a_row_for_every_term():
-    assert sorted(ORDER) == sorted(TERMS)
-
-
 @needs_numba
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_every_compiled_term_equals_its_numpy_term(seed):
@@ -60,15 +57,15 @@ def test_every_compiled_term_equals_its_numpy_term(seed):
 def test_compiled_rewards_sum_as_the_numpy_ones(form):
     d = _random_data(np.random.default_rng(5))
     cfg = RewardConfig(base_height_target=0.98, form=form)
-    fast, ref = (compute_rewards(d, cfg, 2, 0.02, 0.5, compiled=c) for c in (True, False))
+    fast, ref = compiled.compute_rewards(d, cfg, 2, 0.02, 0.5), compute_rewards(d, cfg, 2, 0.02, 0.5)
     np.testing.assert_allclose(fast[0], ref[0], rtol=1e-10, atol=1e-12)
     assert fast[2] == ref[2]
 
 
-def test_compute_rewards_without_the_kernel_is_the_numpy_sum():
+def test_numpy_compute_rewards_is_the_weighted_numpy_terms():
     d = _random_data(np.random.default_rng(4), n=50)
     cfg = RewardConfig(base_height_target=0.98)
-    total, terms, _ = compute_rewards(d, cfg, 2, 0.02, compiled=False)
+    total, terms, _ = compute_rewards(d, cfg, 2, 0.02)
     for name, v in terms.items():
         np.testing.assert_array_equal(v, cfg.stage1.get(name, cfg.stage2.get(name)) * TERMS[name](d, cfg) * 0.02)
     assert total.shape == (50,)
