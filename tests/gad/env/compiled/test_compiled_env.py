@@ -6,12 +6,17 @@ import numpy as np
 import pytest
 import torch
 
+from gad.distill.posture import StylePosture
+from gad.distill.styles import StyleTable
 from gad.env import EnvConfig, H1Env
 from gad.env.compiled import HAVE_NUMBA
 from gad.env.compiled import gait as compiled_gait
 from gad.env.config import DomainRandomization
 from gad.env.gait import stance_and_reference
 from gad.env.observations import noise_draws
+from gad.env.reference_init import ReferenceStates
+from motionkit.data.features import AMP_DIM, layout_slices
+from motionkit.robot.h1 import NUM_JOINTS
 
 pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 
@@ -60,6 +65,37 @@ def test_compiled_env_steps_as_the_numpy_env(stage, noise):
         np.testing.assert_allclose(fast.state, ref.state, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(fast.history, ref.history, rtol=1e-12, atol=1e-12)
     assert resets > 0  # the reset paths ran
+
+
+def _student_setting():
+    """A style posture with an arm swing and resets from mocap frames: what a student's env adds."""
+    table = StyleTable(("slow", "fast"), "vx", {"slow": {"vx": (0.0, 1.0)}, "fast": {"vx": (1.0, 3.0)}})
+    rng = np.random.default_rng(5)
+    offsets, swing = rng.uniform(-0.3, 0.3, (2, NUM_JOINTS)), rng.uniform(0.0, 0.3, (2, NUM_JOINTS))
+    sl = layout_slices()
+    frames = []
+    for _ in range(2):
+        f = np.zeros((4, AMP_DIM))
+        f[:, sl["joint_pos"]] = np.array(EnvConfig().default_pose) + rng.uniform(-0.1, 0.1, (4, NUM_JOINTS))
+        f[:, sl["root_height"]] = 1.0
+        frames.append(f)
+    return StylePosture(table, offsets, swing), ReferenceStates(table, tuple(frames), fraction=0.5)
+
+
+def test_compiled_env_steps_as_the_numpy_env_with_a_students_setting():
+    """Posture with swing, resets from mocap frames and PD targets around the gait reference."""
+    posture, ref_states = _student_setting()
+    kw = dict(num_envs=16, nthread=1, command_resample_s=0.2, action_reference=True)
+    fast, ref = (H1Env(EnvConfig(compiled=c, **kw), posture=posture, reference_states=ref_states) for c in (True, False))
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        a = torch.as_tensor(rng.uniform(-1.5, 1.5, (16, 19)), dtype=torch.float32)
+        f, r = fast.step(a), ref.step(a)
+        _assert_same_obs(f.obs, r.obs)
+        np.testing.assert_allclose(f.reward.numpy(), r.reward.numpy(), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(fast.state, ref.state, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(fast.reference_offset(), ref.reference_offset(), rtol=1e-12, atol=1e-12)
+    assert ref.from_reference.any()
 
 
 def test_noise_draws_give_the_uniform_noise_of_the_same_stream():
