@@ -38,12 +38,10 @@ def _timed(totals: dict[str, float], name: str, f: Callable) -> Callable:
 
 def time_parts(env, totals: dict[str, float]) -> None:
     """Wrap ``env``'s step parts so that each call adds its wall time to ``totals`` (seconds by name)."""
-    import gad.env.h1_env as h1_env
-
     for name in PARTS:
         setattr(env, name, _timed(totals, name, getattr(env, name)))
     env.backend.rollout = _timed(totals, "rollout (physics)", env.backend.rollout)
-    h1_env.compute_rewards = _timed(totals, "compute_rewards", h1_env.compute_rewards)
+    env._rewards_of = _timed(totals, "compute_rewards", env._rewards_of)
 
 
 def main() -> None:

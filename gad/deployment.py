@@ -16,7 +16,7 @@ from typing import Any
 
 from gad.argtypes import version
 from gad.env.config import EnvConfig
-from gad.env.observations import CLOCK_DIM, PRIVILEGED_LAYOUT, SCALE, STUDENT_DIM, STUDENT_LAYOUT
+from gad.env.observations import CLOCK_DIM, PRIVILEGED_LAYOUT, SCALE, STUDENT_DIM, STUDENT_LAYOUT, layout_starts
 from gad.errors import GadError
 from gad.policy import Policy
 from motionkit.io_utils import atomic_write, atomic_write_text
@@ -56,13 +56,11 @@ MEANING = {
 
 def frame_layout(layout: tuple[tuple[str, int], ...]) -> list[dict]:
     """Channels of one observation frame: name, offset, size, scale (value = raw * scale) and meaning."""
-    out, offset = [], 0
-    for name, size in layout:
-        out.append(
-            {"name": name, "offset": offset, "size": size, "scale": CHANNEL_SCALE.get(name, 1.0), "meaning": MEANING[name]}
-        )
-        offset += size
-    return out
+    at = layout_starts(layout)
+    return [
+        {"name": name, "offset": at[name], "size": size, "scale": CHANNEL_SCALE.get(name, 1.0), "meaning": MEANING[name]}
+        for name, size in layout
+    ]
 
 
 def input_layout(policy: Policy) -> dict:

@@ -78,16 +78,14 @@ class H1Env:
         self.feet = FootGeometry.from_model(self.m0)
         self._soles = [self.tree.site_id(s) for s in SOLE_SITES]
         self.q_default = np.array(cfg.default_pose)
-        nominal = float(standing_base_height(self.m0, self.q_default))
-        self.nominal_height = nominal
+        self.nominal_height = nominal = float(standing_base_height(self.m0, self.q_default))
         rew = cfg.rewards if cfg.rewards.base_height_target is not None else replace(cfg.rewards, base_height_target=nominal)
         self.cfg = replace(cfg, init_height=cfg.init_height, rewards=rew)
         self.command_source: CommandSource = command_source or CurriculumSampler(
             cfg.commands, cfg.curriculum, cfg.standing_fraction
         )
         self.posture, self.reference_states = posture, reference_states
-        self.pose_offset = np.zeros((self.n, NUM_JOINTS))
-        self.pose_swing = np.zeros((self.n, NUM_JOINTS))
+        self.pose_offset, self.pose_swing = np.zeros((self.n, NUM_JOINTS)), np.zeros((self.n, NUM_JOINTS))
         self.sweep_rms = np.full(self.n, SWEEP_RMS_INIT)
         self.swings = posture is not None and posture.swing is not None
         """The posture has an arm swing: only then is the legs' sweep tracked and read."""
@@ -97,13 +95,15 @@ class H1Env:
         self.backend = make_backend(cfg, models, variant, self.layout)
         self.kinematics_from_sensors = bool(getattr(self.backend, "kinematic_sensors", False))
         """Foot poses and sole velocities from the backend's sensors (CPU) rather than FK of the state (MJX)."""
+        fast = compiled_path(cfg.compiled)  # the per-step functions, compiled or numpy (gad.env.compiled)
+        self._gait_of = compiled_gait.stance_and_reference if fast else stance_and_reference
+        self._observe_of = compiled_obs.observe if fast else ob.observe
+        self._rewards_of = compiled_rewards.compute_rewards if fast else compute_rewards
         self.q_limits = load_h1().joint_limits
         self.dt = cfg.dt
-        self.stage, self.stage2_scale = cfg.stage, 1.0
-        self.assist_scale = 0.0
+        self.stage, self.stage2_scale, self.assist_scale = cfg.stage, 1.0, 0.0
         self.nu = self.m0.nu
-        self.state = np.zeros((self.n, self.nstate))
-        self.sens = np.zeros((self.n, self.m0.nsensordata))
+        self.state, self.sens = np.zeros((self.n, self.nstate)), np.zeros((self.n, self.m0.nsensordata))
         z = lambda *s: np.zeros((self.n, *s))
         self.actions, self.actions_last, self.actions_last2 = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
         self.tau_last, self.tau_last2, self.qd_last = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
@@ -247,8 +247,7 @@ class H1Env:
         rc = self.cfg.rewards
         vx = self.commands[:, 0]
         scale = self.clock.cycles(vx) / rc.cycle_time  # a longer cycle strides further
-        gait_of = compiled_gait.stance_and_reference if compiled_path(self.cfg.compiled) else stance_and_reference
-        stance, ref = gait_of(
+        stance, ref = self._gait_of(
             self.clock.phase, self._standing(), self.q_default, rc.ref_joint_scale, vx, rc.ref_stride_gain, rc.ref_stride_max, scale
         )  # fmt: skip
         gait = stance, ref + self.posture_now
@@ -277,8 +276,7 @@ class H1Env:
             q - ref, k.lin_vel_b, self.push, self.friction, self.added_mass, stance, k.contact_force,
         )  # fmt: skip
         scale = self.cfg.randomization.obs_noise
-        observe = compiled_obs.observe if compiled_path(self.cfg.compiled) else ob.observe
-        obs, self.history = observe(x, ob.noise_draws(self.rng, (self.n, ob.STUDENT_DIM), scale), scale, self.history)
+        obs, self.history = self._observe_of(x, ob.noise_draws(self.rng, (self.n, ob.STUDENT_DIM), scale), scale, self.history)
         return obs
 
     # ------------------------------------------------------------------ step
@@ -348,8 +346,7 @@ class H1Env:
         fell = (self.qpos[:, 2] < cfg.fall_height) | (np.abs(k.roll_pitch) > cfg.fall_tilt).any(axis=1)
         timeout = (self.step_count >= cfg.episode_steps) & ~fell
         d = self._step_data(k, gait, fell)
-        rewards_of = compiled_rewards.compute_rewards if compiled_path(cfg.compiled) else compute_rewards
-        reward, terms, diag = rewards_of(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
+        reward, terms, diag = self._rewards_of(d, cfg.rewards, self.stage, self.dt, self.stage2_scale)
         self.tau_last2, self.tau_last, self.qd_last = self.tau_last, k.tau, d.qd.copy()
         names = tuple(terms)
         stacked = np.stack([terms[n] for n in names])  # (T, N)

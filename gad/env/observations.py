@@ -49,6 +49,14 @@ PRIVILEGED_LAYOUT: tuple[tuple[str, int], ...] = (
     ("stance_mask", 2),
     ("contact_force", 2),
 )
+
+
+def layout_starts(layout: tuple[tuple[str, int], ...]) -> dict[str, int]:
+    """Name -> first column of each block of ``layout`` (:data:`STUDENT_LAYOUT`, :data:`PRIVILEGED_LAYOUT`)."""
+    starts = np.cumsum([0] + [n for _, n in layout[:-1]])
+    return {name: int(at) for (name, _), at in zip(layout, starts, strict=True)}
+
+
 STUDENT_DIM = sum(n for _, n in STUDENT_LAYOUT)
 PRIVILEGED_DIM = sum(n for _, n in PRIVILEGED_LAYOUT)
 

@@ -21,15 +21,7 @@ from gad.env.compiled import njit
 Array = NDArray[np.float64]
 
 
-def _starts(layout: tuple[tuple[str, int], ...]) -> dict[str, int]:
-    out, at = {}, 0
-    for name, width in layout:
-        out[name] = at
-        at += width
-    return out
-
-
-_S, _P = _starts(ob.STUDENT_LAYOUT), _starts(ob.PRIVILEGED_LAYOUT)
+_S, _P = ob.layout_starts(ob.STUDENT_LAYOUT), ob.layout_starts(ob.PRIVILEGED_LAYOUT)
 _STUDENT_AT = np.array([_S[k] for k in ("command", "joint_pos", "joint_vel", "last_action", "base_ang_vel", "roll_pitch")])
 _PRIV_AT = np.array(
     [_P[k] for k in ("phase", "command", "joint_pos", "joint_vel", "last_action", "ref_diff", "base_lin_vel", "base_ang_vel",

@@ -33,8 +33,7 @@ Array = NDArray[np.float64]
 ORDER = tuple(TERMS)
 """The rows of :func:`weighted_terms`' output: the terms of :data:`gad.env.rewards.TERMS`, in its order."""
 Row = IntEnum("Row", {name: i for i, name in enumerate(ORDER)})  # type: ignore[misc]  # members from TERMS
-"""Each term's row, by name (``Row.feet_slip``)."""
-ROW = {name: int(Row[name]) for name in ORDER}
+"""Each term's row, by name (``Row.feet_slip``, ``Row["feet_slip"]``)."""
 
 _span = lambda s: np.arange(s.start, s.stop)
 _LEG, _HIP_L, _HIP_R = _span(LEG), _span(HIP_YAW_ROLL_L), _span(HIP_YAW_ROLL_R)
@@ -157,8 +156,8 @@ def weighted_terms(d: StepData, cfg: RewardConfig, weights: dict[str, float], dt
         raise ValueError("RewardConfig.base_height_target must be resolved (the env sets it from FK)")
     w = np.zeros(len(ORDER))
     for name, weight in weights.items():
-        w[ROW[name]] = weight * dt
-    rows = np.array([ROW[name] for name in weights if name != "termination"], dtype=np.int64)
+        w[Row[name]] = weight * dt
+    rows = np.array([Row[name] for name in weights if name != "termination"], dtype=np.int64)
     p = np.array([cfg.tracking_sigma, cfg.base_height_target, cfg.feet_height_target, cfg.stand_still_threshold,
                   cfg.max_contact_force, cfg.air_time_min, cfg.default_joint_deadband])  # fmt: skip
     n = len(d.fell)
@@ -169,7 +168,7 @@ def weighted_terms(d: StepData, cfg: RewardConfig, weights: dict[str, float], dt
         d.stance_mask, d.q, d.qd, d.qdd, d.q_default, d.q_ref, d.q_limits, d.tau, d.tau_last, d.tau_last2, d.action,
         d.action_last, d.action_last2, d.fell, rows, pos, neg,
     )  # fmt: skip
-    return {name: out[ROW[name]] for name in weights}, pos, neg
+    return {name: out[Row[name]] for name in weights}, pos, neg
 
 
 def compute_rewards(
