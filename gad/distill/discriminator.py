@@ -118,10 +118,17 @@ class Discriminator(nn.Module):
 
     def gradient_penalty(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
         """E ||d D / d(s, s')||^2 on the given (real) samples, w.r.t. the normalised inputs."""
+        return self._scored_penalty(s, s_next, cond)[1]
+
+    def _scored_penalty(
+        self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """D on the samples and :meth:`gradient_penalty` there, from one forward pass."""
         a = self.norm(self._pick(s)).detach().requires_grad_(True)
         b = self.norm(self._pick(s_next)).detach().requires_grad_(True)
-        (ga, gb) = torch.autograd.grad(self._head(a, b, cond).sum(), (a, b), create_graph=True)
-        return (ga.pow(2).sum(-1) + gb.pow(2).sum(-1)).mean()
+        d = self._head(a, b, cond)
+        (ga, gb) = torch.autograd.grad(d.sum(), (a, b), create_graph=True)
+        return d, (ga.pow(2).sum(-1) + gb.pow(2).sum(-1)).mean()
 
     def interpolate_penalty(self, real: tuple, fake: tuple, gen: torch.Generator | None = None) -> torch.Tensor:
         """E (||d D / d(s, s')|| - 1)^2 on random interpolates of real and fake samples (WGAN-GP)."""
@@ -135,15 +142,15 @@ class Discriminator(nn.Module):
         return ((ga.pow(2).sum(-1) + gb.pow(2).sum(-1) + 1e-12).sqrt() - 1.0).pow(2).mean()
 
     def loss(self, real: tuple, fake: tuple) -> dict[str, torch.Tensor]:
-        d_real = self(*real)
         d_fake = self(*fake)
         reg = self.out.weight.pow(2).sum()
         if self.cfg.form == "wasserstein":
             eta = self.cfg.eta
+            d_real = self(*real)
             gp = self.interpolate_penalty(real, fake)
             main = torch.tanh(eta * d_fake).mean() - torch.tanh(eta * d_real).mean()
-        else:
-            gp = self.gradient_penalty(*real)
+        else:  # the penalty is on the real samples: their forward pass serves both terms
+            d_real, gp = self._scored_penalty(*real)
             main = lsq_loss(d_real, d_fake)
         total = main + self.cfg.grad_penalty * gp + self.cfg.logit_reg * reg
         return {"total": total, "lsq": main, "gp": gp, "d_real": d_real.mean(), "d_fake": d_fake.mean()}

@@ -5,8 +5,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from gad.rl.activation import ELU
 
-def mlp(sizes: list[int], act: type[nn.Module] = nn.ELU, out_act: bool = False) -> nn.Sequential:
+
+def mlp(sizes: list[int], act: type[nn.Module] = ELU, out_act: bool = False) -> nn.Sequential:
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
@@ -103,16 +105,17 @@ class ActorCritic(nn.Module):
         self.actor_norm = RunningNorm(actor_dim)
         self.critic_norm = RunningNorm(critic_dim)
 
-    def distribution(self, actor_obs: torch.Tensor) -> torch.distributions.Normal:
-        mu = self.actor(self.actor_norm(actor_obs))
+    def distribution(self, actor_obs: torch.Tensor, normalised: bool = False) -> torch.distributions.Normal:
+        """The action distribution; ``normalised``: ``actor_obs`` has been through ``actor_norm`` already."""
+        mu = self.actor(actor_obs if normalised else self.actor_norm(actor_obs))
         return torch.distributions.Normal(mu, self.log_std.exp().expand_as(mu))
 
     def act_mean(self, actor_obs: torch.Tensor) -> torch.Tensor:
         return self.actor(self.actor_norm(actor_obs))
 
-    def value(self, critic_obs: torch.Tensor) -> torch.Tensor:
-        """(B,) values, or (B, value_heads) with several heads."""
-        v = self.critic(self.critic_norm(critic_obs))
+    def value(self, critic_obs: torch.Tensor, normalised: bool = False) -> torch.Tensor:
+        """(B,) values, or (B, value_heads) with several heads; ``normalised`` as in :meth:`distribution`."""
+        v = self.critic(critic_obs if normalised else self.critic_norm(critic_obs))
         return v.squeeze(-1) if self.value_heads == 1 else v
 
 

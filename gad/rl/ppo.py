@@ -194,7 +194,9 @@ class PPO:
             adv = combine_advantages(adv, c.advantage_weights)
         t, n = st.rewards.shape[:2]
         flat = lambda x: x.reshape(t * n, *x.shape[2:])
-        a_obs, c_obs, acts, logp0, v0 = flat(st.actor_obs), flat(st.critic_obs), flat(st.actions), flat(st.logp), flat(st.values)
+        with torch.no_grad():  # the normalisers' statistics hold through the update: normalise each sample once
+            a_obs, c_obs = self.ac.actor_norm(flat(st.actor_obs)), self.ac.critic_norm(flat(st.critic_obs))
+        acts, logp0, v0 = flat(st.actions), flat(st.logp), flat(st.values)
         mu0, aux = flat(st.mu), flat(st.aux)
         adv_f, ret_f = flat(adv), flat(ret)
         adv_f = (adv_f - adv_f.mean()) / (adv_f.std() + 1e-8)
@@ -208,10 +210,17 @@ class PPO:
             epoch_kl = 0.0
             for k in range(c.minibatches):
                 idx = perm[k * mb : (k + 1) * mb]
-                dist = self.ac.distribution(a_obs[idx])
+                dist = self.ac.distribution(a_obs[idx], normalised=True)
                 new_logp = dist.log_prob(acts[idx]).sum(-1)
                 losses = ppo_losses(
-                    new_logp, logp0[idx], adv_f[idx], self.ac.value(c_obs[idx]), v0[idx], ret_f[idx], c.clip, c.clip_value
+                    new_logp,
+                    logp0[idx],
+                    adv_f[idx],
+                    self.ac.value(c_obs[idx], normalised=True),
+                    v0[idx],
+                    ret_f[idx],
+                    c.clip,
+                    c.clip_value,
                 )
                 entropy = dist.entropy().sum(-1).mean()
                 actor_loss = c.policy_coef * losses["surrogate"] - c.entropy_coef * entropy

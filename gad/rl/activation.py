@@ -1,0 +1,122 @@
+"""ELU, the networks' activation, with a compiled CPU path.
+
+ELU(x) = x for x > 0, exp(x) - 1 otherwise; its derivative is 1 for x > 0 and ELU(x) + 1 otherwise, so the
+backward pass needs the output only. On this project's CPUs torch's own ELU costs about as much as the matrix
+product before it (its exponential runs at 1-3 ns per value), 16-21 % of a PPO update. :class:`ELU` computes the
+exponential of the negative side as 2^k p(r) (k = round(x / ln 2), r = x - k ln 2, ``p`` a degree-7 polynomial of
+Cephes' expf, accurate to about 1 ulp), in a loop that numba compiles to packed AVX instructions: 3-5x torch's
+ELU forward, with an absolute difference from torch's of at most 6e-8 (the output's float32 rounding). It takes
+this path for contiguous float32 CPU tensors of at least :data:`MIN_VALUES` values, and torch's ELU everywhere
+else: without numba, on another device, in float64, under tracing or export (ONNX, TorchScript) and for small
+inputs, where the call overhead would be most of the work. Gradients of gradients (a discriminator's gradient
+penalty) are exact: the backward pass is then built from differentiable torch operations on the output.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from gad.env.compiled import HAVE_NUMBA, njit
+
+MIN_VALUES = 4096
+"""Smallest input (values) that takes the compiled path."""
+
+_CHUNK = 512
+"""Values per block of the compiled forward pass (its scratch arrays stay in L1)."""
+
+_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "afn"}
+"""numba's fast-math flags without ``reassoc``, which would fold the rounding constant's add and subtract."""
+
+
+@njit(fastmath=_FASTMATH, cache=True)
+def _exp_parts(x: np.ndarray, poly: np.ndarray, pow2_bits: np.ndarray) -> None:  # pragma: no cover - compiled
+    """exp(min(x, 0)) = poly * 2^k, with 2^k written as its float32 bit pattern (k >= -126)."""
+    for i in range(x.shape[0]):
+        v = min(x[i], np.float32(0.0))
+        v = max(v, np.float32(-87.0))
+        k = (v * np.float32(1.4426950408889634) + np.float32(12582912.0)) - np.float32(12582912.0)  # round(v / ln 2)
+        r = v - k * np.float32(0.693359375) - k * np.float32(-2.12194440e-4)  # ln 2 in two parts (Cody-Waite)
+        q = np.float32(1.9875691500e-4)
+        q = q * r + np.float32(1.3981999507e-3)
+        q = q * r + np.float32(8.3334519073e-3)
+        q = q * r + np.float32(4.1665795894e-2)
+        q = q * r + np.float32(1.6666665459e-1)
+        q = q * r + np.float32(5.0000001201e-1)
+        poly[i] = q * r * r + r + np.float32(1.0)
+        pow2_bits[i] = (np.int32(k) + np.int32(127)) << 23
+
+
+@njit(fastmath=_FASTMATH, cache=True)
+def _select(x: np.ndarray, poly: np.ndarray, pow2: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for i in range(x.shape[0]):
+        v = x[i]
+        out[i] = v if v > np.float32(0.0) else poly[i] * pow2[i] - np.float32(1.0)
+
+
+@njit(fastmath=_FASTMATH, cache=True)
+def elu_forward(x: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = ELU(x); x and out flat float32 arrays of one length."""
+    poly = np.empty(_CHUNK, np.float32)
+    bits = np.empty(_CHUNK, np.int32)
+    pow2 = bits.view(np.float32)
+    for s in range(0, x.shape[0], _CHUNK):
+        e = min(s + _CHUNK, x.shape[0])
+        _exp_parts(x[s:e], poly, bits)
+        _select(x[s:e], poly, pow2, out[s:e])
+
+
+@njit(fastmath=_FASTMATH, cache=True)
+def elu_backward(grad: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = grad * dELU/dx, from the output y = ELU(x): 1 where y > 0, y + 1 elsewhere."""
+    for i in range(grad.shape[0]):
+        g = grad[i]
+        out[i] = g if y[i] > np.float32(0.0) else g * (y[i] + np.float32(1.0))
+
+
+def _compiled_ok(x: torch.Tensor) -> bool:
+    if not HAVE_NUMBA or torch.jit.is_tracing() or torch.onnx.is_in_onnx_export() or torch.compiler.is_compiling():
+        return False
+    return x.device.type == "cpu" and x.dtype == torch.float32 and x.numel() >= MIN_VALUES and x.is_contiguous()
+
+
+def _forward(x: torch.Tensor) -> torch.Tensor:
+    out = torch.empty_like(x)
+    elu_forward(x.detach().numpy().reshape(-1), out.numpy().reshape(-1))
+    return out
+
+
+class _CompiledELU(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
+        y = _forward(x)
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
+        (y,) = ctx.saved_tensors
+        if torch.is_grad_enabled() or not _compiled_ok(grad):  # a graph of the gradient is wanted: torch operations
+            return torch.where(y > 0, grad, grad * (y + 1.0))
+        g = grad.contiguous()
+        out = torch.empty_like(g)
+        elu_backward(g.numpy().reshape(-1), y.detach().numpy().reshape(-1), out.numpy().reshape(-1))
+        return out
+
+
+def elu(x: torch.Tensor) -> torch.Tensor:
+    """ELU with alpha 1 (torch's ``F.elu``), on the compiled path where it applies (module doc)."""
+    if not _compiled_ok(x):
+        return F.elu(x)
+    if torch.is_grad_enabled() and x.requires_grad:
+        return _CompiledELU.apply(x)
+    return _forward(x)
+
+
+class ELU(nn.Module):
+    """``nn.ELU()`` (alpha 1) computed by :func:`elu`; no parameters, so state dicts are unchanged."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return elu(x)
