@@ -113,7 +113,9 @@ class H1Env:
         self._gait_memo: tuple[Array, Array, tuple[Array, Array]] | None = None
         self.air_time, self.push = z(2), z(2)
         self.contact_last = np.zeros((self.n, 2), bool)
-        self.history = z(cfg.history, ob.STUDENT_DIM)
+        self.history = np.zeros((self.n, cfg.history, ob.STUDENT_DIM), np.float32)
+        """(N, H, STUDENT_DIM) the last H noisy student frames, float32 (what the observation holds); shared with the
+        last observation's history tensor, so it is replaced, never written in place."""
         self.term_names: tuple[str, ...] = ()
         self.episode_sums = np.zeros((0, self.n))
         """(T, N) each env's episode sum of each weighted reward term, in ``term_names`` order."""
@@ -199,6 +201,7 @@ class H1Env:
         if self.reference_states is not None:
             self._reference_init(ids)
         self.sens[ids] = self._sensors_at(ids)
+        self.history = self.history.copy()  # the last observation's tensor holds the old array
         self.history[ids] = 0.0
         self.episode_return[ids] = 0.0
 

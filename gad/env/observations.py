@@ -164,12 +164,13 @@ class ObservationInputs:
 
 
 def observe(x: ObservationInputs, draws: Array | None, noise_scale: float, history: Array) -> tuple[Observation, Array]:
-    """The observation (torch, float32) and the new history (N, H, STUDENT_DIM), the current noisy frame last.
+    """The observation (torch, float32) and the new history (N, H, STUDENT_DIM) float32, the current noisy frame last.
 
-    ``draws`` from :func:`noise_draws` (None: no noise), ``noise_scale`` its scale; ``history`` the previous frames."""
+    ``draws`` from :func:`noise_draws` (None: no noise), ``noise_scale`` its scale; ``history`` the previous frames
+    (float32: the history tensor of the observation is a view of the new history, which is a new array)."""
     clean = student_obs(x.command, x.joint_pos_rel, x.joint_vel, x.last_action, x.ang_vel_b, x.roll_pitch)
     noisy = clean if draws is None else clean + (-1.0 + 2.0 * draws) * NOISE * noise_scale
-    hist = np.concatenate([history[:, 1:], noisy[:, None]], axis=1)
+    hist = np.concatenate([history[:, 1:], noisy[:, None].astype(np.float32)], axis=1)
     clock = clock_features(x.phase)
     priv = privileged_obs(clock, clean, x.ref_diff, x.lin_vel_b, x.push, x.friction, x.added_mass, x.stance, x.contact_force)
     f32 = lambda a: torch.as_tensor(a, dtype=torch.float32)

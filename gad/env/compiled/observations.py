@@ -63,7 +63,7 @@ def _privileged(i, pa, sa, sc, x, p, clock, ref_diff, lin_b, push, friction, mas
 
 @njit(cache=True, nogil=True)
 def _batch(cmd, jp, jv, act, ang, rp, draws, noise, scale, phase, ref_diff, lin_b, push, friction, mass, stance, force, history,
-           sa, pa, sc, student, hist, hist32, priv, clock):  # fmt: skip
+           sa, pa, sc, student, hist, priv, clock):  # fmt: skip
     n, h, d = history.shape
     x = np.empty(d)
     for i in range(n):
@@ -73,22 +73,23 @@ def _batch(cmd, jp, jv, act, ang, rp, draws, noise, scale, phase, ref_diff, lin_
         for t in range(h - 1):
             for c in range(d):
                 hist[i, t, c] = history[i, t + 1, c]
-                hist32[i, t * d + c] = history[i, t + 1, c]
         for c in range(d):
             v = x[c] + (-1.0 + 2.0 * draws[i, c]) * noise[c] * scale if draws.shape[0] else x[c]
-            student[i, c] = hist[i, h - 1, c] = hist32[i, (h - 1) * d + c] = v
+            student[i, c] = hist[i, h - 1, c] = v
 
 
 def observe(x: ob.ObservationInputs, draws: Array | None, noise_scale: float, history: Array) -> tuple[ob.Observation, Array]:
     """:func:`gad.env.observations.observe`, in one compiled pass."""
     n, h, d = history.shape
-    student, hist, hist32 = np.empty((n, d), np.float32), np.empty((n, h, d)), np.empty((n, h * d), np.float32)
+    student, hist = np.empty((n, d), np.float32), np.empty((n, h, d), np.float32)  # the history: float32, as observed
     priv, clock = np.empty((n, ob.PRIVILEGED_DIM), np.float32), np.empty((n, ob.CLOCK_DIM), np.float32)
     _batch(
         x.command, x.joint_pos_rel, x.joint_vel, x.last_action, x.ang_vel_b, x.roll_pitch,
         draws if draws is not None else np.empty((0, d)), ob.NOISE, noise_scale, x.phase, x.ref_diff, x.lin_vel_b, x.push, x.friction,
-        x.added_mass, x.stance, x.contact_force, history, _STUDENT_AT, _PRIV_AT, _SCALES, student, hist, hist32, priv, clock,
+        x.added_mass, x.stance, x.contact_force, history, _STUDENT_AT, _PRIV_AT, _SCALES, student, hist, priv, clock,
     )  # fmt: skip
     f32 = torch.from_numpy
-    obs = ob.Observation(f32(student), f32(hist32), f32(priv), torch.as_tensor(x.command, dtype=torch.float32), f32(clock))
+    obs = ob.Observation(
+        f32(student), f32(hist.reshape(n, h * d)), f32(priv), torch.as_tensor(x.command, dtype=torch.float32), f32(clock)
+    )
     return obs, hist

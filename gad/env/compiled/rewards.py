@@ -154,10 +154,7 @@ def weighted_terms(d: StepData, cfg: RewardConfig, weights: dict[str, float], dt
     and the sums P and N of :func:`gad.env.rewards.combine` over them (termination aside), in one compiled pass."""
     if cfg.base_height_target is None:
         raise ValueError("RewardConfig.base_height_target must be resolved (the env sets it from FK)")
-    w = np.zeros(len(ORDER))
-    for name, weight in weights.items():
-        w[Row[name]] = weight * dt
-    rows = np.array([Row[name] for name in weights if name != "termination"], dtype=np.int64)
+    names, index, w, rows = _weight_table(tuple(weights.items()), dt)
     p = np.array([cfg.tracking_sigma, cfg.base_height_target, cfg.feet_height_target, cfg.stand_still_threshold,
                   cfg.max_contact_force, cfg.air_time_min, cfg.default_joint_deadband])  # fmt: skip
     n = len(d.fell)
@@ -168,7 +165,27 @@ def weighted_terms(d: StepData, cfg: RewardConfig, weights: dict[str, float], dt
         d.stance_mask, d.q, d.qd, d.qdd, d.q_default, d.q_ref, d.q_limits, d.tau, d.tau_last, d.tau_last2, d.action,
         d.action_last, d.action_last2, d.fell, rows, pos, neg,
     )  # fmt: skip
-    return {name: out[Row[name]] for name in weights}, pos, neg
+    return {name: out[i] for name, i in zip(names, index, strict=True)}, pos, neg
+
+
+_TABLES: dict[tuple, tuple[tuple[str, ...], tuple[int, ...], Array, NDArray[np.int64]]] = {}
+"""Weight tables of :func:`weighted_terms` by (weights, dt): a run uses one or two."""
+
+
+def _weight_table(
+    weights: tuple[tuple[str, float], ...], dt: float
+) -> tuple[tuple[str, ...], tuple[int, ...], Array, NDArray[np.int64]]:
+    """The terms' names and rows, each row's weight times dt, and the rows that the sums P and N take in."""
+    key = (weights, dt)
+    if key not in _TABLES:
+        if len(_TABLES) > 64:  # weights that change every step (a ramp): keep the table small
+            _TABLES.clear()
+        w = np.zeros(len(ORDER))
+        for name, weight in weights:
+            w[Row[name]] = weight * dt
+        rows = np.array([Row[name] for name, _ in weights if name != "termination"], dtype=np.int64)
+        _TABLES[key] = tuple(n for n, _ in weights), tuple(int(Row[n]) for n, _ in weights), w, rows
+    return _TABLES[key]
 
 
 def compute_rewards(

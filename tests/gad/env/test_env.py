@@ -141,6 +141,23 @@ def test_observation_layouts_and_history():
     assert torch.allclose(h2[:, -2], h[:, -1])
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_an_observation_stays_as_returned_through_later_steps_and_resets(compiled):
+    env = H1Env(EnvConfig(num_envs=6, history=3, seed=2, compiled=compiled))
+    rng = np.random.default_rng(0)
+    kept, resets = [], 0
+    for _ in range(80):  # random actions: envs fall and reset, and their history rows are cleared
+        r = env.step(rng.uniform(-1, 1, (6, 19)))
+        resets += int(r.done.sum())
+        kept.append((r.obs.student_history, r.obs.student_history.clone()))
+    assert resets > 0
+    for held, copy in kept:
+        assert torch.equal(held, copy)
+    cleared = np.flatnonzero(r.done.numpy())
+    if len(cleared):  # a reset env's history starts from zeros, its current frame last
+        assert torch.all(r.obs.student_history.reshape(6, 3, 65)[cleared, 0] == 0)
+
+
 def test_amp_pairs_never_straddle_a_reset():
     env = H1Env(EnvConfig(num_envs=8, seed=1))
     seen_done = False
