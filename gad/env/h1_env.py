@@ -113,7 +113,7 @@ class H1Env:
         self._gait_memo: tuple[Array, Array, tuple[Array, Array]] | None = None
         self.air_time, self.push = z(2), z(2)
         self.contact_last = np.zeros((self.n, 2), bool)
-        self.history = np.zeros((self.n, cfg.history, ob.STUDENT_DIM), np.float32)
+        self.history: ob.History = np.zeros((self.n, cfg.history, ob.STUDENT_DIM), np.float32)
         """(N, H, STUDENT_DIM) the last H noisy student frames, float32 (what the observation holds); shared with the
         last observation's history tensor, so it is replaced, never written in place."""
         self.term_names: tuple[str, ...] = ()

@@ -21,6 +21,8 @@ from numpy.typing import NDArray
 from motionkit.robot.h1 import NUM_JOINTS
 
 Array = NDArray[np.float64]
+History = NDArray[np.float32]
+"""(N, H, STUDENT_DIM) the last H noisy student frames."""
 
 CLOCK_DIM = 2
 """Width of the gait clock as an observation reads it (sin, cos of 2 pi phase; :func:`clock_features`)."""
@@ -163,7 +165,7 @@ class ObservationInputs:
     contact_force: Array  # (N, 2)
 
 
-def observe(x: ObservationInputs, draws: Array | None, noise_scale: float, history: Array) -> tuple[Observation, Array]:
+def observe(x: ObservationInputs, draws: Array | None, noise_scale: float, history: History) -> tuple[Observation, History]:
     """The observation (torch, float32) and the new history (N, H, STUDENT_DIM) float32, the current noisy frame last.
 
     ``draws`` from :func:`noise_draws` (None: no noise), ``noise_scale`` its scale; ``history`` the previous frames

@@ -78,7 +78,9 @@ def _batch(cmd, jp, jv, act, ang, rp, draws, noise, scale, phase, ref_diff, lin_
             student[i, c] = hist[i, h - 1, c] = v
 
 
-def observe(x: ob.ObservationInputs, draws: Array | None, noise_scale: float, history: Array) -> tuple[ob.Observation, Array]:
+def observe(
+    x: ob.ObservationInputs, draws: Array | None, noise_scale: float, history: ob.History
+) -> tuple[ob.Observation, ob.History]:
     """:func:`gad.env.observations.observe`, in one compiled pass."""
     n, h, d = history.shape
     student, hist = np.empty((n, d), np.float32), np.empty((n, h, d), np.float32)  # the history: float32, as observed
