@@ -113,9 +113,7 @@ class H1Env:
         self._gait_memo: tuple[Array, Array, tuple[Array, Array]] | None = None
         self.air_time, self.push = z(2), z(2)
         self.contact_last = np.zeros((self.n, 2), bool)
-        self.history: ob.History = np.zeros((self.n, cfg.history, ob.STUDENT_DIM), np.float32)
-        """(N, H, STUDENT_DIM) the last H noisy student frames, float32 (what the observation holds); shared with the
-        last observation's history tensor, so it is replaced, never written in place."""
+        self.history: ob.History = np.zeros((self.n, cfg.history, ob.STUDENT_DIM), np.float32)  # replaced, never written in place
         self.term_names: tuple[str, ...] = ()
         self.episode_sums = np.zeros((0, self.n))
         """(T, N) each env's episode sum of each weighted reward term, in ``term_names`` order."""

@@ -183,6 +183,18 @@ class PPO:
         elif kl < c.desired_kl / 2:
             self._set_lr(min(hi, self.lr * 1.5))
 
+    def _step(self, loss: torch.Tensor) -> None:
+        """One step of the actor's and the critic's optimisers on ``loss`` (disjoint parameters: one backward for both)."""
+        self.opt.zero_grad()
+        self.critic_opt.zero_grad()
+        loss.backward()
+        distributed.average_gradients(self.actor_params + self.critic_params)  # no-op in one process
+        torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.max_grad_norm)
+        torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
+        self.opt.step()
+        if self.cfg.value_coef > 0:
+            self.critic_opt.step()
+
     def update(self, st: Storage, last_values: torch.Tensor, extra_loss=None) -> dict[str, float]:
         """PPO epochs over the storage. ``extra_loss(dist, aux)`` adds an auxiliary actor term (DAgger)."""
         c = self.cfg
@@ -196,8 +208,7 @@ class PPO:
         flat = lambda x: x.reshape(t * n, *x.shape[2:])
         with torch.no_grad():  # the normalisers' statistics hold through the update: normalise each sample once
             a_obs, c_obs = self.ac.actor_norm(flat(st.actor_obs)), self.ac.critic_norm(flat(st.critic_obs))
-        acts, logp0, v0 = flat(st.actions), flat(st.logp), flat(st.values)
-        mu0, aux = flat(st.mu), flat(st.aux)
+        acts, logp0, v0, mu0, aux = (flat(x) for x in (st.actions, st.logp, st.values, st.mu, st.aux))
         adv_f, ret_f = flat(adv), flat(ret)
         adv_f = (adv_f - adv_f.mean()) / (adv_f.std() + 1e-8)
         total = t * n
@@ -232,15 +243,7 @@ class PPO:
                     kl = torch.sum(
                         torch.log(dist.stddev / std0) + (std0**2 + (mu0[idx] - dist.mean) ** 2) / (2 * dist.stddev**2) - 0.5, -1
                     ).mean()
-                self.opt.zero_grad()
-                self.critic_opt.zero_grad()
-                (actor_loss + c.value_coef * losses["value"]).backward()  # disjoint parameters: one backward for both
-                distributed.average_gradients(self.actor_params + self.critic_params)  # no-op in one process
-                torch.nn.utils.clip_grad_norm_(self.actor_params, c.max_grad_norm)
-                torch.nn.utils.clip_grad_norm_(self.critic_params, c.max_grad_norm)
-                self.opt.step()
-                if c.value_coef > 0:
-                    self.critic_opt.step()
+                self._step(actor_loss + c.value_coef * losses["value"])
                 logs["surrogate"] += float(losses["surrogate"].detach())
                 logs["value"] += float(losses["value"].detach())
                 logs["entropy"] += float(entropy.detach())
