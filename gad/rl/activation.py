@@ -5,7 +5,7 @@ backward pass needs the output only. On this project's CPUs torch's own ELU cost
 product before it (its exponential runs at 1-3 ns per value), 16-21 % of a PPO update. :class:`ELU` computes the
 exponential of the negative side as 2^k p(r) (k = round(x / ln 2), r = x - k ln 2, ``p`` a degree-7 polynomial of
 Cephes' expf, accurate to about 1 ulp), in a loop that numba compiles to packed AVX instructions: 3-5x torch's
-ELU forward, with an absolute difference from torch's of at most 6e-8 (the output's float32 rounding). It takes
+ELU forward, with an absolute difference from torch's under 1.2e-7 (tested; about one float32 ulp of the output). It takes
 this path for contiguous float32 CPU tensors of at least :data:`MIN_VALUES` values, and torch's ELU everywhere
 else: without numba, on another device, in float64, under tracing or export (ONNX, TorchScript) and for small
 inputs, where the call overhead would be most of the work. Gradients of gradients (a discriminator's gradient
@@ -27,11 +27,12 @@ MIN_VALUES = 4096
 _CHUNK = 512
 """Values per block of the compiled forward pass (its scratch arrays stay in L1)."""
 
-_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "afn"}
-"""numba's fast-math flags without ``reassoc``, which would fold the rounding constant's add and subtract."""
+_FASTMATH = {"nsz", "arcp", "contract", "afn"}
+"""numba's fast-math flags without ``reassoc``, which would fold the rounding constant's add and subtract, and without
+``nnan`` and ``ninf``: a NaN or an infinity comes out as torch's ELU gives it (so a diverging run is still caught)."""
 
 
-@njit(fastmath=_FASTMATH, cache=True)
+@njit(fastmath=_FASTMATH, cache=True, nogil=True)
 def _exp_parts(x: np.ndarray, poly: np.ndarray, pow2_bits: np.ndarray) -> None:  # pragma: no cover - compiled
     """exp(min(x, 0)) = poly * 2^k, with 2^k written as its float32 bit pattern (k >= -126)."""
     for i in range(x.shape[0]):
@@ -49,14 +50,14 @@ def _exp_parts(x: np.ndarray, poly: np.ndarray, pow2_bits: np.ndarray) -> None: 
         pow2_bits[i] = (np.int32(k) + np.int32(127)) << 23
 
 
-@njit(fastmath=_FASTMATH, cache=True)
+@njit(fastmath=_FASTMATH, cache=True, nogil=True)
 def _select(x: np.ndarray, poly: np.ndarray, pow2: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
     for i in range(x.shape[0]):
         v = x[i]
-        out[i] = v if v > np.float32(0.0) else poly[i] * pow2[i] - np.float32(1.0)
+        out[i] = poly[i] * pow2[i] - np.float32(1.0) if v <= np.float32(0.0) else v  # NaN: the identity branch
 
 
-@njit(fastmath=_FASTMATH, cache=True)
+@njit(fastmath=_FASTMATH, cache=True, nogil=True)
 def elu_forward(x: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
     """out = ELU(x); x and out flat float32 arrays of one length."""
     poly = np.empty(_CHUNK, np.float32)
@@ -68,12 +69,12 @@ def elu_forward(x: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - c
         _select(x[s:e], poly, pow2, out[s:e])
 
 
-@njit(fastmath=_FASTMATH, cache=True)
+@njit(fastmath=_FASTMATH, cache=True, nogil=True)
 def elu_backward(grad: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
     """out = grad * dELU/dx, from the output y = ELU(x): 1 where y > 0, y + 1 elsewhere."""
     for i in range(grad.shape[0]):
         g = grad[i]
-        out[i] = g if y[i] > np.float32(0.0) else g * (y[i] + np.float32(1.0))
+        out[i] = g * (y[i] + np.float32(1.0)) if y[i] <= np.float32(0.0) else g
 
 
 def _compiled_ok(x: torch.Tensor) -> bool:

@@ -177,15 +177,16 @@ def _weight_table(
 ) -> tuple[tuple[str, ...], tuple[int, ...], Array, NDArray[np.int64]]:
     """The terms' names and rows, each row's weight times dt, and the rows that the sums P and N take in."""
     key = (weights, dt)
-    if key not in _TABLES:
-        if len(_TABLES) > 64:  # weights that change every step (a ramp): keep the table small
+    table = _TABLES.get(key)
+    if table is None:
+        if len(_TABLES) > 64:  # weights that change every iteration (a ramp): keep the cache small
             _TABLES.clear()
         w = np.zeros(len(ORDER))
         for name, weight in weights:
             w[Row[name]] = weight * dt
         rows = np.array([Row[name] for name, _ in weights if name != "termination"], dtype=np.int64)
-        _TABLES[key] = tuple(n for n, _ in weights), tuple(int(Row[n]) for n, _ in weights), w, rows
-    return _TABLES[key]
+        table = _TABLES[key] = tuple(n for n, _ in weights), tuple(int(Row[n]) for n, _ in weights), w, rows
+    return table
 
 
 def compute_rewards(

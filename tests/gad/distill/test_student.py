@@ -28,6 +28,8 @@ def test_gradient_penalty_uses_real_samples_only():
     real = (torch.randn(8, AMP_DIM), torch.randn(8, AMP_DIM), None)
     fake = (torch.randn(8, AMP_DIM) * 10, torch.randn(8, AMP_DIM) * 10, None)
     out = d.loss(real, fake)
+    assert float(out["d_real"]) == pytest.approx(float(d(*real[:2]).mean()), rel=1e-6)  # one pass scores and penalises
+    assert float(out["d_fake"]) == pytest.approx(float(d(*fake[:2]).mean()), rel=1e-6)
     assert float(out["gp"].detach()) == pytest.approx(float(d.gradient_penalty(real[0], real[1]).detach()), rel=1e-6)
     assert float(out["gp"].detach()) != pytest.approx(float(d.gradient_penalty(fake[0], fake[1]).detach()), rel=1e-3)
     # hand check: biases push every trunk unit into ELU's linear part, so D(a, b) = w2 . (W1 [a, b] + b1) + b2

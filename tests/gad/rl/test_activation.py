@@ -57,14 +57,25 @@ def test_gradients_and_gradients_of_gradients_match_torchs():
 
 
 @needs_numba
+def test_nan_and_infinities_come_out_as_torchs():
+    x = torch.tensor([float("nan"), float("inf"), -float("inf"), -3.0, 2.0] * 1000)
+    np.testing.assert_array_equal(elu(x).numpy(), F.elu(x).numpy())  # NaN where torch's ELU has NaN
+
+
+@needs_numba
 def test_large_contiguous_float32_inputs_take_the_compiled_path(monkeypatch):
     calls = []
-    kernel = activation.elu_forward
-    monkeypatch.setattr(activation, "elu_forward", lambda x, out: calls.append(x.size) or kernel(x, out))
+    forward, backward = activation.elu_forward, activation.elu_backward
+    monkeypatch.setattr(activation, "elu_forward", lambda x, out: calls.append("forward") or forward(x, out))
+    monkeypatch.setattr(activation, "elu_backward", lambda g, y, out: calls.append("backward") or backward(g, y, out))
     x = _inputs()
     elu(x)
-    elu(x.requires_grad_(True)).sum().backward()
-    assert calls == [x.numel(), x.numel()]
+    with torch.no_grad():
+        elu(x.clone().requires_grad_(True))  # nothing to differentiate: no autograd record
+    with torch.inference_mode():
+        elu(x)
+    elu(x.requires_grad_(True)).backward(torch.ones_like(x))
+    assert calls == ["forward"] * 4 + ["backward"]
 
 
 @pytest.mark.parametrize(
@@ -83,6 +94,7 @@ def test_other_inputs_take_torchs_elu_exactly(x, monkeypatch):
 
 def test_without_numba_the_module_is_torchs_elu(monkeypatch):
     monkeypatch.setattr(activation, "HAVE_NUMBA", False)
+    monkeypatch.setattr(activation, "elu_forward", lambda *a: pytest.fail("compiled path taken"))
     x = torch.randn(64, MIN_VALUES // 32)
     assert torch.equal(elu(x), F.elu(x))
 

@@ -139,3 +139,32 @@ def test_ppo_updates_a_critic_of_several_heads():
     after = ac2.value(st.critic_obs.reshape(32, 5)).detach()
     assert math.isfinite(logs["value"]) and after.shape == (32, 2)
     assert float(after[:, 1].mean() - after[:, 0].mean()) > float(before[:, 1].mean() - before[:, 0].mean()) + 1.0  # heads apart
+
+
+def test_the_update_reads_each_observation_through_the_normalisers_as_collected():
+    from dataclasses import replace
+
+    from gad.rl.ppo import PPOConfig, Storage
+
+    ac = mlp_actor_critic(6, 7, 3, hidden=(16,))
+    with torch.no_grad():  # statistics far from the identity: a missing or doubled normalisation shows
+        ac.actor_norm.mean.fill_(5.0)
+        ac.actor_norm.var.fill_(9.0)
+        ac.critic_norm.mean.fill_(-4.0)
+        ac.critic_norm.var.fill_(0.25)
+    g = torch.Generator().manual_seed(4)
+    st = Storage(8, 4, 6, 7, 3)
+    st.actor_obs = 5.0 + 3.0 * torch.randn(8, 4, 6, generator=g)
+    st.critic_obs = -4.0 + 0.5 * torch.randn(8, 4, 7, generator=g)
+    st.actions = torch.randn(8, 4, 3, generator=g)
+    st.rewards = torch.randn(8, 4, generator=g)
+    with torch.no_grad():
+        d = ac.distribution(st.actor_obs.reshape(32, 6))
+        st.logp = d.log_prob(st.actions.reshape(32, 3)).sum(-1).reshape(8, 4)
+        st.mu = d.mean.reshape(8, 4, 3)
+        st.values = ac.value(st.critic_obs.reshape(32, 7)).reshape(8, 4)
+        ret = compute_gae(st.rewards, st.values, st.dones, torch.zeros(4), 0.99, 0.95)[1]
+    frozen = replace(PPOConfig(), lr=0.0, critic_lr=0.0, entropy_coef=0.0)  # no step: the batch is read as it is
+    logs = PPO(ac, frozen).update(st, torch.zeros(4))
+    assert logs["kl"] < 1e-10  # the policy the update reads is the one that collected
+    assert math.isclose(logs["value"], float(((st.values - ret) ** 2).mean()), rel_tol=1e-4)  # and so is the critic
