@@ -6,6 +6,7 @@ checked against hand-computed values.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -104,6 +105,12 @@ def ppo_losses(
     return {"surrogate": surr, "value": v_loss}
 
 
+def reference_kl(mu0: torch.Tensor, std0: torch.Tensor, dist: torch.distributions.Normal) -> torch.Tensor:
+    """Mean over the batch of KL(N(mu0, std0) || dist), summed over the action dimensions: how far an update moved
+    the policy from the one it started from (the adaptive learning rate's measure)."""
+    return torch.sum(torch.log(dist.stddev / std0) + (std0**2 + (mu0 - dist.mean) ** 2) / (2 * dist.stddev**2) - 0.5, -1).mean()
+
+
 class Storage:
     """One rollout of T steps for N envs."""
 
@@ -195,8 +202,10 @@ class PPO:
         if self.cfg.value_coef > 0:
             self.critic_opt.step()
 
-    def update(self, st: Storage, last_values: torch.Tensor, extra_loss=None) -> dict[str, float]:
-        """PPO epochs over the storage. ``extra_loss(dist, aux)`` adds an auxiliary actor term (DAgger)."""
+    def update(
+        self, st: Storage, last_values: torch.Tensor, extra_loss=None, progress: Callable[[], None] | None = None
+    ) -> dict[str, float]:
+        """PPO epochs over the storage; ``extra_loss(dist, aux)`` adds an actor term (DAgger), ``progress()`` runs per minibatch."""
         c = self.cfg
         if not c.adaptive_lr or self._fixed_last:  # a fixed rate, or the adaptive one starting after fixed ones
             self._set_lr(c.lr)
@@ -240,14 +249,12 @@ class PPO:
                     actor_loss = actor_loss + e
                     logs["extra"] += float(e.detach())
                 with torch.no_grad():
-                    kl = torch.sum(
-                        torch.log(dist.stddev / std0) + (std0**2 + (mu0[idx] - dist.mean) ** 2) / (2 * dist.stddev**2) - 0.5, -1
-                    ).mean()
+                    kl = reference_kl(mu0[idx], std0, dist)
                 self._step(actor_loss + c.value_coef * losses["value"])
-                logs["surrogate"] += float(losses["surrogate"].detach())
-                logs["value"] += float(losses["value"].detach())
-                logs["entropy"] += float(entropy.detach())
-                logs["kl"] += float(kl)
+                if progress is not None:
+                    progress()
+                for key, value in (*losses.items(), ("entropy", entropy), ("kl", kl)):
+                    logs[key] += float(value.detach())
                 epoch_kl += float(kl) / c.minibatches
                 count += 1
             self._adapt_lr(distributed.mean_scalar(epoch_kl))
