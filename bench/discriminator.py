@@ -1,6 +1,6 @@
 """One discriminator step of each of a GAD student's discriminators, one thread: milliseconds per step.
 
-    python bench/discriminator.py [--batch 512] [--repeats 5]
+    python bench/discriminator.py [--batch 512] [--repeats 5] [--threads 1]
 
 The teacher discriminator is the recipe's least-squares form (penalty on the real samples) on the features the
 recipe gives it (:func:`gad.distill.student.teacher_features`: the legs' velocities, torso and root); the dataset discriminator the bounded Wasserstein critic conditioned on four styles (penalty on
@@ -44,8 +44,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--batch", type=int, default=DiscConfig().batch_size)
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (a student's updates run on one)")
     a = p.parse_args()
-    torch.set_num_threads(1)
+    torch.set_num_threads(a.threads)
     torch.manual_seed(0)
     cfg = StudentConfig()
     teacher_feats = teacher_features(cfg, joint_indices(cfg.style_posture))

@@ -32,6 +32,7 @@ VARIANTS: dict[str, list[str]] = {
     "base-numpy": ["--set", "env.compiled=false"],
     "process1-numpy": ["--overlap", "--collector", "process", "--threads", "1", "--set", "env.compiled=false"],
     "process1u2": ["--overlap", "--collector", "process", "--threads", "1", "--update-threads", "2"],
+    "process1i2": ["--overlap", "--collector", "process", "--threads", "1", "--idle-threads", "2"],
 }
 """Variant name -> extra ``gad.train`` arguments (``base`` is the default recipe)."""
 

@@ -29,6 +29,7 @@ VARIANTS: dict[str, list[str]] = {
     "process": ["--threads", "2", "--overlap", "--collector", "process"],
     "process-1-sim-thread": ["--threads", "1", "--overlap", "--collector", "process"],
     "process-1-sim-2-torch": ["--threads", "1", "--update-threads", "2", "--overlap", "--collector", "process"],
+    "process-1-sim-2-idle": ["--threads", "1", "--idle-threads", "2", "--overlap", "--collector", "process"],
     "serial-numpy": ["--threads", "2", "--update-threads", "1", "--set", "env.compiled=false"],
     "process-1-sim-thread-numpy": ["--threads", "1", "--overlap", "--collector", "process", "--set", "env.compiled=false"],
 }

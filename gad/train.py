@@ -32,6 +32,7 @@ FLAG_FIELDS: dict[str, str] = {
     "keep_every": "run.keep_every",
     "torch_threads": "run.torch_threads",
     "update_threads": "run.update_threads",
+    "idle_threads": "run.idle_threads",
     "overlap": "run.overlap",
     "collector": "run.collector",
     "log_dir": "run.log_dir",
@@ -79,6 +80,9 @@ def build_parser(kind: str = "student") -> argparse.ArgumentParser:
     field_flag("--overlap", "collect the next iteration beside the update", action="store_const", const=True, default=None)
     field_flag("--collector", "with --overlap: collect on a thread or in a forked process", default=None, choices=COLLECTORS)
     field_flag("--update-threads", "torch threads of the updates (0 = --torch-threads)", type=non_negative_int, default=None)
+    field_flag(
+        "--idle-threads", "with --overlap: update threads once the collection is back", type=non_negative_int, default=None
+    )
     p.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="learner device (sets run.device)")
     p.add_argument("--seed", type=int, default=0, help="training seed (sets run.seed and env.seed; default %(default)s)")
     p.add_argument("--resume", default=None, help="checkpoint to resume from")

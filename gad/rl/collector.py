@@ -74,6 +74,10 @@ class Collector(Protocol):
         """Wait for the collection in flight."""
         ...
 
+    def done(self) -> bool:
+        """Whether the collection in flight has finished (its result would not wait)."""
+        ...
+
     def close(self) -> None: ...
 
 
@@ -114,6 +118,9 @@ class ThreadCollector:
     def result(self) -> Collected:
         assert self.pending is not None, "result() before submit()"
         return self.pending.result()
+
+    def done(self) -> bool:
+        return self.pending is not None and self.pending.done()
 
     def close(self) -> None:
         self.pool.shutdown(wait=True)
@@ -260,6 +267,9 @@ class ProcessCollector:
         self.k += 1
         st, transitions = buf.taken(out.transitions)
         return Collected(st, out.last_values, out.stats, transitions, out.seconds, out.env_rng)
+
+    def done(self) -> bool:
+        return self.in_flight > 0 and self.conn.poll(0)
 
     def close(self) -> None:
         if self.proc.is_alive():

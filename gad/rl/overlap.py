@@ -10,6 +10,13 @@ weights the update starts from, as in a serial run (:func:`start_from_learner`),
 The collector draws its actions from its own generator (seeded from the run's seed), so a run is reproducible;
 a thread and a process (``RunConfig.collector``) train the same weights.
 
+With ``RunConfig.idle_threads`` the update runs on ``update_threads`` while the collection beside it goes on and on
+``idle_threads`` from the first check after it is back (:class:`IdleThreads`, checked after each PPO minibatch and
+before the method's updates): the collector's core would wait for the update otherwise. When the switch comes
+depends on the machine's timing, so a run is reproducible bit for bit only where torch's kernels give the same
+floats on both thread counts; torch's CPU build of the recipe's networks does on the machine of docs/benchmarks.md,
+but BLAS libraries do not promise it.
+
 In the log, ``collect_s`` is a collection's own time, ``before_s`` the wait for it, and ``steps_per_s`` counts
 an iteration's steps over its whole wall time. A checkpoint holds the weights after ``iteration`` updates and the env's state at the start of the next
 collection; a resumed run collects that batch again (and ``stage1_last.pt`` is written before the update of the
@@ -41,6 +48,25 @@ def start_from_learner(st: Storage, ac: ActorCritic) -> None:
         st.mu = ac.distribution(st.actor_obs.reshape(t * n, -1)).mean.reshape(t, n, -1)
 
 
+class IdleThreads:
+    """Torch's threads during an update beside a collection: ``busy`` from :meth:`start`, ``idle`` from the first call
+    after the collector is done."""
+
+    def __init__(self, collector: Collector, busy: int, idle: int) -> None:
+        self.collector, self.busy, self.idle = collector, busy, idle
+        self.raised = False
+
+    def start(self) -> None:
+        """A collection has been submitted: the update shares the cores with it."""
+        torch.set_num_threads(self.busy)
+        self.raised = False
+
+    def __call__(self) -> None:
+        if not self.raised and self.collector.done():
+            torch.set_num_threads(self.idle)
+            self.raised = True
+
+
 def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: float, it0: int) -> None:
     """The runner's loop with each collection beside the previous update (see the module doc)."""
     r = runner
@@ -49,16 +75,20 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
     gen = torch.Generator().manual_seed(r.run.seed + 1 + r.it)  # the collector's own: draws in a fixed order
     r.method.before_collect(r.it)  # e.g. the students' warm-start std, before the collector copies the weights
     collector: Collector = make_collector(r, gen)
-    torch.set_num_threads(r.run.update_threads or r.run.torch_threads)  # one pool for both threads: it is process-wide
+    busy = r.run.update_threads or r.run.torch_threads
+    torch.set_num_threads(busy)  # one pool for both threads: it is process-wide
+    threads = IdleThreads(collector, busy, r.run.idle_threads) if r.run.idle_threads else None
     try:
         collector.submit(request_of(r))
-        _loop(r, collector, logger, t_start, it0)
+        _loop(r, collector, logger, t_start, it0, threads)
     finally:
         collector.close()
         torch.set_num_threads(r.run.torch_threads)
 
 
-def _loop(r: OnPolicyRunner, collector: Collector, logger: RunLogger | None, t_start: float, it0: int) -> None:
+def _loop(
+    r: OnPolicyRunner, collector: Collector, logger: RunLogger | None, t_start: float, it0: int, threads: IdleThreads | None
+) -> None:
     while True:
         t_begin = time.perf_counter()
         got = collector.result()
@@ -76,12 +106,14 @@ def _loop(r: OnPolicyRunner, collector: Collector, logger: RunLogger | None, t_s
         if not stop:
             r.method.before_collect(r.it + 1)  # e.g. the students' teacher stream and their std handover
             collector.submit(request_of(r))
+        if threads is not None:
+            threads.start()
         extra, shaping = r.method.learner_reward(got.transitions)
         if extra is not None:
             st.rewards += extra.to(st.rewards.device)
             stats.shaping.update(shaping)
         start_from_learner(st, r.ac)
-        logs = r.update(st, got.last_values)
+        logs = r.update(st, got.last_values, threads)
         t_update = time.perf_counter() - t0
         r.it += 1
         row = r._row(st, stats, logs, got.seconds, t_update, 0.0)

@@ -6,6 +6,7 @@ checked against hand-computed values.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -201,8 +202,10 @@ class PPO:
         if self.cfg.value_coef > 0:
             self.critic_opt.step()
 
-    def update(self, st: Storage, last_values: torch.Tensor, extra_loss=None) -> dict[str, float]:
-        """PPO epochs over the storage. ``extra_loss(dist, aux)`` adds an auxiliary actor term (DAgger)."""
+    def update(
+        self, st: Storage, last_values: torch.Tensor, extra_loss=None, progress: Callable[[], None] | None = None
+    ) -> dict[str, float]:
+        """PPO epochs over the storage; ``extra_loss(dist, aux)`` adds an actor term (DAgger), ``progress()`` runs per minibatch."""
         c = self.cfg
         if not c.adaptive_lr or self._fixed_last:  # a fixed rate, or the adaptive one starting after fixed ones
             self._set_lr(c.lr)
@@ -248,6 +251,8 @@ class PPO:
                 with torch.no_grad():
                     kl = reference_kl(mu0[idx], std0, dist)
                 self._step(actor_loss + c.value_coef * losses["value"])
+                if progress is not None:
+                    progress()
                 for key, value in (*losses.items(), ("entropy", entropy), ("kl", kl)):
                     logs[key] += float(value.detach())
                 epoch_kl += float(kl) / c.minibatches

@@ -68,6 +68,9 @@ class RunConfig:
     update_threads: int = 0
     """Torch threads of the PPO and discriminator updates, when the simulator is idle (0 = ``torch_threads``); with
     ``overlap``, of the whole process (torch's pool is process-wide)."""
+    idle_threads: int = 0
+    """With ``overlap``, torch threads of the rest of an update once the collection beside it has come back and its core
+    is free (0 = ``update_threads`` throughout; see :mod:`gad.rl.overlap` on reproducibility)."""
     overlap: bool = False
     """Collect the next iteration (on a thread or in a process, ``collector``) while PPO updates on the last one (one
     iteration of policy lag, :mod:`gad.rl.overlap`); methods whose rewards read what the update trains refuse it."""
@@ -82,6 +85,10 @@ class RunConfig:
             raise ValueError(f"run.collector must be one of {COLLECTORS}, not {self.collector!r}")
         if self.collector != "thread" and not self.overlap:
             raise ValueError(f"run.collector={self.collector} collects beside the update: set run.overlap (--overlap) too")
+        if self.idle_threads and not self.overlap:
+            raise ValueError(
+                "run.idle_threads raises an update's threads once the collection beside it is back: set run.overlap too"
+            )
         if self.assist not in ASSIST_MODES:
             raise ValueError(f"run.assist must be one of {ASSIST_MODES}, not {self.assist!r}")
 

@@ -1,4 +1,5 @@
-"""Collection beside the update (``RunConfig.overlap``): one iteration of policy lag; methods that cannot refuse it."""
+"""Collection beside the update (``RunConfig.overlap``): one iteration of policy lag; methods that cannot refuse it;
+the update's threads once the collection is back (``RunConfig.idle_threads``)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,10 @@ from gad.checkpoint import load_checkpoint
 from gad.env import EnvConfig, H1Env
 from gad.env.observations import PRIVILEGED_DIM
 from gad.errors import TrainingError
+from gad.rl.collector import ThreadCollector
 from gad.rl.method import Method
 from gad.rl.networks import mlp_actor_critic
+from gad.rl.overlap import IdleThreads
 from gad.rl.ppo import PPO
 from gad.rl.run_config import RunConfig
 from gad.rl.runner import OnPolicyRunner
@@ -86,3 +89,48 @@ def test_overlapped_runs_of_one_seed_are_identical(tmp_path):
         runs.append(train_teacher(replace(cfg, run=replace(cfg.run, overlap=True, keep_every=4))).ac.state_dict())
         assert (tmp_path / str(k) / "model_4.pt").exists()  # the last iteration's kept checkpoint is written
     assert all(torch.equal(runs[0][k], runs[1][k]) for k in runs[0])
+
+
+class _Collection:
+    """A collector whose collection in flight is done when the test says."""
+
+    def __init__(self) -> None:
+        self.finished = False
+
+    def done(self) -> bool:
+        return self.finished
+
+
+def test_idle_threads_rise_only_once_the_collection_is_back_and_fall_at_the_next_one():
+    before = torch.get_num_threads()
+    collection = _Collection()
+    threads = IdleThreads(collection, busy=1, idle=2)  # type: ignore[arg-type]
+    try:
+        threads.start()
+        threads()
+        assert torch.get_num_threads() == 1  # the collection still runs beside the update
+        collection.finished = True
+        threads()
+        assert torch.get_num_threads() == 2
+        collection.finished = False
+        threads.start()  # the next collection submitted
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_an_overlapped_update_goes_on_with_the_idle_threads_after_its_collection(tmp_path, monkeypatch):
+    seen: list[int] = []  # torch's threads at each PPO minibatch step
+    step = PPO._step
+    monkeypatch.setattr(PPO, "_step", lambda self, loss: (seen.append(torch.get_num_threads()), step(self, loss))[1])
+    monkeypatch.setattr(ThreadCollector, "done", lambda self: True)  # each collection back before the first step ends
+    cfg = smoke_config(str(tmp_path / "t"), envs=4, iterations=3)
+    train_teacher(replace(cfg, run=replace(cfg.run, overlap=True, update_threads=1, idle_threads=2)))
+    per_update = len(seen) // 3
+    assert per_update == cfg.ppo.epochs * cfg.ppo.minibatches
+    for k in range(3):
+        assert seen[k * per_update] == 1  # started beside the collection
+        assert set(seen[k * per_update + 1 : (k + 1) * per_update]) == {2}
+    assert torch.get_num_threads() == cfg.run.torch_threads  # the run's own count after the loop
+    with pytest.raises(ValueError, match="overlap"):
+        RunConfig(idle_threads=2)
