@@ -67,9 +67,9 @@ def test_overlapped_students_keep_the_warm_start_schedule(teacher, two_style_dat
         acting_std.append(float((ac if ac is not None else self.ac).log_std.detach().exp().mean()))
         return collect(self, ac, *a)
 
-    def recording(self, st, last_v, extra_loss=None):
+    def recording(self, st, last_v, extra_loss=None, progress=None):
         seen.append((self.cfg.policy_coef, extra_loss is not None))
-        return update(self, st, last_v, extra_loss)
+        return update(self, st, last_v, extra_loss, progress)
 
     monkeypatch.setattr(PPO, "update", recording)
     monkeypatch.setattr(OnPolicyRunner, "collect", recording_collect)
