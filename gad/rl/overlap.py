@@ -11,8 +11,8 @@ The collector draws its actions from its own generator (seeded from the run's se
 a thread and a process (``RunConfig.collector``) train the same weights.
 
 With ``RunConfig.idle_threads`` the update runs on ``update_threads`` while the collection beside it goes on and on
-``idle_threads`` from the first check after it is back (:class:`IdleThreads`, checked after each PPO minibatch and
-before the method's updates): the collector's core would wait for the update otherwise. When the switch comes
+``idle_threads`` from the first check after it is back (:class:`IdleThreads`, checked after each PPO minibatch; the
+method's updates that follow keep what the last check set): the collector's core would wait for the update otherwise. When the switch comes
 depends on the machine's timing, so a run is reproducible bit for bit only where torch's kernels give the same
 floats on both thread counts; torch's CPU build of the recipe's networks does on the machine of docs/benchmarks.md,
 but BLAS libraries do not promise it.

@@ -250,11 +250,9 @@ class OnPolicyRunner:
 
     def update(self, st: Storage, last_v: torch.Tensor, progress: Callable[[], None] | None = None) -> dict[str, float]:
         """PPO (and the method's updates) on iteration ``self.it``'s collection, then the observation normalisers;
-        the update's logs. ``progress()`` is called after each PPO minibatch and before the method's updates."""
+        the update's logs. ``progress()`` is called after each PPO minibatch (:meth:`PPO.update`)."""
         self.ppo.cfg = self.method.ppo_config(self.it, self.ppo_cfg)
         logs = self.ppo.update(st, last_v, self.method.extra_loss(self.it), progress)
-        if progress is not None:
-            progress()
         with torch.no_grad():  # after the update, so stored and recomputed means share one normaliser
             flat = lambda x: distributed.gather_rows(x.reshape(-1, x.shape[-1]))
             self.ac.actor_norm.update(flat(st.actor_obs))
