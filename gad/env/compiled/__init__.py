@@ -10,24 +10,6 @@ and :attr:`gad.env.config.EnvConfig.compiled` is on (the default), and the numpy
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
-try:
-    from numba import njit
-
-    HAVE_NUMBA = True
-    """numba imports: the compiled path is there."""
-except ImportError:  # a machine without numba (e.g. one without a package registry) runs the numpy path
-    HAVE_NUMBA = False
-
-    def njit(*args: Any, **kwargs: Any) -> Callable:  # type: ignore[no-redef]  # the modules import; their kernels go unused
-        return lambda f: f
-
-
-def compiled_path(wanted: bool) -> bool:
-    """Whether a caller that asks for the compiled path (``wanted``) gets it: only where numba is installed."""
-    return wanted and HAVE_NUMBA
-
+from motionkit.compiled import HAVE_NUMBA, compiled_path, njit
 
 __all__ = ["HAVE_NUMBA", "compiled_path", "njit"]
