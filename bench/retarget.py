@@ -73,7 +73,7 @@ def main() -> None:
     src = shared_data() / "lafan1" / f"{a.clip}.bvh"
     h1 = load_h1()
     cfg = preset_for("lafan1")
-    load_bvh(src)  # warm caches (imports, model)
+    retarget(load_bvh(src).slice(0, 30), cfg, h1)  # warm caches (imports, model, compiled kernels)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         m = load_bvh(src).slice(0, a.frames)

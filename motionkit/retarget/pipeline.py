@@ -25,7 +25,7 @@ from motionkit.retarget.take import TakeStats, take_stats
 from motionkit.retarget.targets import Targets, window_targets
 from motionkit.robot.feet import FootGeometry
 from motionkit.robot.h1 import H1Model, h1_tree, load_h1
-from motionkit.robot.kinematics import KinematicTree, forward_kinematics, site_positions
+from motionkit.robot.kinematics import forward_kinematics, site_positions
 from motionkit.robot.motion import RobotMotion
 from motionkit.source.measure import is_tpose
 from motionkit.source.motion import Motion
@@ -66,11 +66,15 @@ def tracking_errors(h1: H1Model, qpos: Array, positions_w: Array, cfg: RetargetC
     """(T,) largest distance of a position-weighted robot frame of ``cfg.valid_groups`` from its target position
     (``positions_w`` (T, K, 3), :attr:`Targets.positions_w`), m."""
 
-    tree = KinematicTree.from_model(h1.model)
+    tree = h1_tree()
     checked = [(k, t) for k, t in enumerate(cfg.targets) if t.position_weight > 0 and t.group in cfg.valid_groups]
+    bodies = [
+        int(tree.site_body[tree.site_id(t.robot_frame)]) if t.frame_type == "site" else tree.body_id(t.robot_frame)
+        for _, t in checked
+    ]
     err = np.zeros(qpos.shape[0])
     for a in range(0, qpos.shape[0], FK_CHUNK):
-        poses = forward_kinematics(tree, qpos[a : a + FK_CHUNK])
+        poses = forward_kinematics(tree, qpos[a : a + FK_CHUNK], bodies)  # those bodies and their ancestors only
         e = err[a : a + FK_CHUNK]
         for k, t in checked:
             if t.frame_type == "site":
