@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.compiled import njit
+from motionkit.errors import RetargetError
 from motionkit.retarget.lie_kernel import hinge_matrix, mm, mtm, mtv, mv, quat_matrix, se3_ljacinv, se3_log
 from motionkit.rotations import matrix_from_quat
 
@@ -68,6 +69,11 @@ class KernelModel:
         """The posture task as :func:`qp_problem` takes it."""
         return (self.posture_cost, self.posture_qadr, self.posture_target)
 
+    @staticmethod
+    def supports(model) -> bool:
+        """Whether the model's joints are all free or hinge joints (the others take mink's path)."""
+        return bool(np.isin(model.jnt_type, (FREE, HINGE)).all())
+
     @classmethod
     def build(cls, model, frames: list[tuple[str, str]], cost: Array, posture_cost: Array, posture_target: Array) -> KernelModel:
         """From a compiled ``mujoco.MjModel``, frame targets (name, "body" | "site"), their (K, 6) row costs, the posture
@@ -77,8 +83,8 @@ class KernelModel:
         nb, nv = model.nbody, model.nv
         order = np.argsort(model.jnt_bodyid, kind="stable")
         kinds = model.jnt_type[order].astype(np.int64)
-        if not np.isin(kinds, (FREE, HINGE)).all():
-            raise ValueError("only free and hinge joints are supported")
+        if not cls.supports(model):
+            raise RetargetError("the compiled IK step takes free and hinge joints only")
         jnt_start = np.searchsorted(model.jnt_bodyid[order], np.arange(nb + 1)).astype(np.int64)
         moves = np.zeros((nb, nv), dtype=bool)
         for b in range(1, nb):

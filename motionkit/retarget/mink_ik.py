@@ -74,7 +74,8 @@ class BoxQP:
 
 class MinkSolver:
     """Sequential IK over a clip. ``solve(targets_pos, targets_quat, fps)`` -> (T, nq) qpos. ``compiled``: build each
-    step's QP with :mod:`~motionkit.retarget.ik_kernel` where numba is installed (else through mink's tasks)."""
+    step's QP with :mod:`~motionkit.retarget.ik_kernel` where numba is installed and the model has free and hinge joints
+    only (else through mink's tasks)."""
 
     def __init__(self, h1: H1Model, cfg: RetargetConfig, *, velocity_limits: bool = True, compiled: bool = True) -> None:
         import mink
@@ -110,7 +111,7 @@ class MinkSolver:
         self.qp = BoxQP(h1.model.nv)
         self.kernel: KernelStep | None = None
         self._q = q0.copy()  # the configuration on the compiled path
-        if compiled_path(compiled):
+        if compiled_path(compiled) and KernelModel.supports(h1.model):
             row_cost = np.repeat(np.stack([pos_cost, ori_cost], -1), 3, axis=-1)  # (K, 6)
             self.kernel = KernelStep(KernelModel.build(h1.model, frames, row_cost, cost, target), cfg.damping)
             self._kernel_limits = {id(x): KernelLimits.from_stacked(x) for x in (self.limits, self.reset_limits)}

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from motionkit.compiled import HAVE_NUMBA
+from motionkit.errors import RetargetError
 from motionkit.retarget import preset_for
 from motionkit.retarget.ik_kernel import KernelLimits, KernelModel, KernelStep
 from motionkit.retarget.ik_terms import FrameTargets, PostureResidual, StackedLimits
@@ -111,3 +112,15 @@ def test_a_take_solves_alike_on_both_paths(tmp_path):
         assert (solver.kernel is not None) is compiled
         runs.append(solver.solve(t.positions_w, t.quats_w, m.fps, fast=fast))
     assert np.abs(runs[0] - runs[1]).max() < 1e-9
+
+
+def test_a_ball_joint_is_refused_by_the_kernel():
+    """The kernel takes free and hinge joints only: a model with a ball joint is refused as a RetargetError (the
+    solver then takes mink's path)."""
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body name='a'><freejoint/><geom size='0.1'/>"
+        "<body name='b' pos='0 0 0.3'><joint type='ball'/><geom size='0.1'/></body></body></worldbody></mujoco>"
+    )
+    assert not KernelModel.supports(model) and KernelModel.supports(load_h1().model)
+    with pytest.raises(RetargetError, match="free and hinge"):
+        KernelModel.build(model, [("b", "body")], np.ones((1, 6)), np.zeros(model.nv), np.zeros(model.nq))
