@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from motionkit.compiled import njit
 from motionkit.errors import RetargetError
-from motionkit.retarget.lie_kernel import hinge_matrix, mm, mtm, mtv, mv, quat_matrix, se3_ljacinv, se3_log
+from motionkit.retarget.lie_kernel import hinge_matrix, mm, mv, quat_matrix, se3_ljacinv, se3_log
 from motionkit.rotations import matrix_from_quat
 
 Array = NDArray[np.float64]
@@ -210,8 +210,8 @@ def _frame_error(k, xpos, xrot, frames, targets, err, jlog, rf, pf, m):  # pragm
         pf[i] += xpos[b, i]
         vec[0, i] = targets[k, 4 + i] - pf[i]
     quat_matrix(targets[k, :4], rt)
-    mtm(rf, rt, rbt)
-    mtv(rf, vec[0], vec[1])
+    mm(rf.T, rt, rbt)
+    mv(rf.T, vec[0], vec[1])
     se3_log(rbt, vec[1], err, m)
     se3_ljacinv(err, jlog, m)
 

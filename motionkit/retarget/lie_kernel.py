@@ -18,7 +18,7 @@ Array = NDArray[np.float64]
 
 @njit(cache=True, nogil=True)
 def mm(a: Array, b: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """out = a @ b (out must not be a or b)."""
+    """out = a @ b (out must not be a or b; ``a`` may be a transposed view)."""
     for i in range(a.shape[0]):
         for j in range(b.shape[1]):
             acc = 0.0
@@ -28,33 +28,12 @@ def mm(a: Array, b: Array, out: Array) -> None:  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def mtm(a: Array, b: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """out = a.T @ b."""
-    for i in range(a.shape[1]):
-        for j in range(b.shape[1]):
-            acc = 0.0
-            for k in range(a.shape[0]):
-                acc += a[k, i] * b[k, j]
-            out[i, j] = acc
-
-
-@njit(cache=True, nogil=True)
 def mv(a: Array, v: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """out = a @ v."""
+    """out = a @ v (``a`` may be a transposed view)."""
     for i in range(a.shape[0]):
         acc = 0.0
         for k in range(a.shape[1]):
             acc += a[i, k] * v[k]
-        out[i] = acc
-
-
-@njit(cache=True, nogil=True)
-def mtv(a: Array, v: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """out = a.T @ v."""
-    for i in range(a.shape[1]):
-        acc = 0.0
-        for k in range(a.shape[0]):
-            acc += a[k, i] * v[k]
         out[i] = acc
 
 
@@ -150,7 +129,7 @@ def se3_ljacinv(c: Array, out: Array, m: Array) -> None:  # pragma: no cover - c
     d = (2.0 * th - 3.0 * sin + th * cos) / (2.0 * t4 * th)
     skew(c[0], c[1], c[2], v)
     mm(v, w, vw)
-    mtm(vw, w, wvw)  # (vw)^T = wv, so wv @ w
+    mm(vw.T, w, wvw)  # (vw)^T = wv, so wv @ w
     mm(vw, w, vww)
     mm(wvw, w, q)  # wvw @ w, then w @ wvw into t
     mm(w, wvw, t)
