@@ -5,6 +5,8 @@ Pure array functions: boolean stance masks (T,) per foot, and target edits.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -104,21 +106,39 @@ def run_weights(rs: list[tuple[int, int]], t: int, blend_frames: int) -> Array:
     return w
 
 
-def blend_locked(rs: list[tuple[int, int]], locked: Array, free: Array, blend_frames: int, align: bool = False) -> Array:
+Runs = list[tuple[int, int]] | NDArray[np.int64]
+"""Half-open [start, end) frame ranges, sorted: a list of pairs, or a (K, 2) array."""
+
+
+def blend_locked(
+    rs: Runs, locked: Array, free: Array, blend_frames: int, align: bool = False, start: int = 0, t: int = 0
+) -> Array:
     """``free`` (T, D) with each run's ``locked`` value (K, D) blended in by :func:`lock_weights`' weights; with
-    ``align`` (quaternions) each locked value takes the sign nearer the free one. Cost and memory grow with T
-    and the runs' lengths, not with T x K."""
-    t = free.shape[0]
-    total, acc = np.zeros(t), np.zeros_like(free)
-    for k, (s, e) in enumerate(rs):
-        lo, hi, w = _ramp(s, e, t, blend_frames)
-        v = np.broadcast_to(locked[k], (hi - lo, free.shape[1]))
+    ``align`` (quaternions) each locked value takes the sign nearer the free one. With ``t``, ``free`` holds frames
+    [start, start + T) of a take of ``t`` frames (the same values as blending the whole take). Cost and memory
+    grow with T and the runs' lengths, not with T x K."""
+    n = free.shape[0]
+    t = t or n
+    total, acc = np.zeros(n), np.zeros_like(free)
+    for k in _runs_reaching(rs, blend_frames, start, start + n):
+        lo, hi, w = _ramp(int(rs[k][0]), int(rs[k][1]), t, blend_frames)
+        a, b = max(lo, start), min(hi, start + n)
+        w = w[a - lo : b - lo]
+        v = np.broadcast_to(locked[k], (b - a, free.shape[1]))
         if align:
-            v = v * np.where(np.einsum("tc,tc->t", free[lo:hi], v) < 0, -1.0, 1.0)[:, None]
-        total[lo:hi] += w
-        acc[lo:hi] += w[:, None] * v
+            v = v * np.where(np.einsum("tc,tc->t", free[a - start : b - start], v) < 0, -1.0, 1.0)[:, None]
+        total[a - start : b - start] += w
+        acc[a - start : b - start] += w[:, None] * v
     norm = 1.0 / np.maximum(total, 1.0)
     return acc * norm[:, None] + (1.0 - total * norm)[:, None] * free
+
+
+def _runs_reaching(rs: Runs, blend_frames: int, start: int, end: int) -> range:
+    """Indices of the sorted runs ``rs`` whose blend reaches frames [start, end)."""
+    r = np.asarray(rs, dtype=np.int64).reshape(-1, 2)
+    first = int(np.searchsorted(r[:, 1] + blend_frames, start, side="right"))
+    last = int(np.searchsorted(r[:, 0] - blend_frames, end, side="left"))
+    return range(first, max(first, last))
 
 
 def held_runs(rs: list[tuple[int, int]], t: int, hold_frames: int) -> list[tuple[int, int]]:
@@ -132,37 +152,64 @@ def held_runs(rs: list[tuple[int, int]], t: int, hold_frames: int) -> list[tuple
     return out
 
 
+@dataclass(frozen=True)
+class StanceLocks:
+    """One foot target's stance locks over a take (:func:`stance_locks`): K stance runs and their locked poses."""
+
+    runs: NDArray[np.int64]  # (K, 2) [start, end) of each stance run: the vertical and orientation lock
+    xy_runs: NDArray[np.int64]  # (K, 2) the same runs held longer at their edges (:func:`held_runs`): the horizontal lock
+    pos: Array  # (K, 3) each run's locked position: its median horizontal position, at the ground height
+    quat: Array  # (K, 4) wxyz each run's flat orientation: yaw only, the run's mean heading
+    frames: int  # T, the take's frame count
+
+
+def stance_locks(pos: Array, quat: Array, stance: Mask, ground_z: float, hold_frames: int = 0) -> StanceLocks:
+    """The :class:`StanceLocks` of foot targets (T, 3) and (T, 4) over their stance mask (T,). A measure."""
+    rs = runs(stance)
+    xy_runs = held_runs(rs, len(stance), hold_frames) if hold_frames > 0 else rs
+    locked_p, locked_q = np.zeros((len(rs), 3)), np.zeros((len(rs), 4))
+    if rs:
+        yaw = yaw_of(quat)
+        for k, (s, e) in enumerate(rs):
+            xy = np.median(pos[s:e, :2], axis=0)
+            mean_yaw = float(np.arctan2(np.sin(yaw[s:e]).mean(), np.cos(yaw[s:e]).mean()))
+            locked_p[k] = [xy[0], xy[1], ground_z]
+            locked_q[k] = quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(mean_yaw))
+    pairs = lambda r: np.array(r, dtype=np.int64).reshape(-1, 2)  # noqa: E731
+    return StanceLocks(pairs(rs), pairs(xy_runs), locked_p, locked_q, len(stance))
+
+
+def apply_locks(locks: StanceLocks, pos: Array, quat: Array, blend_frames: int, start: int = 0) -> tuple[Array, Array]:
+    """Frames [start, start + T) of the stance-locked foot targets, from those frames' free targets (T, 3), (T, 4).
+
+    In each stance run the foot is flat (yaw only, the run's mean heading), at
+    the ground height and fixed at the run's median horizontal position; targets
+    blend back to the free ones over ``blend_frames`` before and after the run. The
+    horizontal lock lasts longer on each side than the vertical one (``locks.xy_runs``),
+    so a foot lifts before it moves on and arrives before it sets down (no
+    skimming along the floor). Frame-local given the locks.
+    """
+    if not len(locks.runs):
+        return pos.copy(), quat.copy()
+    t, lp = locks.frames, locks.pos
+    out_p = np.concatenate(
+        [
+            blend_locked(locks.xy_runs, lp[:, :2], pos[:, :2], blend_frames, start=start, t=t),
+            blend_locked(locks.runs, lp[:, 2:], pos[:, 2:], blend_frames, start=start, t=t),
+        ],
+        1,
+    )
+    out_q = blend_locked(locks.runs, locks.quat, quat, blend_frames, align=True, start=start, t=t)  # renormalised below
+    out_q /= np.linalg.norm(out_q, axis=-1, keepdims=True)
+    return out_p, out_q
+
+
 def lock_feet(
     pos: Array, quat: Array, stance: Mask, ground_z: float, blend_frames: int, hold_frames: int = 0
 ) -> tuple[Array, Array]:
-    """Stance-locked foot targets: (T, 3) positions and (T, 4) wxyz orientations.
-
-    In each stance run the foot is flat (yaw only, the run's mean heading), at
-    ``ground_z`` and fixed at the run's median horizontal position; targets blend
-    back to the free ones over ``blend_frames`` before and after the run. The
-    horizontal lock lasts ``hold_frames`` longer on each side than the vertical
-    one (at most a third of the swing beside it, :func:`held_runs`), so a foot
-    lifts before it moves on and arrives before it sets down (no skimming along
-    the floor).
-    """
-    rs = runs(stance)
-    if not rs:
-        return pos.copy(), quat.copy()
-    xy_runs = held_runs(rs, len(stance), hold_frames) if hold_frames > 0 else rs
-    yaw = yaw_of(quat)
-    locked_p, locked_q = [], []
-    for s, e in rs:
-        xy = np.median(pos[s:e, :2], axis=0)
-        mean_yaw = float(np.arctan2(np.sin(yaw[s:e]).mean(), np.cos(yaw[s:e]).mean()))
-        locked_p.append([xy[0], xy[1], ground_z])
-        locked_q.append(quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(mean_yaw)))
-    lp, lq = np.array(locked_p), np.array(locked_q)  # (K, 3), (K, 4)
-    out_p = np.concatenate(
-        [blend_locked(xy_runs, lp[:, :2], pos[:, :2], blend_frames), blend_locked(rs, lp[:, 2:], pos[:, 2:], blend_frames)], 1
-    )
-    out_q = blend_locked(rs, lq, quat, blend_frames, align=True)  # a weighted quaternion average, renormalised
-    out_q /= np.linalg.norm(out_q, axis=-1, keepdims=True)
-    return out_p, out_q
+    """Stance-locked foot targets over a whole take: (T, 3) positions and (T, 4) wxyz orientations
+    (:func:`stance_locks` at ``ground_z``, then :func:`apply_locks`)."""
+    return apply_locks(stance_locks(pos, quat, stance, ground_z, hold_frames), pos, quat, blend_frames)
 
 
 def frames_from_stance(stance: Mask) -> Array:
@@ -177,10 +224,12 @@ def frames_from_stance(stance: Mask) -> Array:
     return np.minimum(before, after).astype(float)
 
 
-def lowest_foot_height(ankle_z: Array, toe_z: Array) -> Array:
+def lowest_foot_height(ankle_z: Array, toe_z: Array, floors: tuple[float, float] | None = None) -> Array:
     """(T,) lowest point of a human foot above the floor: min(heel, toe), the heel being the ankle above its
-    floor level and the toe the toe joint above its own (both 0 in flat stance), never below 0."""
-    return np.maximum(np.minimum(ankle_z - floor_level(ankle_z), toe_z - floor_level(toe_z)), 0.0)
+    floor level and the toe the toe joint above its own (both 0 in flat stance), never below 0. ``floors``: the
+    take's (ankle, toe) :func:`floor_level`, where the tracks are a window of it."""
+    fa, ft = floors if floors is not None else (floor_level(ankle_z), floor_level(toe_z))
+    return np.maximum(np.minimum(ankle_z - fa, toe_z - ft), 0.0)
 
 
 def swing_ceiling(z: Array, low_offset: Array, human_low: Array, factor: float, lowest: float) -> Array:
@@ -193,10 +242,20 @@ def swing_ceiling(z: Array, low_offset: Array, human_low: Array, factor: float, 
     return np.minimum(z, np.maximum(factor * human_low, lowest) - low_offset)
 
 
-def swing_floor(z: Array, low_offset: Array, stance: Mask, clearance: float, ramp_frames: int) -> Array:
+def swing_floor(z: Array, low_offset: Array, stance: Mask, clearance: float, ramp_frames: int, start: int = 0) -> Array:
     """Foot frame target heights (T,) whose lowest foot point (``z + low_offset``, the offset from the target's
     orientation) is never below the floor and, from ``ramp_frames`` frames before or after a stance on (rising
-    linearly from the stance edge), ``clearance`` (m) above it: a swing foot stays clear of the floor even where
-    the human's barely lifts, instead of brushing it at walking speed. ``clearance`` 0 keeps only the floor."""
-    ramp = np.clip(frames_from_stance(stance) / max(ramp_frames, 1), 0.0, 1.0)
+    linearly from the stance edge, :func:`stance_ramp`), ``clearance`` (m) above it: a swing foot stays clear of
+    the floor even where the human's barely lifts, instead of brushing it at walking speed. ``clearance`` 0 keeps
+    only the floor. ``z`` may be frames [start, start + T) of the take whose stance mask is ``stance``."""
+    ramp = stance_ramp(stance, ramp_frames, start, start + z.shape[0])
     return np.maximum(z, clearance * ramp - low_offset)
+
+
+def stance_ramp(stance: Mask, ramp_frames: int, start: int = 0, end: int | None = None) -> Array:
+    """(end - start,) 0 in stance, rising linearly to 1 over ``ramp_frames`` from each stance edge: frames
+    [start, end) of the take's stance mask (T,), read within ``ramp_frames`` of them only."""
+    end = stance.shape[0] if end is None else end
+    r = max(ramp_frames, 1)
+    lo, hi = max(0, start - r), min(stance.shape[0], end + r)  # a stance farther away ramps to 1 all the same
+    return np.clip(frames_from_stance(stance[lo:hi])[start - lo : end - lo] / r, 0.0, 1.0)

@@ -7,6 +7,8 @@ same values on any window of frames (:func:`motionkit.retarget.targets.window_ta
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
@@ -15,6 +17,7 @@ from motionkit.errors import RetargetError
 from motionkit.retarget.contacts import floor_level, lowest_foot_height
 from motionkit.robot.h1 import FOOT_SOLE_DEPTH, arm_geometry
 from motionkit.rotations import frame_from_y_z, quat_conj, quat_from_axis_angle, quat_mul, quat_rotate, yaw_of, yaw_quat
+from motionkit.source.measure import Tracks
 from motionkit.source.motion import Motion
 
 Array = NDArray[np.float64]
@@ -33,14 +36,32 @@ def smoothed(motion: Motion, sigma: float, joints: list[int] | None = None) -> M
     those joints are kept (the same values as smoothing them all: each joint's track is filtered alone)."""
     pos = motion.positions_w if joints is None else motion.positions_w[:, joints]  # indexing copies: filtered in place
     if sigma > 0:
-        out = None if joints is None else pos
-        pos = gaussian_filter1d(pos, sigma, axis=0, mode="nearest", truncate=CANONICAL_SMOOTHING_TRUNCATE, output=out)
+        pos = _smooth(pos, sigma, None if joints is None else pos)
     if joints is None:
         return Motion(**{**motion.__dict__, "positions_w": pos})
     names = tuple(motion.joint_names[j] for j in joints)
     quats = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (pos.shape[0], len(joints), 4))
     kw = {**motion.__dict__, "joint_names": names, "parents": np.full(len(joints), -1), "positions_w": pos, "quats_w": quats}
     return Motion(**{**kw, "offsets": np.zeros((len(joints), 3))})
+
+
+def _smooth(pos: Array, sigma: float, out: Array | None = None) -> Array:
+    """(T, ...) positions Gaussian-smoothed along time (axis 0), ends extended with their nearest frame."""
+    return gaussian_filter1d(pos, sigma, axis=0, mode="nearest", truncate=CANONICAL_SMOOTHING_TRUNCATE, output=out)
+
+
+@dataclass(frozen=True)
+class SmoothedTracks:
+    """A take's canonical joint tracks, each smoothed as :func:`smoothed` smooths it when it is asked for: the
+    same values, with one (T, 3) track in memory at a time instead of the skeleton's (the whole-take measures)."""
+
+    motion: Motion
+    sigma: float  # Gaussian sigma, frames (0: unsmoothed)
+
+    def canonical(self, name: str) -> Array:
+        """(T, 3) the smoothed world positions of a canonical joint."""
+        p = self.motion.canonical(name)
+        return _smooth(p, self.sigma) if self.sigma > 0 else p.copy()
 
 
 def mapped_joints(motion: Motion) -> list[int]:
@@ -50,13 +71,13 @@ def mapped_joints(motion: Motion) -> list[int]:
     return [j for j, n in enumerate(motion.joint_names) if n in names]
 
 
-def ankle_floor(motion: Motion) -> float:
+def ankle_floor(motion: Tracks) -> float:
     """The source ankles' mean floor level (m): the height the scaled legs are measured from. A measure."""
     c = motion.canonical
     return 0.5 * (floor_level(c("left_ankle")[:, 2]) + floor_level(c("right_ankle")[:, 2]))
 
 
-def trunk_frames(motion: Motion, trunk_up: str = "neck") -> dict[str, Array]:
+def trunk_frames(motion: Tracks, trunk_up: str = "neck") -> dict[str, Array]:
     """Pelvis and torso orientation frames (T, 4) from keypoint geometry (robot axes: x fwd, y left, z up)."""
     c = motion.canonical
     hip_c = 0.5 * (c("left_hip") + c("right_hip"))
@@ -73,17 +94,35 @@ def trunk_frames(motion: Motion, trunk_up: str = "neck") -> dict[str, Array]:
 
 def foot_frame(ankle_w: Array, toe_w: Array, toe_down_gain: float = 0.0) -> Array:
     """(T, 4) one foot's orientation frame from its ankle and toe tracks (T, 3): yaw from the ankle->toe
-    direction, pitch relative to the take's median pitch, toe-down pitch scaled by ``toe_down_gain``. A measure
-    (the median, and the yaw of frames whose toe points steeply down, interpolated from the frames around them)."""
+    direction (:func:`foot_yaw`), pitch relative to the take's median pitch, toe-down pitch scaled by
+    ``toe_down_gain`` (:func:`foot_frame_at`). A measure."""
+    pitch = foot_pitch(ankle_w, toe_w)
+    return foot_frame_at(foot_yaw(ankle_w, toe_w), pitch, float(np.median(pitch)), toe_down_gain)
+
+
+def foot_yaw(ankle_w: Array, toe_w: Array) -> Array:
+    """(T,) heading of a foot's ankle->toe direction (T, 3 tracks), unwrapped over the take; where the toe points
+    steeply down (heading ill-defined) it is interpolated from the frames around. A measure."""
     d = toe_w - ankle_w
     horiz = np.linalg.norm(d[:, :2], axis=-1)
     yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
-    ok = horiz > 0.5 * np.linalg.norm(d, axis=-1)  # toe pointing steeply down: heading ill-defined
+    ok = horiz > 0.5 * np.linalg.norm(d, axis=-1)
     if ok.any() and not ok.all():
         idx = np.arange(d.shape[0])
         yaw = np.interp(idx, idx[ok], yaw[ok])
-    pitch = np.arctan2(-d[:, 2], np.linalg.norm(d[:, :2], axis=-1))
-    pitch = pitch - np.median(pitch)
+    return yaw
+
+
+def foot_pitch(ankle_w: Array, toe_w: Array) -> Array:
+    """(T,) pitch of a foot's ankle->toe direction, rad (positive toe down). Frame-local."""
+    d = toe_w - ankle_w
+    return np.arctan2(-d[:, 2], np.linalg.norm(d[:, :2], axis=-1))
+
+
+def foot_frame_at(yaw: Array, pitch: Array, pitch_zero: float, toe_down_gain: float) -> Array:
+    """(T, 4) a foot frame from its yaw and pitch (T,): pitch relative to ``pitch_zero`` (the take's median),
+    toe-down pitch scaled by ``toe_down_gain``. Frame-local."""
+    pitch = pitch - pitch_zero
     pitch = np.where(pitch > 0, toe_down_gain * pitch, pitch)
     qy = quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), yaw)
     qp = quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), pitch)

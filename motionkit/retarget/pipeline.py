@@ -8,6 +8,7 @@ the output stays flat in the take's length, and the result is the same for any w
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 
@@ -50,14 +51,14 @@ def trim_tpose(motion: Motion, cfg: RetargetConfig) -> tuple[Motion, int]:
     return motion.slice(start), start
 
 
-def sole_heights(h1: H1Model, qpos: Array) -> Array:
+def sole_heights(h1: H1Model, motion: RobotMotion) -> Array:
     """(T, 2) lowest point of each foot's collision capsules (m)."""
 
     feet = FootGeometry.from_model(h1.model)
     tree = h1_tree()
-    out = np.empty((qpos.shape[0], 2))
-    for a in range(0, qpos.shape[0], FK_CHUNK):
-        poses = forward_kinematics(tree, qpos[a : a + FK_CHUNK], list(feet.bodies))
+    out = np.empty((motion.num_frames, 2))
+    for a in range(0, motion.num_frames, FK_CHUNK):
+        poses = forward_kinematics(tree, motion.slice(a, a + FK_CHUNK).qpos(), list(feet.bodies))
         out[a : a + FK_CHUNK] = feet.sole_heights(poses.pos_w, poses.rot_w)
     return out
 
@@ -119,8 +120,8 @@ def retarget(
         neutral = neutral_correction(trunk_frames(motion.slice(0, 1), cfg.trunk_up), 0)  # pelvis and torso
     motion, start = trim_tpose(motion, cfg)
     stats = take_stats(motion, cfg, h1, neutral)
-    qpos, valid = solve_take(motion, stats, cfg, h1, on_frame, window_frames)
-    qpos[:, 2] += ground_offsets(sole_heights(h1, qpos), stats.stance, cfg.smoothing_sigma)
+    out, valid = solve_take(motion, stats, cfg, h1, on_frame, window_frames)
+    out.root_pos_w[:, 2] += ground_offsets(sole_heights(h1, out), stats.stance, cfg.smoothing_sigma)
     meta = {
         "source": motion.source,
         "source_sha256": _source_hash(motion.source),
@@ -134,7 +135,7 @@ def retarget(
         "backend": cfg.backend,
     }
     meta["invalid_frames"] = int((~valid).sum())
-    return RobotMotion.from_qpos(qpos, motion.fps, contacts=stats.stance, valid=valid, meta=meta)
+    return dataclasses.replace(out, contacts=stats.stance, valid=valid, meta=meta)
 
 
 def fast_frames(positions_w: Array, cfg: RetargetConfig) -> NDArray[np.bool_]:
@@ -191,14 +192,15 @@ def solve_take(
     h1: H1Model,
     on_frame: FrameHook | None = None,
     window_frames: int = WINDOW_FRAMES,
-) -> tuple[Array, NDArray[np.bool_]]:
-    """IK, smoothing, limits and the tracking check over ``motion`` a window at a time -> (T, nq) qpos and (T,)
-    valid frames. Each window's targets are built, solved (with the frame before it, for the fast-frame test),
+) -> tuple[RobotMotion, NDArray[np.bool_]]:
+    """IK, smoothing, limits and the tracking check over ``motion`` a window at a time -> the motion (T frames,
+    written in place window by window: nothing the size of the take beside it) and (T,) valid frames. Each window's targets are built, solved (with the frame before it, for the fast-frame test),
     and dropped; a frame is smoothed once the frames its kernel reads are solved."""
     t, r = motion.num_frames, smoothing_radius(cfg.smoothing_sigma)
     step, keep = max(window_frames, r + 2), 2 * r + 2
     solver = make_solver(h1, cfg)
-    out, flips, valid = np.empty((t, h1.nq)), np.ones(t), np.empty(t, dtype=bool)
+    out = RobotMotion(motion.fps, np.zeros((t, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (t, 1)), np.zeros((t, h1.nq - 7)))
+    flips, valid = np.ones(t, dtype=np.int8), np.empty(t, dtype=bool)
     recent, rs = np.empty((0, h1.nq)), 0  # the IK's latest frames [rs, a), before smoothing
     done, held = 0, (0, np.zeros((0, len(cfg.targets), 3)))  # final frames; the last window's (start, positions)
     for a in range(0, t, step):
@@ -211,14 +213,15 @@ def solve_take(
         _continue_flips(recent, rs, flips, a, b)
         end = b if b == t else b - r
         positions = np.concatenate([held[1][done - held[0] : lo - held[0]], tg.positions_w[max(done, lo) - lo : end - lo]])
-        out[done:end] = _final(recent, rs, flips, done, end, cfg.smoothing_sigma, h1, t)
-        valid[done:end] = tracking_errors(h1, out[done:end], positions, cfg) <= cfg.valid_max_error
+        q = _final(recent, rs, flips, done, end, cfg.smoothing_sigma, h1, t)
+        out.root_pos_w[done:end], out.root_quat_w[done:end], out.joint_pos[done:end] = q[:, :3], q[:, 3:7], q[:, 7:]
+        valid[done:end] = tracking_errors(h1, q, positions, cfg) <= cfg.valid_max_error
         done, held = end, (lo, tg.positions_w)
         rs, recent = b - min(keep, len(recent)), recent[-keep:]
     return out, valid
 
 
-def _continue_flips(raw: Array, raw_start: int, flips: Array, a: int, b: int) -> None:
+def _continue_flips(raw: Array, raw_start: int, flips: NDArray[np.int8], a: int, b: int) -> None:
     """Extend ``flips`` (T,) over frames [a, b): the sign that makes each root quaternion's dot product with the
     one before positive (as :func:`~motionkit.rotations.make_continuous` over the whole take). ``raw``: the
     IK's frames from ``raw_start`` on, through ``b``."""
@@ -227,10 +230,10 @@ def _continue_flips(raw: Array, raw_start: int, flips: Array, a: int, b: int) ->
         return
     q = raw[lo - 1 - raw_start : b - raw_start, 3:7]
     dots = np.sum(q[1:] * q[:-1], axis=-1)
-    flips[lo:b] = np.cumprod(np.concatenate([flips[lo - 1 : lo], np.where(dots < 0, -1.0, 1.0)]))[1:]
+    flips[lo:b] = np.cumprod(np.concatenate([flips[lo - 1 : lo], np.where(dots < 0, -1, 1).astype(np.int8)]))[1:]
 
 
-def _final(raw: Array, raw_start: int, flips: Array, start: int, end: int, sigma: float, h1: H1Model, t: int) -> Array:
+def _final(raw: Array, raw_start: int, flips: NDArray[np.int8], start: int, end: int, sigma: float, h1: H1Model, t: int) -> Array:
     """Final frames [start, end) of a take of ``t`` IK frames: root quaternion signs made continuous over the take
     (``flips``), Gaussian smoothing in time (``sigma`` frames, none under 3 frames), quaternions renormalised,
     joints clipped to their limits. Reads the IK frames ``raw`` (from ``raw_start`` on) within the kernel's reach."""

@@ -24,7 +24,7 @@ from motionkit.retarget.keypoints import (
     smoothing_radius,
     trunk_frames,
 )
-from motionkit.retarget.take import TakeStats, take_stats
+from motionkit.retarget.take import TakeStats, foot_frames, foot_targets, take_stats
 from motionkit.robot.h1 import H1Model
 from motionkit.rotations import quat_rotate
 from motionkit.source.motion import Motion
@@ -60,22 +60,22 @@ def window_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, stats: Take
     lo, hi = max(0, start - h), min(t_all, end + h)
     m = smoothed(motion.slice(lo, hi), cfg.target_smoothing_sigma, mapped_joints(motion))
     kp = keypoints(m, stats.scale, stats.leg_scale, stats.floor_z)
-    frames = corrected(trunk_frames(m, cfg.trunk_up), stats.neutral)
-    frames.update({n: v[lo:hi] for n, v in stats.foot_frames.items()})
+    frames = corrected({**trunk_frames(m, cfg.trunk_up), **foot_frames(m, stats.feet, cfg, lo)}, stats.neutral)
     if cfg.arms == "shoulder":
         kp.update(rerooted_arms(m, kp["hip_center"], frames["torso"], stats.arm_ratio))
     elif cfg.arms != "hips":
         raise RetargetError(f"arms must be 'shoulder' or 'hips', not {cfg.arms!r}")
     a, b = start - lo, end - lo
     t = end - start
+    feet = foot_targets(stats, cfg, h1, m, kp, frames, (start, a, b))
     ident = np.tile([1.0, 0.0, 0.0, 0.0], (t, 1))
     pos = np.zeros((t, len(cfg.targets), 3))
     quat = np.zeros((t, len(cfg.targets), 4))
     for k, tgt in enumerate(cfg.targets):
         if tgt.source not in kp:
             raise RetargetError(f"target {tgt.robot_frame!r}: unknown source keypoint {tgt.source!r}")
-        if k in stats.feet:
-            pos[:, k], quat[:, k] = stats.feet[k][0][start:end], stats.feet[k][1][start:end]
+        if k in feet:
+            pos[:, k], quat[:, k] = feet[k]
             continue
         q = frames[tgt.orientation][a:b] if tgt.orientation != "none" else ident
         pos[:, k] = kp[tgt.source][a:b] + quat_rotate(q, np.broadcast_to(np.array(tgt.offset_b), (t, 3)))

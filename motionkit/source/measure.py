@@ -3,19 +3,28 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import SkeletonMappingError
 from motionkit.rotations import heading_from_hips, quat_rotate_inv
-from motionkit.source.mapping import CANONICAL_JOINTS
 from motionkit.source.motion import Motion
 
 HEAD_TOP = 0.10
 """Head joint to the top of the head (m), added to the joint extent for a standing height."""
 
 Array = NDArray[np.float64]
+
+
+class Tracks(Protocol):
+    """Canonical joint tracks of a take: a :class:`Motion`, or a view that makes each track when asked for one
+    (:class:`motionkit.retarget.keypoints.SmoothedTracks`)."""
+
+    def canonical(self, name: str) -> Array:
+        """(T, 3) world positions of a canonical joint."""
+        ...
 
 
 def bone_lengths(motion: Motion) -> Array:
@@ -27,11 +36,11 @@ def bone_lengths(motion: Motion) -> Array:
     return d
 
 
-def _median_distance(motion: Motion, a: str, b: str) -> float:
+def _median_distance(motion: Tracks, a: str, b: str) -> float:
     return float(np.median(np.linalg.norm(motion.canonical(a) - motion.canonical(b), axis=-1)))
 
 
-def human_leg_length(motion: Motion) -> float:
+def human_leg_length(motion: Tracks) -> float:
     """Median hip-knee plus knee-ankle distance of both legs (m). A measure."""
     d = lambda a, b: _median_distance(motion, a, b)
     return 0.5 * (
@@ -39,7 +48,7 @@ def human_leg_length(motion: Motion) -> float:
     )
 
 
-def human_arm_length(motion: Motion) -> float:
+def human_arm_length(motion: Tracks) -> float:
     """Median shoulder-elbow plus elbow-wrist distance of both arms (m). A measure."""
     d = lambda a, b: _median_distance(motion, a, b)
     return 0.5 * sum(d(f"{s}_shoulder", f"{s}_elbow") + d(f"{s}_elbow", f"{s}_wrist") for s in ("left", "right"))
@@ -52,32 +61,41 @@ def human_height(motion: Motion) -> float:
     allowance of 10 cm. Without: the chain toe-ankle-knee-hip-pelvis-spine-chest-neck-head
     of median bone lengths (vertical extent), plus the same allowance.
     """
+    f = tpose_frame(motion)
+    h = tpose_height(motion, f) if f is not None else None
+    return h if h is not None else float(chain_height(motion) + HEAD_TOP)
+
+
+def tpose_frame(motion: Motion) -> int | None:
+    """The frame the skeleton mapping names as its T-pose, where the take has it; None otherwise."""
     if motion.mapping is None:
         raise SkeletonMappingError(f"{motion.source}: height needs a skeleton mapping")
-    tpose = motion.mapping.tpose_frame
-    if tpose is not None and motion.meta.get("has_tpose", True) and tpose < motion.num_frames:
-        f = tpose
-        z = motion.positions_w[f]
-        foot = min(z[motion.index(motion.mapping.joints[n]), 2] for n in ("left_toe", "right_toe", "left_ankle", "right_ankle"))
-        head = z[motion.index(motion.mapping.joints["head"]), 2]
-        if is_tpose(motion, f):
-            return float(head - foot + HEAD_TOP)
-    return float(chain_height(motion) + HEAD_TOP)
+    f = motion.mapping.tpose_frame
+    return f if f is not None and motion.meta.get("has_tpose", True) and f < motion.num_frames else None
 
 
-def chain_height(motion: Motion) -> float:
+def tpose_height(motion: Motion, frame: int) -> float | None:
+    """The T-pose height of :func:`human_height` at ``frame`` (reads that frame only), or None where the pose
+    there is not a T-pose."""
+    assert motion.mapping is not None
+    z = motion.positions_w[frame]
+    foot = min(z[motion.index(motion.mapping.joints[n]), 2] for n in ("left_toe", "right_toe", "left_ankle", "right_ankle"))
+    head = z[motion.index(motion.mapping.joints["head"]), 2]
+    return float(head - foot + HEAD_TOP) if is_tpose(motion, frame) else None
+
+
+def chain_height(motion: Tracks) -> float:
     """Ankle-to-head length from median distances along the canonical chain (m)."""
-    c = {n: motion.canonical(n) for n in CANONICAL_JOINTS}
+    c = motion.canonical
 
     def seg(a: str, b: str) -> float:
         return _median_distance(motion, a, b)
 
     leg = human_leg_length(motion)
     # ankle height above the floor: median over frames of the lower ankle
-    ankle = float(np.median(np.minimum(c["left_ankle"][:, 2], c["right_ankle"][:, 2])))
-    hip_to_pelvis = 0.5 * float(
-        np.median(np.abs(c["left_hip"][:, 2] - c["pelvis"][:, 2]) + np.abs(c["right_hip"][:, 2] - c["pelvis"][:, 2]))
-    )
+    ankle = float(np.median(np.minimum(c("left_ankle")[:, 2], c("right_ankle")[:, 2])))
+    pelvis_z = c("pelvis")[:, 2]
+    hip_to_pelvis = 0.5 * float(np.median(np.abs(c("left_hip")[:, 2] - pelvis_z) + np.abs(c("right_hip")[:, 2] - pelvis_z)))
     trunk = seg("pelvis", "spine") + seg("spine", "chest") + seg("chest", "neck") + seg("neck", "head")
     return leg + ankle + hip_to_pelvis + trunk
 

@@ -31,6 +31,7 @@ from motionkit.retarget.quality import evaluate
 from motionkit.retarget.targets import build_targets
 from motionkit.robot.h1 import h1_tree, load_h1
 from motionkit.robot.kinematics import forward_kinematics
+from motionkit.robot.motion import RobotMotion
 from motionkit.source.ingest import load_bvh
 from motionkit.source.mapping import CANONICAL_JOINTS, SkeletonMapping
 from motionkit.source.motion import Motion
@@ -208,9 +209,10 @@ def test_the_post_ik_checks_in_passes_equal_one_pass(monkeypatch, tmp_path):
     m = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=1.0, duration=1.0)))
     qpos = pipeline.solve(build_targets(m, cfg, h1), m.fps, cfg, h1)
     targets = build_targets(m, cfg, h1)
-    whole = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets.positions_w, cfg)
+    motion = RobotMotion.from_qpos(qpos, m.fps)
+    whole = pipeline.sole_heights(h1, motion), pipeline.tracking_errors(h1, qpos, targets.positions_w, cfg)
     monkeypatch.setattr(pipeline, "FK_CHUNK", 7)
-    parts = pipeline.sole_heights(h1, qpos), pipeline.tracking_errors(h1, qpos, targets.positions_w, cfg)
+    parts = pipeline.sole_heights(h1, motion), pipeline.tracking_errors(h1, qpos, targets.positions_w, cfg)
     assert qpos.shape[0] > 3 * 7 and whole[1].max() > 0
     for a, b in zip(whole, parts, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)

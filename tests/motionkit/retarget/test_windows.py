@@ -1,4 +1,4 @@
-"""A take retargeted a window at a time: the same result as in one window, memory that does not follow the take."""
+"""A take retargeted a window at a time: the same result as in one window, memory that grows by its output only."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from motionkit.retarget import preset_for, retarget
+from motionkit.retarget import pipeline, preset_for, retarget
 from motionkit.retarget.take import take_stats
 from motionkit.retarget.targets import build_targets, window_targets
 from motionkit.robot.h1 import load_h1
@@ -56,16 +56,18 @@ def _peak_bytes(motion, h1) -> int:
     return peak
 
 
-def test_a_retargets_memory_grows_with_the_take_at_a_few_times_its_output(tmp_path):
-    """Peak allocations per extra frame: about 0.7 KB against 0.2 KB of output (whole-take targets: 1.9 KB)."""
+def test_a_retargets_memory_grows_with_the_take_by_little_more_than_its_output(tmp_path, monkeypatch):
+    """Peak allocations per extra frame: the output's 208 B, its masks and the feet's two headings (about 240 B
+    in all); whole-take foot targets would add 112 B, whole-take source tracks 500 B, a copy of the output 208 B."""
     h1 = load_h1()
-    src = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=1.2, duration=62.0)))
-    short, long = src.slice(0, 300), src.slice(0, 1800)
-    retarget(short, None, h1)  # one-off caches
-    out = retarget(short, None, h1)
+    src = load_bvh(write_gait_bvh(tmp_path / "w.bvh", GaitConfig(speed=1.2, duration=270.0)))
+    short, long = src.slice(0, 4000), src.slice(0, 8000)
+    solver = pipeline.make_solver(h1, preset_for(src.mapping.name, src.fps))
+    monkeypatch.setattr(pipeline, "make_solver", lambda *_: solver)  # built once: its one-off allocations are not the take's
+    out = retarget(short.slice(0, 300), None, h1)  # one-off caches
     out_per_frame = sum(a.nbytes for a in (out.root_pos_w, out.root_quat_w, out.joint_pos)) / out.num_frames
     per_frame = (_peak_bytes(long, h1) - _peak_bytes(short, h1)) / (long.num_frames - short.num_frames)
-    assert per_frame < 4.5 * out_per_frame
+    assert per_frame < 1.35 * out_per_frame
 
 
 def test_the_progress_hook_counts_every_frame_once_across_windows(turning_walk):
