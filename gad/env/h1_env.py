@@ -103,6 +103,8 @@ class H1Env:
         self.dt = cfg.dt
         self.stage, self.stage2_scale, self.assist_scale = cfg.stage, 1.0, 0.0
         self.nu = self.m0.nu
+        self._ctrl = np.zeros((self.n, cfg.decimation, self.nu))
+        """The controls of a step's substeps, rewritten by every step (one buffer: no allocation per step)."""
         self.state, self.sens = np.zeros((self.n, self.nstate)), np.zeros((self.n, self.m0.nsensordata))
         z = lambda *s: np.zeros((self.n, *s))
         self.actions, self.actions_last, self.actions_last2 = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)
@@ -293,11 +295,13 @@ class H1Env:
         cfg = self.cfg
         base = self._gait()[1] if cfg.action_reference else self.q_base
         self.actions_last2, self.actions_last, self.actions = self.actions_last, self.actions, a
-        ctrl = np.zeros((self.n, cfg.decimation, self.nu))
+        ctrl = self._ctrl
         ctrl[:, :, :NUM_JOINTS] = (base + cfg.action_scale * a)[:, None, :]
         if self.assist_scale > 0:
             aid = assist_controls(self.cfg.assist, self.qpos, self.qvel, self.nominal_height)
             ctrl[:, :, NUM_JOINTS:] = (self.assist_scale * aid)[:, None, :]
+        else:
+            ctrl[:, :, NUM_JOINTS:] = 0.0
         self.push, kick = push_kicks(self.rng, self.push, self.dt, self.cfg.randomization)
         self.state[:, 1 + self.nq : 1 + self.nq + 2] += kick
         self.state, self.sens = self.backend.rollout(self.state, ctrl)
@@ -361,7 +365,7 @@ class H1Env:
         ids = np.flatnonzero(done)
         info = StepInfo(
             self.commands.copy(), k.lin_vel_h, k.ang_vel_w, k.tau, d.qd, feet_contact_number(d, cfg.rewards),
-            dict(zip(names, stacked.mean(axis=1).tolist(), strict=True)), diag, self._close_episodes(ids),
+            dict(zip(names, (stacked.sum(axis=1) / self.n).tolist(), strict=True)), diag, self._close_episodes(ids),
         )  # fmt: skip
         self._reset_ids(ids)
         resample = (self.step_count % int(round(cfg.command_resample_s / self.dt)) == 0) & (self.step_count > 0)
@@ -375,7 +379,7 @@ class H1Env:
             self._obs_cache = self._observe(merge_rows(k, ids, fresh))
             self._amp = amp_next.copy()
             self._amp[ids] = self.amp_features(ids, fresh)
-        f32 = lambda x: torch.as_tensor(x, dtype=torch.float32)
+        f32 = lambda x: torch.from_numpy(x.astype(np.float32))
         return StepResult(
-            self._obs_cache, f32(reward), torch.as_tensor(done), torch.as_tensor(timeout), f32(amp_s), f32(amp_next), info
+            self._obs_cache, f32(reward), torch.from_numpy(done), torch.from_numpy(timeout), f32(amp_s), f32(amp_next), info
         )

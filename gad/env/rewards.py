@@ -166,7 +166,7 @@ def feet_clearance(d: StepData, c: RewardConfig) -> Array:
 
 def feet_contact_number(d: StepData, c: RewardConfig) -> Array:
     match = d.contact == (d.stance_mask > 0.5)
-    return np.mean(np.where(match, 1.0, -1.0), axis=1)
+    return np.where(match, 1.0, -1.0).sum(axis=1) / match.shape[1]  # the mean over the feet
 
 
 def default_joint_pos(d: StepData, c: RewardConfig) -> Array:
@@ -344,7 +344,7 @@ def combine_sums(
     if termination is not None:
         total = total + termination
     n = len(pos)
-    diag = RewardDiagnostics(float(np.mean(pos + neg < 0.0)) if n else 0.0, float(np.mean(neg < -b)) if n else 0.0)
+    diag = RewardDiagnostics(np.count_nonzero(pos + neg < 0.0) / n if n else 0.0, np.count_nonzero(neg < -b) / n if n else 0.0)
     return total, diag
 
 

@@ -91,7 +91,5 @@ def observe(
         x.added_mass, x.stance, x.contact_force, history, _STUDENT_AT, _PRIV_AT, _SCALES, student, hist, priv, clock,
     )  # fmt: skip
     f32 = torch.from_numpy
-    obs = ob.Observation(
-        f32(student), f32(hist.reshape(n, h * d)), f32(priv), torch.as_tensor(x.command, dtype=torch.float32), f32(clock)
-    )
+    obs = ob.Observation(f32(student), f32(hist.reshape(n, h * d)), f32(priv), f32(x.command.astype(np.float32)), f32(clock))
     return obs, hist
