@@ -8,7 +8,7 @@ The dataset inputs are made here: an H1 motion that walks at the four style spee
 retarget and batch inputs are synthetic BVH walks (``motionkit synth``); the retarget case times the
 retarget alone (BVH parsed before, the one-off start-up of a first retarget in the process apart) and, in a
 second untimed pass under ``tracemalloc``, the peak of the retarget's own allocations beside the size of its
-output arrays.
+output arrays; the ingest (BVH parse and forward kinematics) is measured the same way.
 """
 
 from __future__ import annotations
@@ -106,7 +106,11 @@ def retarget_case(frames: int) -> dict:
 
     h1 = load_h1()
     with tempfile.TemporaryDirectory() as d:
-        src = load_bvh(write_gait_bvh(Path(d) / "walk.bvh", GaitConfig(speed=1.2, duration=frames / 30.0 + 1.0)))
+        path = write_gait_bvh(Path(d) / "walk.bvh", GaitConfig(speed=1.2, duration=frames / 30.0 + 1.0))
+        tracemalloc.start()  # the ingest's own allocations at their peak: parse and forward kinematics
+        src = load_bvh(path)
+        ingest_peak = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
     t0 = time.perf_counter()
     retarget(src.slice(0, 60), None, h1)  # the one-off start-up (imports, model caches), reported apart
     startup = time.perf_counter() - t0
@@ -127,6 +131,7 @@ def retarget_case(frames: int) -> dict:
         "alloc_peak_mib": alloc_peak,
         "out_mib": out_mib,
         "in_mib": (src.positions_w.nbytes + src.quats_w.nbytes) / 2**20,
+        "ingest_peak_mib": ingest_peak,
         "startup_s": startup,
     }
 
@@ -148,6 +153,11 @@ def _child(what: str, size: int, extra: int, *more: int) -> dict:
     cmd = [sys.executable, __file__, "--child", what, str(size), str(extra), *map(str, more)]
     out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
+
+
+def _growth(r: dict, last: dict | None, key: str) -> str:
+    """Growth of ``r[key]`` (MiB) per frame from the size before, B; empty for the first size."""
+    return "" if last is None else f"{(r[key] - last[key]) * 2**20 / (r['frames'] - last['frames']):.0f}"
 
 
 def main() -> None:
@@ -192,19 +202,14 @@ def main() -> None:
         head = (
             f"{'frames':>8s} {'frames/s':>10s} {'us/frame':>9s} {'start-up s':>11s} {'alloc peak MiB':>15s} {'output MiB':>11s}"
         )
-        print(head + f" {'input MiB':>10s} {'peak growth B/frame':>20s} {'output B/frame':>15s}")
+        print(head + f" {'input MiB':>10s} {'peak growth B/frame':>20s} {'output B/frame':>15s} {'ingest growth B/frame':>22s}")
         last = None
         for n in (int(x) for x in a.frames.split(",")):
             r = _child("retarget", n, 0)
-            growth = (
-                ""
-                if last is None
-                else f"{(r['alloc_peak_mib'] - last['alloc_peak_mib']) * 2**20 / (r['frames'] - last['frames']):.0f}"
-            )
             print(
                 f"{r['frames']:8d} {r['frames_per_s']:10.0f} {r['us_per_frame']:9.1f} {r['startup_s']:11.2f} "
-                f"{r['alloc_peak_mib']:15.1f} {r['out_mib']:11.1f} {r['in_mib']:10.1f} {growth:>20s} "
-                f"{r['out_mib'] * 2**20 / r['frames']:15.0f}"
+                f"{r['alloc_peak_mib']:15.1f} {r['out_mib']:11.1f} {r['in_mib']:10.1f} {_growth(r, last, 'alloc_peak_mib'):>20s} "
+                f"{r['out_mib'] * 2**20 / r['frames']:15.0f} {_growth(r, last, 'ingest_peak_mib'):>22s}"
             )
             last = r
     if "batch" in whats:

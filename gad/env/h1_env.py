@@ -100,11 +100,9 @@ class H1Env:
         self._observe_of = compiled_obs.observe if fast else ob.observe
         self._rewards_of = compiled_rewards.compute_rewards if fast else compute_rewards
         self.q_limits = load_h1().joint_limits
-        self.dt = cfg.dt
-        self.stage, self.stage2_scale, self.assist_scale = cfg.stage, 1.0, 0.0
+        self.dt, self.stage, self.stage2_scale, self.assist_scale = cfg.dt, cfg.stage, 1.0, 0.0
         self.nu = self.m0.nu
-        self._ctrl = np.zeros((self.n, cfg.decimation, self.nu))
-        """The controls of a step's substeps, rewritten by every step (one buffer: no allocation per step)."""
+        self._ctrl = np.zeros((self.n, cfg.decimation, self.nu))  # each step's substep controls: one buffer
         self.state, self.sens = np.zeros((self.n, self.nstate)), np.zeros((self.n, self.m0.nsensordata))
         z = lambda *s: np.zeros((self.n, *s))
         self.actions, self.actions_last, self.actions_last2 = z(NUM_JOINTS), z(NUM_JOINTS), z(NUM_JOINTS)

@@ -7,12 +7,13 @@ The reader is strict and linear in the file size: every frame line must hold exa
 one value per channel (checked per line, errors name the line), End Site blocks must
 be well formed, and frame time, offsets and channel values must be finite and within
 :class:`BvhLimits`. Every problem is a :class:`~motionkit.errors.BvhError` with file
-and 1-based line.
+and 1-based line. The frame lines are read a chunk at a time (:mod:`motionkit.source.bvh_frames`), so
+beside the file's text the reader holds its (T, C) values and one chunk's work.
 """
 
 from __future__ import annotations
 
-import warnings
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motionkit.errors import BvhError
+from motionkit.source.bvh_frames import check_values, frame_values
 
 ROTATION_CHANNELS = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
 """BVH rotation channel name -> axis."""
@@ -81,19 +83,24 @@ class BvhData:
 
 
 def parse_bvh_text(text: str, path: str = "<string>", limits: BvhLimits = DEFAULT_LIMITS) -> BvhData:
-    """Parse BVH text. Raises BvhError naming the file and line of any problem."""
+    """Parse BVH text. Raises BvhError naming the file and line of any problem. Memory beyond the text: the
+    (T, C) values and a chunk of frame lines at a time (:data:`CHUNK_CHARS`)."""
     if not text.strip():
         raise BvhError(path, None, "file is empty")
-    lines = text.split("\n")
-    motion_at = next((k for k, ln in enumerate(lines) if ln.strip() == "MOTION"), None)
-    if motion_at is None:
-        if not any(ln.strip().startswith("HIERARCHY") for ln in lines[:5]):
+    found = _MOTION_LINE.search(text)
+    if found is None:
+        if not any(ln.strip().startswith("HIERARCHY") for ln in text.split("\n", 5)[:5]):
             raise BvhError(path, None, "not a BVH file (it does not start with HIERARCHY)")
         raise BvhError(path, None, "no MOTION section (truncated file?)")
-    joints = _Hierarchy(path, limits).parse(lines[:motion_at])
+    head = text[: found.start()].split("\n")[:-1]  # the lines before the MOTION line
+    joints = _Hierarchy(path, limits).parse(head)
     n_channels = sum(len(j.channels) for j in joints)
-    frame_time, values = _parse_motion(lines, motion_at + 1, path, n_channels, limits)
+    frame_time, values = _parse_motion(text, found.end() + 1, len(head) + 1, path, n_channels, limits)
     return BvhData(path=path, joints=tuple(joints), frame_time=frame_time, values=values)
+
+
+_MOTION_LINE = re.compile(r"^[^\S\n]*MOTION[^\S\n]*$", re.MULTILINE)
+"""The line that opens the MOTION section (blanks around the keyword allowed)."""
 
 
 def read_bvh(path: str | Path, limits: BvhLimits = DEFAULT_LIMITS) -> BvhData:
@@ -253,86 +260,53 @@ class _Hierarchy:
             self.fail(tline, f"an End Site holds exactly one OFFSET, then '}}'; got {tok!r}")
 
 
-def _header_value(lines: list[str], k: int, key: str, path: str) -> tuple[str, int]:
-    """The value after ``key`` on the first non-blank line at or after ``k`` (and the next index)."""
-    while k < len(lines) and not lines[k].strip():
-        k += 1
-    if k >= len(lines) or not lines[k].strip().startswith(key):
-        raise BvhError(path, k + 1 if k < len(lines) else len(lines), f"expected '{key} ...'")
-    rest = lines[k].strip()[len(key) :].split()
+def _header_value(text: str, pos: int, line: int, key: str, path: str) -> tuple[str, int, int]:
+    """The value after ``key`` on the first non-blank line at or after offset ``pos`` (0-based ``line``), and the
+    offset and 0-based line after it."""
+    while True:
+        end = text.find("\n", pos)
+        end = len(text) if end < 0 else end
+        s = text[pos:end].strip()
+        if s or end >= len(text):
+            break
+        pos, line = end + 1, line + 1
+    if not s:
+        raise BvhError(path, text.count("\n") + 1, f"expected '{key} ...'")
+    if not s.startswith(key):
+        raise BvhError(path, line + 1, f"expected '{key} ...'")
+    rest = s[len(key) :].split()
     if len(rest) != 1:
-        raise BvhError(path, k + 1, f"expected '{key} VALUE'")
-    return rest[0], k + 1
+        raise BvhError(path, line + 1, f"expected '{key} VALUE'")
+    return rest[0], end + 1, line + 1
 
 
-def _parse_motion(lines: list[str], k: int, path: str, n_channels: int, limits: BvhLimits) -> tuple[float, NDArray[np.float64]]:
-    raw, k = _header_value(lines, k, "Frames:", path)
+def _parse_motion(
+    text: str, pos: int, line: int, path: str, n_channels: int, limits: BvhLimits
+) -> tuple[float, NDArray[np.float64]]:
+    """Frames, frame time and the (T, C) values of the MOTION section from offset ``pos`` (0-based ``line``)."""
+    raw, pos, line = _header_value(text, pos, line, "Frames:", path)
     try:
         n_frames = int(raw)
     except ValueError:
-        raise BvhError(path, k, f"Frames is not an integer: {raw!r}") from None
+        raise BvhError(path, line, f"Frames is not an integer: {raw!r}") from None
     if n_frames <= 0:
-        raise BvhError(path, k, f"Frames must be at least 1, got {n_frames}")
-    raw, k = _header_value(lines, k, "Frame Time:", path)
+        raise BvhError(path, line, f"Frames must be at least 1, got {n_frames}")
+    raw, pos, line = _header_value(text, pos, line, "Frame Time:", path)
     try:
         frame_time = float(raw)
     except ValueError:
-        raise BvhError(path, k, f"Frame Time is not a number: {raw!r}") from None
+        raise BvhError(path, line, f"Frame Time is not a number: {raw!r}") from None
     if not (np.isfinite(frame_time) and limits.min_frame_time <= frame_time <= limits.max_frame_time):
-        raise BvhError(path, k, f"Frame Time {raw} s is outside [{limits.min_frame_time:g}, {limits.max_frame_time:g}]")
-    first = k  # 0-based index of the first frame line
-    end = len(lines)
-    while end > first and not lines[end - 1].strip():
+        raise BvhError(path, line, f"Frame Time {raw} s is outside [{limits.min_frame_time:g}, {limits.max_frame_time:g}]")
+    end = len(text)
+    while end > pos and text[end - 1].isspace():  # trailing blank lines are not frames
         end -= 1
-    body = lines[first:end]
-    if len(body) != n_frames:
-        raise BvhError(
-            path, first + min(len(body), n_frames) + 1, f"Frames says {n_frames} but {len(body)} frame lines are present"
-        )
-    values = _frame_values(body, path, first + 1, n_channels)
-    bad = ~np.isfinite(values) | (np.abs(values) > limits.max_abs_value)
-    if bad.any():
-        row, col = (int(x) for x in np.argwhere(bad)[0])
-        v = float(values[row, col])
-        what = "non-finite value" if not np.isfinite(v) else f"value {v:g} beyond +-{limits.max_abs_value:g}"
-        raise BvhError(path, first + 1 + row, f"{what} in channel {col + 1} of the frame")
+    n_lines = text.count("\n", pos, end) + 1 if end > pos else 0
+    if n_lines != n_frames:
+        raise BvhError(path, line + min(n_lines, n_frames) + 1, f"Frames says {n_frames} but {n_lines} frame lines are present")
+    values = frame_values(text, pos, end, n_frames, path, line + 1, n_channels)
+    check_values(values, path, line + 1, limits.max_abs_value)
     return frame_time, values
-
-
-def _frame_values(body: list[str], path: str, line0: int, n_channels: int) -> NDArray[np.float64]:
-    """(T, C) values of the frame lines; each line must hold exactly ``n_channels`` numbers."""
-    block = "\n".join(body)
-    counts = _tokens_per_line(block)
-    wrong = np.flatnonzero(counts != n_channels)
-    if wrong.size:
-        r = int(wrong[0])
-        raise BvhError(path, line0 + r, f"frame has {int(counts[r])} values, expected {n_channels}")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        try:
-            flat = np.fromstring(block, dtype=np.float64, sep=" ")
-        except (DeprecationWarning, ValueError):
-            flat = None
-    if flat is None or flat.size != len(body) * n_channels:
-        for r, line in enumerate(body):
-            for p in line.split():
-                try:
-                    float(p)
-                except ValueError:
-                    raise BvhError(path, line0 + r, f"non-numeric value {p!r}") from None
-        raise BvhError(path, None, "MOTION data could not be read as numbers")
-    return flat.reshape(len(body), n_channels)
-
-
-def _tokens_per_line(block: str) -> NDArray[np.int64]:
-    """Whitespace-separated token count of every line of ``block`` (vectorised, linear time)."""
-    b = np.frombuffer(block.encode("utf-8", "surrogatepass"), dtype=np.uint8)
-    newline = b == 10
-    space = newline | (b == 32) | (b == 9) | (b == 13) | (b == 11) | (b == 12)
-    prev_space = np.concatenate([[True], space[:-1]])
-    starts = ~space & prev_space
-    line_id = np.concatenate([[0], np.cumsum(newline)[:-1]])
-    return np.bincount(line_id[starts], minlength=int(newline.sum()) + 1).astype(np.int64)
 
 
 def format_bvh(data: BvhData, precision: int = 6) -> str:

@@ -100,17 +100,30 @@ def euler_quats_soa(order: str, ang: Array) -> Array:
     return _qmul(ab, third)
 
 
+FK_FRAMES = 2048
+"""Frames posed at a time by :func:`pose_bvh`: its memory beyond its output stays flat in the take's length."""
+
+
 def pose_bvh(data: BvhData, unit_scale: float, up_axis: str = "y") -> tuple[Array, Array]:
     """World positions (T, J, 3) and wxyz orientations (T, J, 4) of every joint of raw BVH content, in
-    metres (``unit_scale`` per file unit) and Z-up (from ``up_axis``)."""
+    metres (``unit_scale`` per file unit) and Z-up (from ``up_axis``); :data:`FK_FRAMES` frames at a time."""
+    t, nj = data.num_frames, len(data.joints)
+    pos_w, quat_w = np.empty((t, nj, 3)), np.empty((t, nj, 4))
+    for a in range(0, t, FK_FRAMES):
+        pos_w[a : a + FK_FRAMES], quat_w[a : a + FK_FRAMES] = _pose_frames(data, a, min(t, a + FK_FRAMES), unit_scale, up_axis)
+    return pos_w, quat_w
+
+
+def _pose_frames(data: BvhData, start: int, end: int, unit_scale: float, up_axis: str) -> tuple[Array, Array]:
+    """:func:`pose_bvh` of frames [start, end): (n, J, 3) and (n, J, 4)."""
     joints = data.joints
-    t, nj = data.num_frames, len(joints)
+    t, nj = end - start, len(joints)
     parents = np.array([j.parent for j in joints], dtype=np.int64)
     offsets = np.array([j.offset for j in joints], dtype=np.float64) * unit_scale
-    vals = np.ascontiguousarray(data.values.T)  # (C, T)
+    vals = np.ascontiguousarray(data.values[start:end].T)  # (C, n)
     lq = np.zeros((4, nj, t))
     lq[0] = 1.0
-    lp = np.repeat(offsets.T[:, :, None], t, axis=2)  # (3, J, T)
+    lp = np.repeat(offsets.T[:, :, None], t, axis=2)  # (3, J, n)
     col = 0
     by_order: dict[str, tuple[list[int], list[int]]] = {}
     for k, jt in enumerate(joints):

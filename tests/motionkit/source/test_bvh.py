@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -11,8 +12,9 @@ from scipy.spatial.transform import Rotation
 import motionkit
 from motionkit.errors import BvhError, MotionkitError, SkeletonMappingError
 from motionkit.rotations import euler_to_matrix, matrix_from_quat, quat_from_matrix
+from motionkit.source import bvh_frames, fk
 from motionkit.source.bvh import parse_bvh_text
-from motionkit.source.fk import euler_quats_soa
+from motionkit.source.fk import euler_quats_soa, pose_bvh
 from motionkit.source.ingest import bvh_to_motion, load_bvh
 from motionkit.source.mapping import MAPPINGS_DIR
 from motionkit.source.measure import human_height
@@ -175,3 +177,43 @@ def test_mapping_file_must_name_all_canonical_joints(tmp_path):
 
 def test_generator_text_is_deterministic():
     assert gait_bvh_text(GaitConfig(seed=3)) == gait_bvh_text(GaitConfig(seed=3))
+
+
+@pytest.mark.parametrize("case", ["wrong_count", "non_numeric", "nan", "inf"])
+@pytest.mark.parametrize("chunk", [1, 7, 40])
+def test_frame_lines_read_a_chunk_at_a_time_name_the_same_line(case, chunk, monkeypatch):
+    """Chunks cut at line ends (down to one line each, or less than a line): the same error on the same line."""
+    monkeypatch.setattr(bvh_frames, "CHUNK_CHARS", chunk)
+    with pytest.raises(BvhError) as exc:
+        parse_bvh_text(BAD[case][0])
+    assert exc.value.line == 20 and BAD[case][1] in str(exc.value)
+
+
+def test_a_take_read_and_posed_in_chunks_equals_it_read_in_one(monkeypatch):
+    text = gait_bvh_text(GaitConfig(duration=2.0)).replace("\n", "\r\n", 40)  # some lines end in CR LF
+    whole = parse_bvh_text(text)
+    pos, quat = pose_bvh(whole, 0.01)
+    monkeypatch.setattr(bvh_frames, "CHUNK_CHARS", 300)
+    monkeypatch.setattr(fk, "FK_FRAMES", 7)
+    parts = parse_bvh_text(text)
+    assert np.array_equal(parts.values, whole.values) and parts.num_frames == 61
+    assert all(np.array_equal(a, b) for a, b in zip(pose_bvh(parts, 0.01), (pos, quat), strict=True))
+
+
+def _ingest_peak(path) -> int:
+    tracemalloc.start()
+    load_bvh(path)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return peak
+
+
+def test_ingest_memory_grows_by_the_values_and_the_motion_only(tmp_path):
+    """Peak allocations per extra frame of load_bvh: the (T, C) values and the motion's positions and
+    orientations (1.8 KB for the synthetic skeleton); a reader that splits every frame line into its own string
+    and counts tokens with per-byte integers takes 15 KB."""
+    paths = [write_gait_bvh(tmp_path / f"w{n}.bvh", GaitConfig(duration=n / 30.0)) for n in (6000, 12000)]
+    m = load_bvh(paths[0])
+    per_frame = (m.positions_w.nbytes + m.quats_w.nbytes) / m.num_frames + 8 * 69  # the motion and the 69 channels
+    grown = (_ingest_peak(paths[1]) - _ingest_peak(paths[0])) / 6000
+    assert grown < 1.25 * per_frame
