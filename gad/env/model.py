@@ -36,8 +36,8 @@ def _layout() -> SensorLayout:
 
 
 def build_model(cfg: EnvConfig, friction: float = 1.0, added_mass: float = 0.0) -> tuple[mujoco.MjModel, SensorLayout]:
-    """Compile the simulation model for one randomisation variant."""
-    spec = h1_spec(floor=True)
+    """Compile the simulation model for one randomisation variant (without the visual meshes: the same dynamics)."""
+    spec = h1_spec(floor=True, visual=False)
     spec.option.timestep = cfg.sim_dt
     spec.option.iterations = cfg.solver_iterations
     spec.option.ls_iterations = cfg.solver_ls_iterations

@@ -188,11 +188,18 @@ def resolve_h1_mjcf(path: str | Path | None = None) -> Path:
     return p
 
 
-def h1_spec(path: str | Path | None = None, *, floor: bool = False) -> mujoco.MjSpec:
-    """The H1 MjSpec with motionkit's sites (and optionally a floor plane)."""
+def h1_spec(path: str | Path | None = None, *, floor: bool = False, visual: bool = True) -> mujoco.MjSpec:
+    """The H1 MjSpec with motionkit's sites (and optionally a floor plane). ``visual`` False drops the visual
+    meshes: the H1's kinematics, inertias, collision geoms and sites are the same, and it compiles in about 10 ms
+    and 2 MB instead of 0.5 s and 200 MB (the meshes' 143,000 vertices)."""
     import mujoco
 
     spec = mujoco.MjSpec.from_file(str(resolve_h1_mjcf(path)))
+    if not visual:
+        for g in [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]:
+            spec.delete(g)
+        for mesh in list(spec.meshes):
+            spec.delete(mesh)
     for name, site in H1_SITES.items():
         b = spec.body(site.body)
         if b is None:
@@ -222,12 +229,13 @@ class H1Model:
 
 
 @functools.lru_cache(maxsize=4)
-def load_h1(path: str | None = None) -> H1Model:
-    """Load (and cache) the H1 model with sites; checks the joint order."""
+def load_h1(path: str | None = None, visual: bool = False) -> H1Model:
+    """Load (and cache) the H1 model with sites; checks the joint order. ``visual``: with its visual meshes (what
+    renders, views and the URDF export draw; see :func:`h1_spec`)."""
     import mujoco
 
     p = resolve_h1_mjcf(path)
-    model = h1_spec(p).compile()
+    model = h1_spec(p, visual=visual).compile()
     hinge = [model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
     if tuple(hinge) != H1_JOINTS:
         raise RobotModelError(f"{p}: joints {hinge} are not the H1's {list(H1_JOINTS)}")
@@ -274,10 +282,11 @@ def arm_geometry(path: str | None = None) -> ArmGeometry:
 
 
 @functools.lru_cache(maxsize=4)
-def h1_tree(path: str | None = None) -> KinematicTree:
-    """The H1's :class:`~motionkit.robot.kinematics.KinematicTree` (cached), for :func:`motionkit.robot.kinematics.forward_kinematics`."""
+def h1_tree(path: str | None = None, visual: bool = False) -> KinematicTree:
+    """The H1's :class:`~motionkit.robot.kinematics.KinematicTree` (cached), for :func:`motionkit.robot.kinematics.forward_kinematics`
+    (``visual``: with the visual meshes' geoms, as :func:`load_h1`)."""
 
-    return KinematicTree.from_model(load_h1(path).model)
+    return KinematicTree.from_model(load_h1(path, visual).model)
 
 
 def _standing_height(model: mujoco.MjModel) -> float:

@@ -75,7 +75,7 @@ def export_urdf(path: str | Path | None = None) -> str:
     Mesh paths are absolute (they point into the installed assets package).
     """
     spec_path = resolve_h1_mjcf(path)
-    h1 = load_h1(str(spec_path) if path else None)
+    h1 = load_h1(str(spec_path) if path else None, visual=True)
     m = h1.model
     out = ['<?xml version="1.0"?>', '<robot name="h1">']
     for b in range(1, m.nbody):

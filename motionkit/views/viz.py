@@ -123,10 +123,10 @@ def _robot_geoms(h1):
 def log_robot(rr, motion: RobotMotion, root: str) -> np.ndarray:
     """H1 meshes (static) and their per-frame poses; returns geom world positions (T, G, 3) for checks."""
 
-    h1 = load_h1()
+    h1 = load_h1(visual=True)
     geoms = _robot_geoms(h1)
     t = motion.num_frames
-    tree = h1_tree()
+    tree = h1_tree(visual=True)
     pos, quat = geom_poses(tree, forward_kinematics(tree, motion.qpos()), [g for g, *_ in geoms])
     idx = _time_columns(rr, t, motion.fps)
     for k, (g, verts, faces, normals, rgba) in enumerate(geoms):

@@ -323,3 +323,24 @@ def test_episode_sums_carry_over_a_reward_stage_switch_by_name():
     stats = env._close_episodes(np.array([0]))
     assert stats is not None and set(stats.terms) == set(env.term_names)
     assert np.all(env.episode_sums[:, 0] == 0.0) and np.any(env.episode_sums[:, 1] != 0.0)
+
+
+def test_an_env_without_the_visual_meshes_steps_as_one_with_them(monkeypatch):
+    """The env's models leave out the H1's visual meshes (contype 0, massless): every state, sensor, reward and
+    observation is the same, bit for bit, through falls and resets."""
+    import gad.env.model as model
+
+    spec = model.h1_spec
+    monkeypatch.setattr(model, "h1_spec", lambda *a, **k: spec(*a, **{**k, "visual": True}))
+    full = H1Env(EnvConfig(num_envs=16, seed=3))
+    monkeypatch.setattr(model, "h1_spec", spec)
+    bare = H1Env(EnvConfig(num_envs=16, seed=3))
+    assert bare.m0.nmesh == 0 < full.m0.nmesh
+    rng, ended = np.random.default_rng(0), 0
+    for _ in range(80):
+        a = torch.as_tensor(rng.uniform(-1, 1, (16, 19)).astype(np.float32))
+        r_full, r_bare = full.step(a), bare.step(a)
+        assert np.array_equal(full.state, bare.state) and np.array_equal(full.sens, bare.sens)
+        assert torch.equal(r_full.reward, r_bare.reward) and torch.equal(r_full.obs.student, r_bare.obs.student)
+        ended += int(r_full.done.sum())
+    assert ended > 0

@@ -117,3 +117,16 @@ def test_the_leg_length_and_pelvis_offset_constants_are_the_models():
     hip_c = 0.5 * (pos("left_hip_pitch_link") + pos("right_hip_pitch_link"))
     np.testing.assert_allclose(pos("pelvis") - hip_c, PELVIS_FROM_HIP_CENTER_B, atol=1e-4)  # zero pose: pelvis frame = world
     assert 0.05 < FOOT_SOLE_DEPTH < 0.09
+
+
+def test_the_h1_without_its_visual_meshes_has_the_same_bodies_joints_inertias_and_collision_geoms():
+    bare, full = load_h1(), load_h1(visual=True)
+    assert bare.model.nmesh == 0 and full.model.nmesh > 0 and bare.model.ngeom < full.model.ngeom
+    for field in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "body_iquat", "jnt_axis", "jnt_range"):
+        assert np.array_equal(getattr(bare.model, field), getattr(full.model, field)), field
+    collision = lambda m: [(m.geom_bodyid[g], *m.geom_size[g], *m.geom_pos[g]) for g in range(m.ngeom) if m.geom_contype[g]]
+    assert collision(bare.model) == collision(full.model) and len(collision(bare.model)) > 0
+    assert bare.height == full.height and np.array_equal(bare.effort_limits, full.effort_limits)
+    assert [bare.model.site(s).name for s in range(bare.model.nsite)] == [
+        full.model.site(s).name for s in range(full.model.nsite)
+    ]

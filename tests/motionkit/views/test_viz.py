@@ -61,7 +61,7 @@ def test_recording_round_trip(tmp_path):
     # a sample transform equals the clip's FK
     from motionkit.robot.h1 import load_h1
 
-    h1 = load_h1()
+    h1 = load_h1(visual=True)  # the meshes the view draws
     g, *_ = _robot_geoms(h1)[3]
     name = f"/retargeted/robot/geom_{g:02d}"
     batch = [c for c in rec if str(c.entity_path) == name and "Transform3D:translation" in c.to_record_batch().schema.names][
