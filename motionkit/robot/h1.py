@@ -196,10 +196,7 @@ def h1_spec(path: str | Path | None = None, *, floor: bool = False, visual: bool
 
     spec = mujoco.MjSpec.from_file(str(resolve_h1_mjcf(path)))
     if not visual:
-        for g in [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]:
-            spec.delete(g)
-        for mesh in list(spec.meshes):
-            spec.delete(mesh)
+        _drop_visual_meshes(spec)
     for name, site in H1_SITES.items():
         b = spec.body(site.body)
         if b is None:
@@ -208,6 +205,25 @@ def h1_spec(path: str | Path | None = None, *, floor: bool = False, visual: bool
     if floor:
         spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.3, 0.3, 0.35, 1])
     return spec
+
+
+def _drop_visual_meshes(spec: mujoco.MjSpec) -> None:
+    """Delete the mesh geoms that only draw (contype and conaffinity 0, on bodies with their own inertial, where
+    inertia does not come from the geoms), and the meshes no geom uses then. A model where that is not so keeps them."""
+    import mujoco
+
+    if not hasattr(spec, "delete") or spec.compiler.inertiafromgeom == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE:
+        return
+    drawn = [
+        g
+        for g in spec.geoms
+        if g.type == mujoco.mjtGeom.mjGEOM_MESH and g.contype == 0 and g.conaffinity == 0 and g.parent.explicitinertial
+    ]
+    for g in drawn:
+        spec.delete(g)
+    used = {g.meshname for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH}
+    for mesh in [m for m in spec.meshes if m.name not in used]:
+        spec.delete(mesh)
 
 
 @dataclass(frozen=True)
@@ -228,10 +244,14 @@ class H1Model:
         return int(self.model.nq)
 
 
-@functools.lru_cache(maxsize=4)
 def load_h1(path: str | None = None, visual: bool = False) -> H1Model:
     """Load (and cache) the H1 model with sites; checks the joint order. ``visual``: with its visual meshes (what
     renders, views and the URDF export draw; see :func:`h1_spec`)."""
+    return _load_h1(str(path) if path else None, bool(visual))
+
+
+@functools.lru_cache(maxsize=8)
+def _load_h1(path: str | None, visual: bool) -> H1Model:
     import mujoco
 
     p = resolve_h1_mjcf(path)
@@ -281,11 +301,14 @@ def arm_geometry(path: str | None = None) -> ArmGeometry:
     return ArmGeometry({s: pos(f"{s}_shoulder_roll_link") - hip_c for s in ("left", "right")}, length)
 
 
-@functools.lru_cache(maxsize=4)
 def h1_tree(path: str | None = None, visual: bool = False) -> KinematicTree:
     """The H1's :class:`~motionkit.robot.kinematics.KinematicTree` (cached), for :func:`motionkit.robot.kinematics.forward_kinematics`
     (``visual``: with the visual meshes' geoms, as :func:`load_h1`)."""
+    return _h1_tree(str(path) if path else None, bool(visual))
 
+
+@functools.lru_cache(maxsize=8)
+def _h1_tree(path: str | None, visual: bool) -> KinematicTree:
     return KinematicTree.from_model(load_h1(path, visual).model)
 
 

@@ -280,6 +280,18 @@ def _header_value(text: str, pos: int, line: int, key: str, path: str) -> tuple[
     return rest[0], end + 1, line + 1
 
 
+def _frames_end(text: str, pos: int) -> int:
+    """Where the frame lines from offset ``pos`` end: trailing blank lines are not frames (the last frame line is
+    kept whole, its trailing characters included)."""
+    end = len(text)
+    while end > pos:
+        nl = text.rfind("\n", pos, end)
+        if text[nl + 1 if nl >= 0 else pos : end].strip():
+            return end
+        end = nl if nl >= 0 else pos
+    return pos
+
+
 def _parse_motion(
     text: str, pos: int, line: int, path: str, n_channels: int, limits: BvhLimits
 ) -> tuple[float, NDArray[np.float64]]:
@@ -298,9 +310,7 @@ def _parse_motion(
         raise BvhError(path, line, f"Frame Time is not a number: {raw!r}") from None
     if not (np.isfinite(frame_time) and limits.min_frame_time <= frame_time <= limits.max_frame_time):
         raise BvhError(path, line, f"Frame Time {raw} s is outside [{limits.min_frame_time:g}, {limits.max_frame_time:g}]")
-    end = len(text)
-    while end > pos and text[end - 1].isspace():  # trailing blank lines are not frames
-        end -= 1
+    end = _frames_end(text, pos)
     n_lines = text.count("\n", pos, end) + 1 if end > pos else 0
     if n_lines != n_frames:
         raise BvhError(path, line + min(n_lines, n_frames) + 1, f"Frames says {n_frames} but {n_lines} frame lines are present")

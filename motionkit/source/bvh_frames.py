@@ -52,15 +52,22 @@ def frame_values(text: str, start: int, end: int, n_frames: int, path: str, line
             except (DeprecationWarning, ValueError):
                 flat = None
         if flat is None or flat.size != rows * n_channels:
-            for r, ln in enumerate(text[a:b].split("\n")):
-                for p in ln.split():
-                    try:
-                        float(p)
-                    except ValueError:
-                        raise BvhError(path, line0 + first + r, f"non-numeric value {p!r}") from None
+            _name_non_numeric(text, chunks[[c[0] for c in chunks].index(a) :], path, line0)
             raise BvhError(path, None, "MOTION data could not be read as numbers")
         values[first : first + rows] = flat.reshape(rows, n_channels)
     return values
+
+
+def _name_non_numeric(text: str, chunks: list[tuple[int, int, int]], path: str, line0: int) -> None:
+    """Raise a BvhError naming the first value ``float`` rejects in these chunks (from the one that failed to the
+    section's end: numpy rejects a few spellings that ``float`` reads, so the culprit may lie further on)."""
+    for a, b, first in chunks:
+        for r, ln in enumerate(text[a:b].split("\n")):
+            for p in ln.split():
+                try:
+                    float(p)
+                except ValueError:
+                    raise BvhError(path, line0 + first + r, f"non-numeric value {p!r}") from None
 
 
 def check_values(values: NDArray[np.float64], path: str, line0: int, max_abs: float) -> None:

@@ -124,7 +124,11 @@ def test_the_h1_without_its_visual_meshes_has_the_same_bodies_joints_inertias_an
     assert bare.model.nmesh == 0 and full.model.nmesh > 0 and bare.model.ngeom < full.model.ngeom
     for field in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "body_iquat", "jnt_axis", "jnt_range"):
         assert np.array_equal(getattr(bare.model, field), getattr(full.model, field)), field
-    collision = lambda m: [(m.geom_bodyid[g], *m.geom_size[g], *m.geom_pos[g]) for g in range(m.ngeom) if m.geom_contype[g]]
+    collision = lambda m: [  # every geom that can touch anything, field by field
+        (m.geom_bodyid[g], m.geom_type[g], m.geom_group[g], *m.geom_size[g], *m.geom_pos[g], *m.geom_quat[g], *m.geom_friction[g])
+        for g in range(m.ngeom)
+        if m.geom_contype[g] or m.geom_conaffinity[g]
+    ]
     assert collision(bare.model) == collision(full.model) and len(collision(bare.model)) > 0
     assert bare.height == full.height and np.array_equal(bare.effort_limits, full.effort_limits)
     assert [bare.model.site(s).name for s in range(bare.model.nsite)] == [

@@ -190,7 +190,9 @@ def test_frame_lines_read_a_chunk_at_a_time_name_the_same_line(case, chunk, monk
 
 
 def test_a_take_read_and_posed_in_chunks_equals_it_read_in_one(monkeypatch):
-    text = gait_bvh_text(GaitConfig(duration=2.0)).replace("\n", "\r\n", 40)  # some lines end in CR LF
+    head, frames = gait_bvh_text(GaitConfig(duration=2.0)).split("MOTION\n")
+    lines = frames.split("\n")
+    text = head + "MOTION\n" + "\r\n".join(lines[:30]) + "\n" + "\n".join(lines[30:])  # frame lines in CR LF, then LF
     whole = parse_bvh_text(text)
     pos, quat = pose_bvh(whole, 0.01)
     monkeypatch.setattr(bvh_frames, "CHUNK_CHARS", 300)
@@ -217,3 +219,16 @@ def test_ingest_memory_grows_by_the_values_and_the_motion_only(tmp_path):
     per_frame = (m.positions_w.nbytes + m.quats_w.nbytes) / m.num_frames + 8 * 69  # the motion and the 69 channels
     grown = (_ingest_peak(paths[1]) - _ingest_peak(paths[0])) / 6000
     assert grown < 1.25 * per_frame
+
+
+def test_a_last_frame_line_keeps_its_tail_and_an_error_past_the_chunk_names_its_line(monkeypatch):
+    """Only whole blank lines end the frames: a no-break space after the last value is not a number. And numpy
+    refuses some spellings that float reads (``1_0``): the first value neither reads is found past its chunk."""
+    two = TWO_JOINT.rstrip("\n")
+    with pytest.raises(BvhError, match="could not be read as numbers"):
+        parse_bvh_text(two + "\u00a0\n\n")
+    monkeypatch.setattr(bvh_frames, "CHUNK_CHARS", 1)
+    text = two.replace("10 20 30 90", "10 20 30 9_0").replace("0 0 0 0 0 0 0 0 90", "0 0 0 0 0 x 0 0 90")
+    with pytest.raises(BvhError, match="non-numeric value 'x'") as exc:
+        parse_bvh_text(text)
+    assert exc.value.line == 20
