@@ -175,8 +175,8 @@ def stance_locks(pos: Array, quat: Array, stance: Mask, ground_z: float, hold_fr
             mean_yaw = float(np.arctan2(np.sin(yaw[s:e]).mean(), np.cos(yaw[s:e]).mean()))
             locked_p[k] = [xy[0], xy[1], ground_z]
             locked_q[k] = quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(mean_yaw))
-    pairs = lambda r: np.array(r, dtype=np.int64).reshape(-1, 2)  # noqa: E731
-    return StanceLocks(pairs(rs), pairs(xy_runs), locked_p, locked_q, len(stance))
+    as_pairs = np.array(rs, dtype=np.int64).reshape(-1, 2), np.array(xy_runs, dtype=np.int64).reshape(-1, 2)
+    return StanceLocks(*as_pairs, locked_p, locked_q, len(stance))
 
 
 def apply_locks(locks: StanceLocks, pos: Array, quat: Array, blend_frames: int, start: int = 0) -> tuple[Array, Array]:

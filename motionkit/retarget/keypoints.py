@@ -92,14 +92,6 @@ def trunk_frames(motion: Tracks, trunk_up: str = "neck") -> dict[str, Array]:
     }
 
 
-def foot_frame(ankle_w: Array, toe_w: Array, toe_down_gain: float = 0.0) -> Array:
-    """(T, 4) one foot's orientation frame from its ankle and toe tracks (T, 3): yaw from the ankle->toe
-    direction (:func:`foot_yaw`), pitch relative to the take's median pitch, toe-down pitch scaled by
-    ``toe_down_gain`` (:func:`foot_frame_at`). A measure."""
-    pitch = foot_pitch(ankle_w, toe_w)
-    return foot_frame_at(foot_yaw(ankle_w, toe_w), pitch, float(np.median(pitch)), toe_down_gain)
-
-
 def foot_yaw(ankle_w: Array, toe_w: Array) -> Array:
     """(T,) heading of a foot's ankle->toe direction (T, 3 tracks), unwrapped over the take; where the toe points
     steeply down (heading ill-defined) it is interpolated from the frames around. A measure."""

@@ -191,7 +191,7 @@ def resolve_h1_mjcf(path: str | Path | None = None) -> Path:
 def h1_spec(path: str | Path | None = None, *, floor: bool = False, visual: bool = True) -> mujoco.MjSpec:
     """The H1 MjSpec with motionkit's sites (and optionally a floor plane). ``visual`` False drops the visual
     meshes: the H1's kinematics, inertias, collision geoms and sites are the same, and it compiles in about 10 ms
-    and 2 MB instead of 0.5 s and 200 MB (the meshes' 143,000 vertices)."""
+    and 2 MB instead of 0.5 s and 220 MB (the meshes' 143,000 vertices)."""
     import mujoco
 
     spec = mujoco.MjSpec.from_file(str(resolve_h1_mjcf(path)))

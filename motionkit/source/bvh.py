@@ -84,7 +84,7 @@ class BvhData:
 
 def parse_bvh_text(text: str, path: str = "<string>", limits: BvhLimits = DEFAULT_LIMITS) -> BvhData:
     """Parse BVH text. Raises BvhError naming the file and line of any problem. Memory beyond the text: the
-    (T, C) values and a chunk of frame lines at a time (:data:`CHUNK_CHARS`)."""
+    (T, C) values and a chunk of frame lines at a time (:data:`motionkit.source.bvh_frames.CHUNK_CHARS`)."""
     if not text.strip():
         raise BvhError(path, None, "file is empty")
     found = _MOTION_LINE.search(text)

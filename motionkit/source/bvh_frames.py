@@ -43,7 +43,7 @@ def frame_values(text: str, start: int, end: int, n_frames: int, path: str, line
             r = int(wrong[0])
             raise BvhError(path, line0 + first + r, f"frame has {int(counts[r])} values, expected {n_channels}")
     values = np.empty((n_frames, n_channels))
-    for a, b, first in chunks:
+    for i, (a, b, first) in enumerate(chunks):
         rows = text.count("\n", a, b) + (b == end)
         with warnings.catch_warnings():
             warnings.simplefilter("error")
@@ -52,7 +52,7 @@ def frame_values(text: str, start: int, end: int, n_frames: int, path: str, line
             except (DeprecationWarning, ValueError):
                 flat = None
         if flat is None or flat.size != rows * n_channels:
-            _name_non_numeric(text, chunks[[c[0] for c in chunks].index(a) :], path, line0)
+            _name_non_numeric(text, chunks[i:], path, line0)
             raise BvhError(path, None, "MOTION data could not be read as numbers")
         values[first : first + rows] = flat.reshape(rows, n_channels)
     return values
