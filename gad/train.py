@@ -35,6 +35,7 @@ FLAG_FIELDS: dict[str, str] = {
     "idle_threads": "run.idle_threads",
     "overlap": "run.overlap",
     "collector": "run.collector",
+    "collector_updates": "run.collector_updates",
     "log_dir": "run.log_dir",
     "stage2": "run.stage2",
     "stage2_iter": "run.stage2_iter",
@@ -77,8 +78,10 @@ def build_parser(kind: str = "student") -> argparse.ArgumentParser:
     field_flag("--time-limit", "stop after this many seconds of wall time", type=float, default=None)
     field_flag("--keep-every", "also keep model_<iteration>.pt every this many iterations", type=non_negative_int, default=None)
     field_flag("--torch-threads", "torch threads while collecting", type=positive, default=None)
-    field_flag("--overlap", "collect the next iteration beside the update", action="store_const", const=True, default=None)
+    switch = {"action": "store_const", "const": True, "default": None}  # on when given; unset keeps the config's value
+    field_flag("--overlap", "collect the next iteration beside the update", **switch)
     field_flag("--collector", "with --overlap: collect on a thread or in a forked process", default=None, choices=COLLECTORS)
+    field_flag("--collector-updates", "with --collector process: a student's discriminators in that process", **switch)
     field_flag("--update-threads", "torch threads of the updates (0 = --torch-threads)", type=non_negative_int, default=None)
     field_flag(
         "--idle-threads", "with --overlap: update threads once the collection is back", type=non_negative_int, default=None

@@ -141,13 +141,14 @@ class Discriminator(nn.Module):
         (ga, gb) = torch.autograd.grad(self._head(a, b, cond).sum(), (a, b), create_graph=True)
         return ((ga.pow(2).sum(-1) + gb.pow(2).sum(-1) + 1e-12).sqrt() - 1.0).pow(2).mean()
 
-    def loss(self, real: tuple, fake: tuple) -> dict[str, torch.Tensor]:
+    def loss(self, real: tuple, fake: tuple, gen: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+        """The loss terms of one step; ``gen`` draws the Wasserstein penalty's interpolation weights."""
         d_fake = self(*fake)
         reg = self.out.weight.pow(2).sum()
         if self.cfg.form == "wasserstein":
             eta = self.cfg.eta
             d_real = self(*real)
-            gp = self.interpolate_penalty(real, fake)
+            gp = self.interpolate_penalty(real, fake, gen)
             main = torch.tanh(eta * d_fake).mean() - torch.tanh(eta * d_real).mean()
         else:  # the penalty is on the real samples: their forward pass serves both terms
             d_real, gp = self._scored_penalty(*real)
@@ -155,12 +156,12 @@ class Discriminator(nn.Module):
         total = main + self.cfg.grad_penalty * gp + self.cfg.logit_reg * reg
         return {"total": total, "lsq": main, "gp": gp, "d_real": d_real.mean(), "d_fake": d_fake.mean()}
 
-    def update(self, real: tuple, fake: tuple) -> dict[str, float]:
-        """One optimiser step; the normaliser is fed the raw features of both batches first."""
+    def update(self, real: tuple, fake: tuple, gen: torch.Generator | None = None) -> dict[str, float]:
+        """One optimiser step; the normaliser is fed the raw features of both batches first. ``gen``: as in :meth:`loss`."""
 
         with torch.no_grad():
             self.norm.update(distributed.gather_rows(self._pick(torch.cat([real[0], fake[0]]))))
-        losses = self.loss(real, fake)
+        losses = self.loss(real, fake, gen)
         self.opt.zero_grad()
         losses["total"].backward()
         distributed.average_gradients(list(self.parameters()))

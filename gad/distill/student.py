@@ -29,6 +29,7 @@ from gad.distill.student_data import StyleData, style_data
 from gad.distill.styles import StyleSampler, StyleTable
 from gad.distill.teacher_data import TeacherStream
 from gad.env import H1Env
+from gad.env.backend import CPUBackend
 from gad.env.commands import CurriculumSampler
 from gad.env.h1_env import StepResult, Transition
 from gad.env.rewards import track_exp, velocity_errors
@@ -66,7 +67,8 @@ class StudentMethod(Method):
 
     concurrent_collection = True
     """With ``RunConfig.overlap`` the discriminators' rewards are the learner's (``learner_reward``), the task
-    reward the collector's."""
+    reward the collector's; with ``RunConfig.collector_updates`` a collector process runs the teacher stream, the
+    discriminators' steps and their rewards (``collector_update``), and the learner's copy (``side`` "learner") none."""
 
     def __init__(
         self,
@@ -141,7 +143,7 @@ class StudentMethod(Method):
 
     def learner_reward(self, transitions):
         """The discriminators' part of the reward (T, N) of a collection, step by step as :meth:`reward` adds it."""
-        if not transitions:
+        if not transitions or self.side == "learner":
             return None, {}
         rows, sums = [], {}
         for tr in transitions:
@@ -235,12 +237,23 @@ class StudentMethod(Method):
         elif c.warmstart_iters > 0 and it == c.warmstart_iters and not self.spec.imitation:
             self.student.log_std.data.fill_(float(np.log(c.handover_std)))  # the handover to the RL objective
             self.student.log_std.data[self.posture_joints] = float(np.log(c.handover_std_posture))
+        if self.side != "learner":
+            self._stream_steps(self.student.log_std.detach())
+
+    def _stream_steps(self, log_std: torch.Tensor) -> None:
+        """The teacher stream's steps of one iteration, its action noise the student's ``log_std`` where it matches it."""
         if self.stream is not None:
             if self.cfg.match_teacher_noise and self.spec.rl:
-                self.stream.noise_std = self.student.log_std.detach().exp().cpu()
+                self.stream.noise_std = log_std.exp().cpu()
             self.stream.steps(self.cfg.teacher_data.steps_per_iter)
 
     def after_update(self, it):
+        logs = self._disc_steps() if self.side != "learner" else {}
+        logs["bc_coef"] = self._bc_weight(it)
+        return logs
+
+    def _disc_steps(self) -> dict[str, float]:
+        """Each discriminator's ``steps_per_iter`` steps on its real sources and its replay; their last logs."""
         logs = {}
         b = self.cfg.disc.batch_size
         for sl in self.slots:
@@ -251,11 +264,20 @@ class StudentMethod(Method):
                 real = tuple(torch.cat([p[j] for p in parts]) for j in range(3))
                 fs, fs2, fc = sl.fake.sample(len(real[0]), self.gen)
                 out = sl.disc.update(
-                    (real[0], real[1], real[2] if sl.conditioned else None), (fs, fs2, fc if sl.conditioned else None)
+                    (real[0], real[1], real[2] if sl.conditioned else None), (fs, fs2, fc if sl.conditioned else None), self.gen
                 )
             logs.update({f"d_{sl.name}_{k}": v for k, v in out.items()})
-        logs["bc_coef"] = self._bc_weight(it)
         return logs
+
+    def forked(self):
+        backend = self.stream.env.backend if self.stream is not None else None
+        if isinstance(backend, CPUBackend):
+            backend.restart_threads()
+
+    def collector_update(self, weights):
+        if weights is not None:
+            self._stream_steps(weights["log_std"])
+        return self._disc_steps()
 
     def log_columns(self):
         cols = ["shape_r_task", "bc_coef"] + (["shape_r_gait"] if self.cfg.w_gait > 0 else [])

@@ -11,20 +11,21 @@ collector state) and give the same :class:`Collected` record; :func:`make_collec
   side moves (the weights, :class:`~gad.rl.curricula.CurriculumSettings`, ``Method.collector_state``), and
   every result carries the env's random state back for the checkpoints. The rollout's threads are started again
   in the child (a fork copies only the forking thread). CPU backend, platforms that fork (Linux); the child runs
-  torch on one thread.
+  torch on one thread. With ``RunConfig.collector_updates`` the child also runs the method's own updates
+  (``Method.collector_update``, before each collection but its first) and its ``learner_reward``, so the learner's
+  update is PPO alone; :meth:`ProcessCollector.method_state` fetches the child's method state for a checkpoint.
 """
 
 from __future__ import annotations
 
 import copy
-import itertools
 import multiprocessing as mp
 import os
 import signal
 import time
 import traceback
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
 import torch
@@ -33,6 +34,7 @@ from gad.env.backend import CPUBackend
 from gad.env.records import Transition
 from gad.errors import TrainingError
 from gad.rl.curricula import CurriculumSettings, apply_settings, settings_of
+from gad.rl.method import Method
 from gad.rl.run_config import IterationStats
 from motionkit.data.features import AMP_DIM
 
@@ -54,6 +56,7 @@ class Collected:
     transitions: list[Transition]  # each step's AMP transition, for the method's learner_reward
     seconds: float  # the collection's own wall time
     env_rng: dict | None  # a process collector's env random state after it (None: the runner's own env)
+    method_logs: dict[str, float] = field(default_factory=dict)  # the logs of a collector_update before it
 
 
 @dataclass(frozen=True)
@@ -93,6 +96,14 @@ def request_of(runner: OnPolicyRunner) -> Request:
     return Request(weights, settings_of(runner.env), runner.method.collector_state())
 
 
+def add_learner_reward(method: Method, collected: Collected) -> None:
+    """Add ``method``'s ``learner_reward`` of the collection's transitions to its rewards and shaping logs."""
+    extra, shaping = method.learner_reward(collected.transitions)
+    if extra is not None:
+        collected.storage.rewards += extra.to(collected.storage.rewards.device)
+        collected.stats.shaping.update(shaping)
+
+
 def _collect(
     runner: OnPolicyRunner, behaviour: ActorCritic, gen: torch.Generator, request: Request, storage: Storage | None = None
 ) -> Collected:
@@ -126,6 +137,11 @@ class ThreadCollector:
         self.pool.shutdown(wait=True)
 
 
+METHOD_STATE = "method_state"
+"""The request ``(METHOD_STATE, last)`` for the child's ``Method.state_dict()`` (between collections), after the run's
+last ``Method.collector_update`` where ``last``."""
+
+
 @dataclass(frozen=True)
 class Reply:
     """A collector process's answer beside the shared buffers it wrote."""
@@ -135,6 +151,7 @@ class Reply:
     transitions: int  # how many transitions it wrote
     seconds: float
     env_rng: dict
+    method_logs: dict[str, float]
 
 
 @dataclass
@@ -192,20 +209,34 @@ def _serve(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffe
     backend = runner.env.backend
     if isinstance(backend, CPUBackend):
         backend.restart_threads()
+    runner.method.forked()
     behaviour = behaviour_copy(runner.ac)
-    ships = runner.method.reads_transitions
-    for k in itertools.count():
+    method, updates = runner.method, runner.run.collector_updates
+    if updates:
+        method.side = "collector"
+    ships = method.reads_transitions and not updates
+    k = 0  # collections so far: the buffer of the next
+    while True:
         request = conn.recv()
         if request is None:
             return
+        if isinstance(request, tuple) and request[0] == METHOD_STATE:
+            if request[1]:  # the run's last update, after its last collection
+                method.collector_update(None)
+            conn.send(("ok", method.state_dict()))
+            continue
         buf = buffers[k % len(buffers)]
         apply_settings(runner.env, request.settings)  # a thread shares the learner's env and method; the child does not
-        runner.method.load_collector_state(request.method_state)
+        method.load_collector_state(request.method_state)
+        logs = method.collector_update(request.weights) if updates and k > 0 else {}
         out = _collect(runner, behaviour, gen, request, buf.storage)
+        if updates:
+            add_learner_reward(method, out)
         count = len(out.transitions) if ships else 0
         buf.put(out.transitions[:count])
         rng = dict(runner.env.rng.bit_generator.state)
-        conn.send(("ok", Reply(out.last_values, out.stats, count, out.seconds, rng)))
+        conn.send(("ok", Reply(out.last_values, out.stats, count, out.seconds, rng, logs)))
+        k += 1
 
 
 class ProcessCollector:
@@ -221,6 +252,7 @@ class ProcessCollector:
             raise TrainingError("run.collector=process forks the runner, which this platform cannot: use run.collector=thread")
         self.buffers = (SharedBuffers.of(runner), SharedBuffers.of(runner))
         self.k = self.in_flight = 0
+        self.state_asked = False
         ctx = mp.get_context("fork")
         self.conn, child = ctx.Pipe()
         args = (runner, gen, child, self.conn, self.buffers)
@@ -252,8 +284,7 @@ class ProcessCollector:
         self.conn.send(request)
         self.in_flight += 1
 
-    def result(self) -> Collected:
-        self.in_flight -= 1
+    def _receive(self):
         while not self.conn.poll(1.0):  # not one blocking recv: a child that died is noticed
             if not self.proc.is_alive():
                 raise TrainingError(f"the collector process ended (exit code {self.proc.exitcode})")
@@ -263,10 +294,30 @@ class ProcessCollector:
             raise TrainingError(f"the collector process ended (exit code {self.proc.exitcode})") from None
         if status != "ok":
             raise TrainingError(f"the collector process failed:\n{out}")
+        return out
+
+    def result(self) -> Collected:
+        self.in_flight -= 1
+        out = self._receive()
         buf = self.buffers[self.k % len(self.buffers)]
         self.k += 1
         st, transitions = buf.taken(out.transitions)
-        return Collected(st, out.last_values, out.stats, transitions, out.seconds, out.env_rng)
+        return Collected(st, out.last_values, out.stats, transitions, out.seconds, out.env_rng, out.method_logs)
+
+    def ask_method_state(self, last: bool = False) -> None:
+        """Ask for the child's ``Method.state_dict()`` (between collections), after the run's last
+        ``Method.collector_update`` where ``last`` (it runs beside the learner's update); :meth:`method_state` takes it."""
+        if self.in_flight or self.state_asked:
+            raise TrainingError("the collector's method state was asked for during a collection")
+        self.conn.send((METHOD_STATE, last))
+        self.state_asked = True
+
+    def method_state(self) -> dict:
+        """The child's ``Method.state_dict()`` (asked for now unless :meth:`ask_method_state` did)."""
+        if not self.state_asked:
+            self.ask_method_state()
+        self.state_asked = False
+        return self._receive()
 
     def done(self) -> bool:
         return self.in_flight > 0 and self.conn.poll(0)

@@ -17,6 +17,11 @@ class Method:
     """``collection_reward`` and ``aux_target`` read nothing the updates change, so the next collection may run
     beside the update (``RunConfig.overlap``); what does read them goes to ``learner_reward``."""
 
+    side = "both"
+    """Where this copy of the method runs its own updates (``collector_update``): ``both`` (here: the default),
+    ``learner`` (the learner's copy, with ``RunConfig.collector_updates``: the collector process runs them) or
+    ``collector`` (that process's copy)."""
+
     def actor_obs(self, obs: Observation) -> torch.Tensor:
         return obs.privileged
 
@@ -56,6 +61,18 @@ class Method:
         return base
 
     def after_update(self, it: int) -> dict[str, float]:
+        return {}
+
+    def forked(self) -> None:
+        """In a forked collector process, before its first collection: start again what a fork does not copy (the
+        threads of a simulator the method owns)."""
+
+    def collector_update(self, weights: dict[str, torch.Tensor] | None) -> dict[str, float]:
+        """With ``RunConfig.collector_updates``, in the collector process before each of its collections but the first:
+        the method's own updates, which read nothing of the learner's but the behaviour ``weights`` (a student's
+        teacher stream and discriminators, which ``before_collect`` and ``after_update`` run otherwise); their logs.
+        The process then computes ``learner_reward`` itself. ``weights`` None: the run's last update, which no
+        collection follows (``after_update``'s part only)."""
         return {}
 
     def log_columns(self) -> tuple[str, ...]:

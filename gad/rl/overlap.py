@@ -17,6 +17,12 @@ depends on the machine's timing, so a run is reproducible bit for bit only where
 floats on both thread counts; torch's CPU build of the recipe's networks does on the machine of docs/benchmarks.md,
 but BLAS libraries do not promise it.
 
+With ``RunConfig.collector_updates`` (a collector process) the child also runs the method's own updates before each
+collection (a student's teacher stream and discriminators) and pays its collection's discriminator rewards, in the
+order the learner runs them otherwise, so the run trains the same weights and discriminators; the learner's update is
+PPO alone, the run's last discriminator steps run in the child beside the last PPO update, and every save first takes
+the child's method state. A discriminator's logs then come with the collection after its update: one row later.
+
 In the log, ``collect_s`` is a collection's own time, ``before_s`` the wait for it, and ``steps_per_s`` counts
 an iteration's steps over its whole wall time. A checkpoint holds the weights after ``iteration`` updates and the env's state at the start of the next
 collection; a resumed run collects that batch again (and ``stage1_last.pt`` is written before the update of the
@@ -26,11 +32,12 @@ iteration that switched the stage).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import torch
 
-from gad.rl.collector import Collector, make_collector, request_of
+from gad.rl.collector import Collector, ProcessCollector, add_learner_reward, make_collector, request_of
 from gad.rl.logger import RunLogger
 
 if TYPE_CHECKING:
@@ -75,20 +82,36 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
     gen = torch.Generator().manual_seed(r.run.seed + 1 + r.it)  # the collector's own: draws in a fixed order
     r.method.before_collect(r.it)  # e.g. the students' warm-start std, before the collector copies the weights
     collector: Collector = make_collector(r, gen)
+    last_update = None
+    if isinstance(collector, ProcessCollector) and r.run.collector_updates:
+        child = collector
+        r.method.side = "learner"  # the child forked above runs the method's own updates
+        r.before_save = lambda: r.method.load_state_dict(child.method_state())
+        last_update = lambda: child.ask_method_state(last=True)
     busy = r.run.update_threads or r.run.torch_threads
     torch.set_num_threads(busy)  # one pool for both threads: it is process-wide
     threads = IdleThreads(collector, busy, r.run.idle_threads) if r.run.idle_threads else None
     try:
         collector.submit(request_of(r))
-        _loop(r, collector, logger, t_start, it0, threads)
+        _loop(r, collector, logger, t_start, it0, threads, last_update)
+        if r.before_save is not None:
+            r.before_save()  # the child's method state, for the saves after the run
     finally:
+        r.method.side, r.before_save = "both", None
         collector.close()
         torch.set_num_threads(r.run.torch_threads)
 
 
 def _loop(
-    r: OnPolicyRunner, collector: Collector, logger: RunLogger | None, t_start: float, it0: int, threads: IdleThreads | None
+    r: OnPolicyRunner,
+    collector: Collector,
+    logger: RunLogger | None,
+    t_start: float,
+    it0: int,
+    threads: IdleThreads | None,
+    last_update: Callable[[], None] | None,
 ) -> None:
+    """``last_update``: starts the method's update after the last collection in a collector process, beside PPO's."""
     while True:
         t_begin = time.perf_counter()
         got = collector.result()
@@ -106,14 +129,15 @@ def _loop(
         if not stop:
             r.method.before_collect(r.it + 1)  # e.g. the students' teacher stream and their std handover
             collector.submit(request_of(r))
+        elif last_update is not None:
+            last_update()
         if threads is not None:
             threads.start()
-        extra, shaping = r.method.learner_reward(got.transitions)
-        if extra is not None:
-            st.rewards += extra.to(st.rewards.device)
-            stats.shaping.update(shaping)
+        add_learner_reward(r.method, got)  # nothing where the collector process computed it
         start_from_learner(st, r.ac)
         logs = r.update(st, got.last_values, threads)
+        r._check_finite(got.method_logs)
+        logs.update(got.method_logs)
         t_update = time.perf_counter() - t0
         r.it += 1
         row = r._row(st, stats, logs, got.seconds, t_update, 0.0)

@@ -77,6 +77,9 @@ class RunConfig:
     collector: str = "thread"
     """With ``overlap``, where the collection runs: ``thread`` (a worker thread) or ``process`` (a forked process
     with its own interpreter, CPU backend; :mod:`gad.rl.collector`)."""
+    collector_updates: bool = False
+    """With ``collector=process``, the method's own updates (a student's teacher stream and discriminators, and their
+    rewards) run in the collector process beside PPO instead of after it (:mod:`gad.rl.collector`)."""
 
     def __post_init__(self) -> None:
         if self.stage2 not in STAGE2_MODES:
@@ -85,6 +88,10 @@ class RunConfig:
             raise ValueError(f"run.collector must be one of {COLLECTORS}, not {self.collector!r}")
         if self.collector != "thread" and not self.overlap:
             raise ValueError(f"run.collector={self.collector} collects beside the update: set run.overlap (--overlap) too")
+        if self.collector_updates and self.collector != "process":
+            raise ValueError(
+                "run.collector_updates runs the method's updates in the collector process: set run.collector=process"
+            )
         if self.idle_threads and not self.overlap:
             raise ValueError(
                 "run.idle_threads raises an update's threads once the collection beside it is back: set run.overlap too"

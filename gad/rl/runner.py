@@ -80,6 +80,8 @@ class OnPolicyRunner:
         self.ac.to(self.device)
         distributed.broadcast_module(self.ac)  # data-parallel replicas start from process 0's weights
         self._stop_signal: int | None = None
+        self.before_save: Callable[[], None] | None = None
+        """Called by :meth:`save` first (an overlapped run's collector process hands back the method's state)."""
         if run.overlap and (not method.concurrent_collection or distributed.world_size() > 1):
             why = (
                 "one process"
@@ -93,6 +95,8 @@ class OnPolicyRunner:
         path = self.dir / name
         if distributed.rank() != 0:
             return path  # replicas are identical: process 0 writes
+        if self.before_save is not None:
+            self.before_save()
         tmp = path.with_name(path.name + ".tmp")
         cmd = self.env.command_source
         torch.save(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -122,3 +123,60 @@ def test_a_student_collected_in_a_process_trains_as_one_collected_on_a_thread(te
         cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, collector=collector))
         weights.append(train_student(cfg, teacher=teacher, dataset=str(two_style_dataset)).ac.state_dict())
     assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+
+
+@pytest.mark.parametrize("method", ["gad", "sd-full"])
+def test_discriminators_updated_in_the_collector_process_train_the_same_student(
+    method, teacher, two_style_dataset, tmp_path, monkeypatch
+):
+    """``run.collector_updates``: the teacher stream, the discriminators and their rewards in the child give the
+    weights, discriminators and optimiser states of the learner-side schedule, bit for bit, and its checkpoint
+    holds the child's discriminators (from the last iteration's and a periodic save)."""
+    from gad.distill.discriminator import Discriminator
+
+    update, steps = Discriminator.update, tmp_path / "steps.txt"
+
+    def recording(self, *a):
+        with steps.open("a") as f:
+            f.write(f"{os.getpid()}\n")
+        return update(self, *a)
+
+    monkeypatch.setattr(Discriminator, "update", recording)
+    runs, logs, where = [], [], []
+    for updates in (False, True):
+        steps.write_text("")
+        cfg = _cfg(tmp_path / str(updates), method, overlap=True, warmstart_iters=1, warmstart_fade=1, iterations=5)
+        cfg = dataclasses.replace(
+            cfg, run=dataclasses.replace(cfg.run, collector="process", collector_updates=updates, save_every=2)
+        )
+        runner = train_student(cfg, teacher=teacher, dataset=str(two_style_dataset))
+        assert runner.method.side == "both"
+        runs.append((runner.ac.state_dict(), runner.method.state_dict(), torch.load(tmp_path / str(updates) / "last.pt")))
+        log = (tmp_path / str(updates) / "log.csv").read_text().splitlines()
+        logs.append({k: v for k, v in zip(log[0].split(","), log[-1].split(","), strict=True)})
+        where.append(steps.read_text().split())
+    assert len(where[0]) == len(where[1]) > 0
+    assert set(where[0]) == {str(os.getpid())} and str(os.getpid()) not in where[1]  # the learner's, then the child's
+    (w0, m0, ck0), (w1, m1, ck1) = runs
+    assert all(torch.equal(w0[k], w1[k]) for k in w0)
+    flat = lambda d: dict(_leaves(d))
+    a, b = flat(m0), flat(m1)
+    assert a.keys() == b.keys() and len(a) > 4
+    assert all(torch.equal(a[k], b[k]) if torch.is_tensor(a[k]) else a[k] == b[k] for k in a)
+    c0, c1 = flat(ck0["method"]), flat(ck1["method"])
+    assert all(torch.equal(c0[k], c1[k]) if torch.is_tensor(c0[k]) else c0[k] == c1[k] for k in c0)
+    paid = [k for k in logs[0] if k.startswith("shape_r_")]
+    assert len(paid) >= 2 and all(logs[0][k] == logs[1][k] for k in paid)  # the rewards the child paid are the learner's
+    with pytest.raises(ValueError, match="collector=process"):
+        RunConfig(overlap=True, collector_updates=True)
+
+
+def _leaves(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _leaves(v, f"{prefix}{k}.")
+        elif isinstance(v, list):
+            for i, x in enumerate(v):
+                yield from _leaves(x, f"{prefix}{k}.{i}.") if isinstance(x, dict) else [(f"{prefix}{k}.{i}", x)]
+        else:
+            yield f"{prefix}{k}", v
