@@ -202,7 +202,7 @@ class ReplayBuffer:
 
     def sample(self, k: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, ...]:
         idx = torch.randint(0, self.n, (k,), generator=gen).to(self.s.device)
-        return self.s[idx], self.s2[idx], self.c[idx]
+        return self.s.index_select(0, idx), self.s2.index_select(0, idx), self.c.index_select(0, idx)  # x[idx], faster
 
 
 class ExpertSet:
@@ -237,4 +237,4 @@ class ExpertSet:
                 [gi[torch.randint(0, len(gi), (n,), generator=gen)] for gi, n in zip(self.group_index, per, strict=True)]
             )
         idx = idx.to(self.s.device)
-        return self.s[idx], self.s2[idx], self.c[idx]
+        return self.s.index_select(0, idx), self.s2.index_select(0, idx), self.c.index_select(0, idx)

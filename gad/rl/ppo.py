@@ -230,26 +230,27 @@ class PPO:
             epoch_kl = 0.0
             for k in range(c.minibatches):
                 idx = perm[k * mb : (k + 1) * mb]
-                dist = self.ac.distribution(a_obs[idx], normalised=True)
-                new_logp = dist.log_prob(acts[idx]).sum(-1)
+                take = lambda x, idx=idx: x.index_select(0, idx)  # x[idx], at a quarter of its cost on the CPU
+                dist = self.ac.distribution(take(a_obs), normalised=True)
+                new_logp = dist.log_prob(take(acts)).sum(-1)
                 losses = ppo_losses(
                     new_logp,
-                    logp0[idx],
-                    adv_f[idx],
-                    self.ac.value(c_obs[idx], normalised=True),
-                    v0[idx],
-                    ret_f[idx],
+                    take(logp0),
+                    take(adv_f),
+                    self.ac.value(take(c_obs), normalised=True),
+                    take(v0),
+                    take(ret_f),
                     c.clip,
                     c.clip_value,
                 )
                 entropy = dist.entropy().sum(-1).mean()
                 actor_loss = c.policy_coef * losses["surrogate"] - c.entropy_coef * entropy
                 if extra_loss is not None:
-                    e = extra_loss(dist, aux[idx])
+                    e = extra_loss(dist, take(aux))
                     actor_loss = actor_loss + e
                     logs["extra"] += float(e.detach())
                 with torch.no_grad():
-                    kl = reference_kl(mu0[idx], std0, dist)
+                    kl = reference_kl(take(mu0), std0, dist)
                 self._step(actor_loss + c.value_coef * losses["value"])
                 if progress is not None:
                     progress()
