@@ -139,7 +139,7 @@ class ThreadCollector:
 
 METHOD_STATE = "method_state"
 """The request ``(METHOD_STATE, last)`` for the child's ``Method.state_dict()`` (between collections), after the run's
-last ``Method.collector_update`` where ``last``."""
+last ``Method.collector_update`` where ``last``; the answer is the state and that update's logs."""
 
 
 @dataclass(frozen=True)
@@ -209,11 +209,11 @@ def _serve(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffe
     backend = runner.env.backend
     if isinstance(backend, CPUBackend):
         backend.restart_threads()
-    runner.method.forked()
     behaviour = behaviour_copy(runner.ac)
     method, updates = runner.method, runner.run.collector_updates
     if updates:
         method.side = "collector"
+        method.forked()
     ships = method.reads_transitions and not updates
     k = 0  # collections so far: the buffer of the next
     while True:
@@ -221,9 +221,8 @@ def _serve(runner: OnPolicyRunner, gen: torch.Generator, conn: Connection, buffe
         if request is None:
             return
         if isinstance(request, tuple) and request[0] == METHOD_STATE:
-            if request[1]:  # the run's last update, after its last collection
-                method.collector_update(None)
-            conn.send(("ok", method.state_dict()))
+            last_logs = method.collector_update(None) if request[1] else {}  # the run's last update, after its last collection
+            conn.send(("ok", (method.state_dict(), last_logs)))
             continue
         buf = buffers[k % len(buffers)]
         apply_settings(runner.env, request.settings)  # a thread shares the learner's env and method; the child does not
@@ -312,8 +311,9 @@ class ProcessCollector:
         self.conn.send((METHOD_STATE, last))
         self.state_asked = True
 
-    def method_state(self) -> dict:
-        """The child's ``Method.state_dict()`` (asked for now unless :meth:`ask_method_state` did)."""
+    def method_state(self) -> tuple[dict, dict[str, float]]:
+        """The child's ``Method.state_dict()`` and the logs of the last update :meth:`ask_method_state` asked for ({}
+        without one; asked for now unless it was)."""
         if not self.state_asked:
             self.ask_method_state()
         self.state_asked = False
@@ -326,6 +326,8 @@ class ProcessCollector:
         if self.proc.is_alive():
             try:
                 if self.in_flight and self.conn.poll(60):  # a collection the learner stopped waiting for
+                    self.conn.recv()
+                if self.state_asked and self.conn.poll(60):  # a method state it did not take
                     self.conn.recv()
                 self.conn.send(None)
             except (BrokenPipeError, EOFError, OSError):

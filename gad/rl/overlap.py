@@ -21,7 +21,11 @@ With ``RunConfig.collector_updates`` (a collector process) the child also runs t
 collection (a student's teacher stream and discriminators) and pays its collection's discriminator rewards, in the
 order the learner runs them otherwise, so the run trains the same weights and discriminators; the learner's update is
 PPO alone, the run's last discriminator steps run in the child beside the last PPO update, and every save first takes
-the child's method state. A discriminator's logs then come with the collection after its update: one row later.
+the child's method state (a non-finite discriminator loss stops the run before it). A discriminator's logs then come
+with the collection after its update: one row later (the last row has the last update's). The child runs torch on one
+thread, so the two schedules give the same floats where the update's threads (``update_threads``, ``idle_threads``) are
+one too, or where torch's kernels give the same floats on both counts. After the run the learner's copy of the method
+holds the child's discriminators and optimisers, not its replays or teacher stream.
 
 In the log, ``collect_s`` is a collection's own time, ``before_s`` the wait for it, and ``steps_per_s`` counts
 an iteration's steps over its whole wall time. A checkpoint holds the weights after ``iteration`` updates and the env's state at the start of the next
@@ -32,7 +36,6 @@ iteration that switched the stage).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import torch
@@ -82,24 +85,39 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
     gen = torch.Generator().manual_seed(r.run.seed + 1 + r.it)  # the collector's own: draws in a fixed order
     r.method.before_collect(r.it)  # e.g. the students' warm-start std, before the collector copies the weights
     collector: Collector = make_collector(r, gen)
-    last_update = None
+    updates = None
     if isinstance(collector, ProcessCollector) and r.run.collector_updates:
-        child = collector
+        updates = ChildUpdates(r, collector)
         r.method.side = "learner"  # the child forked above runs the method's own updates
-        r.before_save = lambda: r.method.load_state_dict(child.method_state())
-        last_update = lambda: child.ask_method_state(last=True)
+        r.before_save = updates.sync
     busy = r.run.update_threads or r.run.torch_threads
     torch.set_num_threads(busy)  # one pool for both threads: it is process-wide
     threads = IdleThreads(collector, busy, r.run.idle_threads) if r.run.idle_threads else None
     try:
         collector.submit(request_of(r))
-        _loop(r, collector, logger, t_start, it0, threads, last_update)
+        _loop(r, collector, logger, t_start, it0, threads, updates)
         if r.before_save is not None:
             r.before_save()  # the child's method state, for the saves after the run
     finally:
         r.method.side, r.before_save = "both", None
         collector.close()
         torch.set_num_threads(r.run.torch_threads)
+
+
+class ChildUpdates:
+    """The learner's side of ``RunConfig.collector_updates``: the method state of the collector process that runs the
+    method's own updates."""
+
+    def __init__(self, runner: OnPolicyRunner, collector: ProcessCollector) -> None:
+        self.runner, self.collector = runner, collector
+
+    def sync(self) -> dict[str, float]:
+        """Load the child's method state into the learner's method (for a save), after checking the logs of the last
+        update asked for; those logs."""
+        state, logs = self.collector.method_state()
+        self.runner._check_finite(logs)
+        self.runner.method.load_state_dict(state)
+        return logs
 
 
 def _loop(
@@ -109,12 +127,12 @@ def _loop(
     t_start: float,
     it0: int,
     threads: IdleThreads | None,
-    last_update: Callable[[], None] | None,
+    updates: ChildUpdates | None,
 ) -> None:
-    """``last_update``: starts the method's update after the last collection in a collector process, beside PPO's."""
     while True:
         t_begin = time.perf_counter()
         got = collector.result()
+        r._check_finite(got.method_logs)  # the collector process's updates, before a save can take them
         st, stats = got.storage, got.stats
         t_wait = time.perf_counter() - t_begin
         if got.env_rng is not None:  # a collector process's env: the checkpoints keep its random state
@@ -129,15 +147,16 @@ def _loop(
         if not stop:
             r.method.before_collect(r.it + 1)  # e.g. the students' teacher stream and their std handover
             collector.submit(request_of(r))
-        elif last_update is not None:
-            last_update()
+        elif updates is not None:
+            updates.collector.ask_method_state(last=True)  # the last discriminator steps, beside this PPO update
         if threads is not None:
             threads.start()
         add_learner_reward(r.method, got)  # nothing where the collector process computed it
         start_from_learner(st, r.ac)
         logs = r.update(st, got.last_values, threads)
-        r._check_finite(got.method_logs)
         logs.update(got.method_logs)
+        if stop and updates is not None:
+            logs.update(updates.sync())
         t_update = time.perf_counter() - t0
         r.it += 1
         row = r._row(st, stats, logs, got.seconds, t_update, 0.0)

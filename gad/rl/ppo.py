@@ -217,8 +217,7 @@ class PPO:
         flat = lambda x: x.reshape(t * n, *x.shape[2:])
         with torch.no_grad():  # the normalisers' statistics hold through the update: normalise each sample once
             a_obs, c_obs = self.ac.actor_norm(flat(st.actor_obs)), self.ac.critic_norm(flat(st.critic_obs))
-        acts, logp0, v0, mu0, aux = (flat(x) for x in (st.actions, st.logp, st.values, st.mu, st.aux))
-        adv_f, ret_f = flat(adv), flat(ret)
+        acts, logp0, v0, mu0, aux, ret_f, adv_f = (flat(x) for x in (st.actions, st.logp, st.values, st.mu, st.aux, ret, adv))
         adv_f = (adv_f - adv_f.mean()) / (adv_f.std() + 1e-8)
         total = t * n
         mb = total // c.minibatches

@@ -80,7 +80,7 @@ class OnPolicyRunner:
         self.ac.to(self.device)
         distributed.broadcast_module(self.ac)  # data-parallel replicas start from process 0's weights
         self._stop_signal: int | None = None
-        self.before_save: Callable[[], None] | None = None
+        self.before_save: Callable[[], object] | None = None
         """Called by :meth:`save` first (an overlapped run's collector process hands back the method's state)."""
         if run.overlap and (not method.concurrent_collection or distributed.world_size() > 1):
             why = (

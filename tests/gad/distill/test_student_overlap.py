@@ -130,8 +130,8 @@ def test_discriminators_updated_in_the_collector_process_train_the_same_student(
     method, teacher, two_style_dataset, tmp_path, monkeypatch
 ):
     """``run.collector_updates``: the teacher stream, the discriminators and their rewards in the child give the
-    weights, discriminators and optimiser states of the learner-side schedule, bit for bit, and its checkpoint
-    holds the child's discriminators (from the last iteration's and a periodic save)."""
+    weights, discriminators and optimiser states of the learner-side schedule, bit for bit, and every checkpoint
+    (kept ones, the stage switch's and the last) holds the child's discriminators."""
     from gad.distill.discriminator import Discriminator
 
     update, steps = Discriminator.update, tmp_path / "steps.txt"
@@ -146,12 +146,13 @@ def test_discriminators_updated_in_the_collector_process_train_the_same_student(
     for updates in (False, True):
         steps.write_text("")
         cfg = _cfg(tmp_path / str(updates), method, overlap=True, warmstart_iters=1, warmstart_fade=1, iterations=5)
-        cfg = dataclasses.replace(
-            cfg, run=dataclasses.replace(cfg.run, collector="process", collector_updates=updates, save_every=2)
+        run = dataclasses.replace(
+            cfg.run, collector="process", collector_updates=updates, keep_every=2, stage2="iteration", stage2_iter=3
         )
-        runner = train_student(cfg, teacher=teacher, dataset=str(two_style_dataset))
+        runner = train_student(dataclasses.replace(cfg, run=run), teacher=teacher, dataset=str(two_style_dataset))
         assert runner.method.side == "both"
-        runs.append((runner.ac.state_dict(), runner.method.state_dict(), torch.load(tmp_path / str(updates) / "last.pt")))
+        saves = [torch.load(tmp_path / str(updates) / f) for f in ("last.pt", "model_2.pt", "model_4.pt", "stage1_last.pt")]
+        runs.append((runner.ac.state_dict(), runner.method.state_dict(), saves))
         log = (tmp_path / str(updates) / "log.csv").read_text().splitlines()
         logs.append({k: v for k, v in zip(log[0].split(","), log[-1].split(","), strict=True)})
         where.append(steps.read_text().split())
@@ -163,8 +164,11 @@ def test_discriminators_updated_in_the_collector_process_train_the_same_student(
     a, b = flat(m0), flat(m1)
     assert a.keys() == b.keys() and len(a) > 4
     assert all(torch.equal(a[k], b[k]) if torch.is_tensor(a[k]) else a[k] == b[k] for k in a)
-    c0, c1 = flat(ck0["method"]), flat(ck1["method"])
-    assert all(torch.equal(c0[k], c1[k]) if torch.is_tensor(c0[k]) else c0[k] == c1[k] for k in c0)
+    for s0, s1 in zip(ck0, ck1, strict=True):
+        c0, c1 = flat(s0["method"]), flat(s1["method"])
+        assert c0.keys() == a.keys() and all(torch.equal(c0[k], c1[k]) if torch.is_tensor(c0[k]) else c0[k] == c1[k] for k in c0)
+    step = next(k for k in a if k.endswith("opt.state.0.step"))  # a discriminator's optimiser steps so far
+    assert flat(ck0[1]["method"])[step] < flat(ck0[2]["method"])[step] < a[step]  # model_2, model_4, the end
     paid = [k for k in logs[0] if k.startswith("shape_r_")]
     assert len(paid) >= 2 and all(logs[0][k] == logs[1][k] for k in paid)  # the rewards the child paid are the learner's
     with pytest.raises(ValueError, match="collector=process"):
@@ -180,3 +184,19 @@ def _leaves(d, prefix=""):
                 yield from _leaves(x, f"{prefix}{k}.{i}.") if isinstance(x, dict) else [(f"{prefix}{k}.{i}", x)]
         else:
             yield f"{prefix}{k}", v
+
+
+def test_a_non_finite_discriminator_step_in_the_collector_process_stops_the_run_before_a_save(
+    teacher, two_style_dataset, tmp_path, monkeypatch
+):
+    from gad.distill.discriminator import Discriminator
+    from gad.errors import TrainingError
+
+    update = Discriminator.update
+    monkeypatch.setattr(Discriminator, "update", lambda self, *a: {**update(self, *a), "total": float("nan")})
+    for updates in (False, True):
+        cfg = _cfg(tmp_path / str(updates), overlap=True, warmstart_iters=1, warmstart_fade=1, iterations=4)
+        run = dataclasses.replace(cfg.run, collector="process", collector_updates=updates, save_every=1)
+        with pytest.raises(TrainingError, match="non-finite d_teacher_total"):
+            train_student(dataclasses.replace(cfg, run=run), teacher=teacher, dataset=str(two_style_dataset))
+        assert not (tmp_path / str(updates) / "last.pt").exists()
