@@ -290,6 +290,7 @@ class ProcessCollector:
         try:
             status, out = self.conn.recv()
         except EOFError:
+            self.proc.join(timeout=5)  # its pipe closed as it ended: wait for the exit code (negative: the signal)
             raise TrainingError(f"the collector process ended (exit code {self.proc.exitcode})") from None
         if status != "ok":
             raise TrainingError(f"the collector process failed:\n{out}")
