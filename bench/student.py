@@ -7,8 +7,8 @@ Each variant trains a GAD student from the committed teacher for ``--iterations`
 reads its log: the teacher stream (``before_s``), collection and the updates (PPO and discriminators), and
 policy steps per second of wall time, over the iterations after the first 10. With ``--overlap`` (collection
 beside the update, :mod:`gad.rl.overlap`) the first column is the wait for the collection in flight, and the
-teacher stream counts in the update's time; with ``--collector-updates`` (``process1c``) the teacher stream and the
-discriminators count in the collection's.
+teacher stream counts in the update's time; with ``--collector-updates`` (``process1c``, ``processc``) the teacher stream and
+the discriminators count in the collection's.
 """
 
 from __future__ import annotations

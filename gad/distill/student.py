@@ -68,7 +68,7 @@ class StudentMethod(Method):
     concurrent_collection = True
     """With ``RunConfig.overlap`` the discriminators' rewards are the learner's (``learner_reward``), the task
     reward the collector's; with ``RunConfig.collector_updates`` a collector process runs the teacher stream, the
-    discriminators' steps and their rewards (``collector_update``), and the learner's copy (``side`` "learner") none."""
+    discriminators' steps (``collector_update``) and their rewards, and the learner's copy (``side`` "learner") none."""
 
     def __init__(
         self,
@@ -143,7 +143,7 @@ class StudentMethod(Method):
 
     def learner_reward(self, transitions):
         """The discriminators' part of the reward (T, N) of a collection, step by step as :meth:`reward` adds it."""
-        if not transitions or self.side == "learner":
+        if not transitions:
             return None, {}
         rows, sums = [], {}
         for tr in transitions:

@@ -95,9 +95,7 @@ def learn_overlapped(runner: OnPolicyRunner, logger: RunLogger | None, t_start: 
     threads = IdleThreads(collector, busy, r.run.idle_threads) if r.run.idle_threads else None
     try:
         collector.submit(request_of(r))
-        _loop(r, collector, logger, t_start, it0, threads, updates)
-        if r.before_save is not None:
-            r.before_save()  # the child's method state, for the saves after the run
+        _loop(r, collector, logger, t_start, it0, threads, updates)  # its last iteration takes the child's method state
     finally:
         r.method.side, r.before_save = "both", None
         collector.close()
@@ -151,7 +149,8 @@ def _loop(
             updates.collector.ask_method_state(last=True)  # the last discriminator steps, beside this PPO update
         if threads is not None:
             threads.start()
-        add_learner_reward(r.method, got)  # nothing where the collector process computed it
+        if updates is None:  # else the collector process paid it
+            add_learner_reward(r.method, got)
         start_from_learner(st, r.ac)
         logs = r.update(st, got.last_values, threads)
         logs.update(got.method_logs)
