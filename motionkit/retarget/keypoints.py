@@ -140,10 +140,13 @@ def corrected(frames: dict[str, Array], neutral: dict[str, Array] | None) -> dic
     return {k: quat_mul(q, np.broadcast_to(neutral[k], q.shape)) if k in neutral else q for k, q in frames.items()}
 
 
-def rerooted_arms(motion: Motion, hip_t: Array, torso_q: Array, arm_ratio: float) -> dict[str, Array]:
+def rerooted_arms(
+    motion: Motion, hip_t: Array, torso_q: Array, arm_ratio: float, scaled_w: dict[str, Array], root_blend: float = 0.0
+) -> dict[str, Array]:
     """Shoulder, elbow and wrist targets (T, 3) of both arms: the H1's shoulders on the human trunk frame,
     the human's shoulder-to-elbow and shoulder-to-wrist vectors scaled by ``arm_ratio`` (H1 arm length over
-    :func:`motionkit.source.measure.human_arm_length`)."""
+    :func:`motionkit.source.measure.human_arm_length`), hung from a root ``root_blend`` of the way from the H1's
+    shoulder to the scaled human's (``scaled_w``: :func:`keypoints`' shoulders, scaled from the hip centre)."""
 
     geo = arm_geometry()
     c = motion.canonical
@@ -151,8 +154,9 @@ def rerooted_arms(motion: Motion, hip_t: Array, torso_q: Array, arm_ratio: float
     for side in ("left", "right"):
         sh = hip_t + quat_rotate(torso_q, np.broadcast_to(geo.shoulder_from_hip_center_b[side], hip_t.shape))
         out[f"{side}_shoulder"] = sh
+        root = sh + root_blend * (scaled_w[f"{side}_shoulder"] - sh) if root_blend else sh
         for j in ("elbow", "wrist"):
-            out[f"{side}_{j}"] = sh + arm_ratio * (c(f"{side}_{j}") - c(f"{side}_shoulder"))
+            out[f"{side}_{j}"] = root + arm_ratio * (c(f"{side}_{j}") - c(f"{side}_shoulder"))
     return out
 
 

@@ -62,7 +62,7 @@ def window_targets(motion: Motion, cfg: RetargetConfig, h1: H1Model, stats: Take
     kp = keypoints(m, stats.scale, stats.leg_scale, stats.floor_z)
     frames = corrected({**trunk_frames(m, cfg.trunk_up), **foot_frames(m, stats.feet, cfg, lo)}, stats.neutral)
     if cfg.arms == "shoulder":
-        kp.update(rerooted_arms(m, kp["hip_center"], frames["torso"], stats.arm_ratio))
+        kp.update(rerooted_arms(m, kp["hip_center"], frames["torso"], stats.arm_ratio, kp, cfg.arm_root_blend))
     elif cfg.arms != "hips":
         raise RetargetError(f"arms must be 'shoulder' or 'hips', not {cfg.arms!r}")
     a, b = start - lo, end - lo
