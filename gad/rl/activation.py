@@ -9,7 +9,10 @@ ELU forward, with an absolute difference from torch's under 1.2e-7 (tested; abou
 this path for contiguous float32 CPU tensors of at least :data:`MIN_VALUES` values, and torch's ELU everywhere
 else: without numba, on another device, in float64, under tracing or export (ONNX, TorchScript) and for small
 inputs, where the call overhead would be most of the work. Gradients of gradients (a discriminator's gradient
-penalty) are exact: the backward pass is then built from differentiable torch operations on the output.
+penalty) are exact: the backward pass is then itself an autograd function of the incoming gradient and the output,
+whose own backward is compiled too (the same floats as the torch operations ``where(y > 0, g, g * (y + 1))`` it
+replaces, whose ``where`` alone took half of a discriminator step); a third derivative is built from those torch
+operations.
 """
 
 from __future__ import annotations
@@ -77,6 +80,19 @@ def elu_backward(grad: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:  # p
         out[i] = g * (y[i] + np.float32(1.0)) if y[i] <= np.float32(0.0) else g
 
 
+@njit(fastmath=_FASTMATH, cache=True, nogil=True)
+def elu_grad_backward(
+    gg: np.ndarray, grad: np.ndarray, y: np.ndarray, d_grad: np.ndarray, d_y: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """The backward pass of ``grad * dELU/dx`` (:func:`elu_backward`) for its incoming gradient ``gg``: ``d_grad`` =
+    gg * dELU/dx, ``d_y`` = gg * grad where y <= 0 (dELU/dx = y + 1 there) and 0 * grad elsewhere (NaN stays NaN)."""
+    for i in range(gg.shape[0]):
+        neg = y[i] <= np.float32(0.0)
+        g = gg[i]
+        d_grad[i] = g * (y[i] + np.float32(1.0)) if neg else g
+        d_y[i] = (g if neg else np.float32(0.0)) * grad[i]
+
+
 def _compiled_ok(x: torch.Tensor) -> bool:
     if not HAVE_NUMBA or torch.jit.is_tracing() or torch.onnx.is_in_onnx_export() or torch.compiler.is_compiling():
         return False
@@ -99,12 +115,43 @@ class _CompiledELU(torch.autograd.Function):
     @staticmethod
     def backward(ctx, grad: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
         (y,) = ctx.saved_tensors
-        if torch.is_grad_enabled() or not _compiled_ok(grad):  # a graph of the gradient is wanted: torch operations
-            return torch.where(y > 0, grad, grad * (y + 1.0))
-        g = grad.contiguous()
-        out = torch.empty_like(g)
-        elu_backward(g.numpy().reshape(-1), y.detach().numpy().reshape(-1), out.numpy().reshape(-1))
-        return out
+        if not _compiled_ok(grad):
+            return _grad_by_torch(grad, y)
+        if torch.is_grad_enabled():  # a graph of the gradient is wanted (a gradient penalty)
+            return _ELUGrad.apply(grad.contiguous(), y)
+        return _grad(grad.contiguous(), y)
+
+
+def _grad_by_torch(grad: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """grad * dELU/dx from the output y, in differentiable torch operations."""
+    return torch.where(y > 0, grad, grad * (y + 1.0))
+
+
+def _grad(g: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    out = torch.empty_like(g)
+    elu_backward(g.detach().numpy().reshape(-1), y.detach().numpy().reshape(-1), out.numpy().reshape(-1))
+    return out
+
+
+class _ELUGrad(torch.autograd.Function):
+    """grad * dELU/dx as a function of the incoming gradient and the output y (contiguous), for a second derivative."""
+
+    @staticmethod
+    def forward(ctx, grad: torch.Tensor, y: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
+        ctx.save_for_backward(grad, y)
+        return _grad(grad, y)
+
+    @staticmethod
+    def backward(ctx, gg: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:  # type: ignore[override]
+        grad, y = ctx.saved_tensors
+        if torch.is_grad_enabled() or not _compiled_ok(gg):  # a third derivative: differentiable torch operations
+            keep = y > 0
+            return torch.where(keep, gg, gg * (y + 1.0)), torch.where(keep, torch.zeros_like(gg), gg) * grad
+        gg = gg.contiguous()
+        d_grad, d_y = torch.empty_like(gg), torch.empty_like(gg)
+        flat = lambda t: t.detach().numpy().reshape(-1)  # noqa: E731
+        elu_grad_backward(flat(gg), flat(grad), flat(y), flat(d_grad), flat(d_y))
+        return d_grad, d_y
 
 
 def elu(x: torch.Tensor) -> torch.Tensor:

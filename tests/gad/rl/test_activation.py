@@ -57,6 +57,39 @@ def test_gradients_and_gradients_of_gradients_match_torchs():
 
 
 @needs_numba
+def test_a_gradient_penaltys_gradient_is_the_torch_operations_floats(monkeypatch):
+    x = _inputs().requires_grad_(True)
+    w = torch.randn_like(x)
+    calls = []
+    kernel = activation.elu_grad_backward
+    monkeypatch.setattr(activation, "elu_grad_backward", lambda *a: calls.append(1) or kernel(*a))
+
+    def penalty_grad():
+        (g,) = torch.autograd.grad((elu(x) * w).sum(), x, create_graph=True)
+        return torch.autograd.grad(g.pow(2).sum(), x)[0]
+
+    got = penalty_grad()
+    assert calls  # the second derivative ran the compiled kernel
+    monkeypatch.setattr(activation._ELUGrad, "apply", activation._grad_by_torch)  # the torch operations instead
+    assert torch.equal(got, penalty_grad())
+
+
+@needs_numba
+def test_third_derivatives_match_torchs():
+    x = (_inputs() * 0.25).requires_grad_(True)
+    w = torch.randn_like(x)
+
+    def third(f):
+        (g,) = torch.autograd.grad((f(x) * w).sum(), x, create_graph=True)
+        (h,) = torch.autograd.grad(g.pow(2).sum(), x, create_graph=True)
+        return torch.autograd.grad(h.pow(2).sum(), x)[0]
+
+    want, got = third(F.elu), third(elu)
+    away = x.detach().abs() > 1e-6  # the kink: torch's and this one's one-sided derivatives differ there
+    assert (got - want)[away].abs().max() <= 1e-5 * want.abs().max()
+
+
+@needs_numba
 def test_nan_and_infinities_come_out_as_torchs():
     x = torch.tensor([float("nan"), float("inf"), -float("inf"), -3.0, 2.0] * 1000)
     np.testing.assert_array_equal(elu(x).numpy(), F.elu(x).numpy())  # NaN where torch's ELU has NaN
