@@ -43,12 +43,13 @@ def limp_retarget_config() -> RetargetConfig:
     swings its foot just above the floor with the knee straight; a higher floor can only be cleared by bending
     that knee, and a ceiling at the human foot's lowest point takes knee flexion from the healthy leg, so either
     takes out the knee asymmetry the clips are made to carry (``python bench/swing_floor.py``; docs/results.md).
-    The swing floor's 3-frame ramp and the IK's previous-pose start on every frame are pinned: the committed limp
-    student was trained on clips retargeted so."""
+    The swing floor's 3-frame ramp, the IK's previous-pose start on every frame and the arms hung from the H1's
+    shoulders are pinned: the committed limp student was trained on clips retargeted so."""
     lafan = PRESETS["lafan1"]
     pinned = replace(
         lafan,
         warm_start_velocity=0.0,
+        arm_root_blend=0.0,
         contact=replace(lafan.contact, swing_clearance=0.025, swing_ceiling=0.0, swing_ramp_frames=3),
     )
     return at_fps(pinned, GaitConfig().fps)

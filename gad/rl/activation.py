@@ -10,9 +10,9 @@ this path for contiguous float32 CPU tensors of at least :data:`MIN_VALUES` valu
 else: without numba, on another device, in float64, under tracing or export (ONNX, TorchScript) and for small
 inputs, where the call overhead would be most of the work. Gradients of gradients (a discriminator's gradient
 penalty) are exact: the backward pass is then itself an autograd function of the incoming gradient and the output,
-whose own backward is compiled too (the same floats as the torch operations ``where(y > 0, g, g * (y + 1))`` it
-replaces, whose ``where`` alone took half of a discriminator step); a third derivative is built from those torch
-operations.
+whose own backward is compiled too (for finite outputs, the values of the torch operations ``where(y > 0, g, g * (y +
+1))`` it replaces, a zero's sign aside; their ``where`` took about a third of a discriminator step); a third derivative
+is built from those torch operations.
 """
 
 from __future__ import annotations
@@ -99,9 +99,14 @@ def _compiled_ok(x: torch.Tensor) -> bool:
     return x.device.type == "cpu" and x.dtype == torch.float32 and x.numel() >= MIN_VALUES and x.is_contiguous()
 
 
+def _flat(t: torch.Tensor) -> np.ndarray:
+    """A contiguous CPU tensor's values as a flat numpy view (no copy)."""
+    return t.detach().numpy().reshape(-1)
+
+
 def _forward(x: torch.Tensor) -> torch.Tensor:
     out = torch.empty_like(x)
-    elu_forward(x.detach().numpy().reshape(-1), out.numpy().reshape(-1))
+    elu_forward(_flat(x), _flat(out))
     return out
 
 
@@ -118,8 +123,8 @@ class _CompiledELU(torch.autograd.Function):
         if not _compiled_ok(grad):
             return _grad_by_torch(grad, y)
         if torch.is_grad_enabled():  # a graph of the gradient is wanted (a gradient penalty)
-            return _ELUGrad.apply(grad.contiguous(), y)
-        return _grad(grad.contiguous(), y)
+            return _ELUGrad.apply(grad, y)
+        return _grad(grad, y)
 
 
 def _grad_by_torch(grad: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
@@ -129,7 +134,7 @@ def _grad_by_torch(grad: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
 
 def _grad(g: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     out = torch.empty_like(g)
-    elu_backward(g.detach().numpy().reshape(-1), y.detach().numpy().reshape(-1), out.numpy().reshape(-1))
+    elu_backward(_flat(g), _flat(y), _flat(out))
     return out
 
 
@@ -147,10 +152,8 @@ class _ELUGrad(torch.autograd.Function):
         if torch.is_grad_enabled() or not _compiled_ok(gg):  # a third derivative: differentiable torch operations
             keep = y > 0
             return torch.where(keep, gg, gg * (y + 1.0)), torch.where(keep, torch.zeros_like(gg), gg) * grad
-        gg = gg.contiguous()
         d_grad, d_y = torch.empty_like(gg), torch.empty_like(gg)
-        flat = lambda t: t.detach().numpy().reshape(-1)  # noqa: E731
-        elu_grad_backward(flat(gg), flat(grad), flat(y), flat(d_grad), flat(d_y))
+        elu_grad_backward(_flat(gg), _flat(grad), _flat(y), _flat(d_grad), _flat(d_y))
         return d_grad, d_y
 
 

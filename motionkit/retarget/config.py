@@ -166,9 +166,9 @@ class RetargetConfig:
     shoulders, elbows and hands from the hip centre with the body scale (the H1's shoulders then sit about
     14 cm from their targets and the arm tasks lose to the legs')."""
     arm_root_blend: float = 0.0
-    """With ``arms="shoulder"``: share of the way the human arm's root moves from the H1's shoulder to the scaled
-    human's (0: the human's arm directions from the H1's shoulder; 1: the elbow and hand aim at the scaled
-    human's, whose shoulders sit lower than the H1's)."""
+    """With ``arms="shoulder"``: share of the way the root the arm targets hang from moves from the H1's shoulder to
+    the scaled human's, which sits lower (0: the human's arm directions from the H1's shoulder; 1: hung from the
+    scaled human's shoulder, so the elbow aims at the human's elbow and the arm swings less)."""
     toe_down_gain: float = 0.0
     """Share of the human foot's toe-down pitch (toe-off) the H1 foot copies. The H1 foot has no toes: pitching
     it toe-down drives its front into the floor and keeps it low in swing, so by default it stays flat and

@@ -57,21 +57,23 @@ def test_gradients_and_gradients_of_gradients_match_torchs():
 
 
 @needs_numba
-def test_a_gradient_penaltys_gradient_is_the_torch_operations_floats(monkeypatch):
-    x = _inputs().requires_grad_(True)
-    w = torch.randn_like(x)
+def test_a_gradient_penaltys_gradients_are_the_torch_operations_values(monkeypatch):
+    torch.manual_seed(0)
+    net = mlp([64, 256, 256, 1])  # two ELUs: the first one's incoming gradient depends on the weights too
+    x = (torch.randn(64, 64) * 2).requires_grad_(True)
     calls = []
     kernel = activation.elu_grad_backward
     monkeypatch.setattr(activation, "elu_grad_backward", lambda *a: calls.append(1) or kernel(*a))
 
-    def penalty_grad():
-        (g,) = torch.autograd.grad((elu(x) * w).sum(), x, create_graph=True)
-        return torch.autograd.grad(g.pow(2).sum(), x)[0]
+    def penalty_grads():
+        (g,) = torch.autograd.grad(net(x).sum(), x, create_graph=True)
+        return torch.autograd.grad(g.pow(2).sum(), [x, *list(net.parameters())[:-1]])  # the output bias: no part
 
-    got = penalty_grad()
-    assert calls  # the second derivative ran the compiled kernel
+    got = penalty_grads()
+    assert len(calls) == 2  # the second derivative of both ELUs ran the compiled kernel
     monkeypatch.setattr(activation._ELUGrad, "apply", activation._grad_by_torch)  # the torch operations instead
-    assert torch.equal(got, penalty_grad())
+    want = penalty_grads()
+    assert all(torch.equal(a, b) for a, b in zip(got, want, strict=True))
 
 
 @needs_numba

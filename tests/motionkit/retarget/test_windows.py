@@ -35,8 +35,9 @@ def test_a_take_solved_in_windows_equals_the_take_in_one(turning_walk, backend):
             assert np.array_equal(getattr(parts, name), getattr(whole, name)), (frames, name)
 
 
-def test_window_targets_are_the_whole_takes_targets_of_those_frames(turning_walk):
-    h1, cfg = load_h1(), preset_for("lafan1")
+@pytest.mark.parametrize("arm_root_blend", [0.0, 0.5])
+def test_window_targets_are_the_whole_takes_targets_of_those_frames(turning_walk, arm_root_blend):
+    h1, cfg = load_h1(), dataclasses.replace(preset_for("lafan1"), arm_root_blend=arm_root_blend)
     whole = build_targets(turning_walk, cfg, h1)
     stats = take_stats(turning_walk, cfg, h1)
     t = turning_walk.num_frames
