@@ -150,8 +150,7 @@ class _ELUGrad(torch.autograd.Function):
     def backward(ctx, gg: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:  # type: ignore[override]
         grad, y = ctx.saved_tensors
         if torch.is_grad_enabled() or not _compiled_ok(gg):  # a third derivative: differentiable torch operations
-            keep = y > 0
-            return torch.where(keep, gg, gg * (y + 1.0)), torch.where(keep, torch.zeros_like(gg), gg) * grad
+            return _grad_by_torch(gg, y), torch.where(y > 0, torch.zeros_like(gg), gg) * grad
         d_grad, d_y = torch.empty_like(gg), torch.empty_like(gg)
         elu_grad_backward(_flat(gg), _flat(grad), _flat(y), _flat(d_grad), _flat(d_y))
         return d_grad, d_y
